@@ -1,0 +1,3 @@
+from softprop.cli import main
+
+main()

@@ -1,0 +1,50 @@
+r"""Observables of a run: centre, net step per period, extension, v/u~, capillary number.
+
+All functions take plain arrays (or the dict of :meth:`RunState.to_arrays`) so
+they apply equally to Stokesian and lattice-Boltzmann trajectories.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def centre(x: np.ndarray) -> np.ndarray:
+    """Mean bead position r_c = sum_i r_i / N of x (3, N) -> (3,)."""
+    return x.mean(axis=1)
+
+
+def lateral_extension(x: np.ndarray) -> float:
+    """Delta y = max_i y_i - min_i y_i of x (3, N)."""
+    return float(x[1].max() - x[1].min())
+
+
+def net_steps_stroboscopic(strobe_x) -> np.ndarray:
+    """Delta x per period from x_c at t = 0, T, 2T, ...: x_c(nT) - x_c((n-1)T)."""
+    s = np.asarray(strobe_x, float)
+    return np.diff(s)
+
+
+def net_steps_minima(minima_x, x_start: float | None = None) -> np.ndarray:
+    """Delta x per period from successive local minima of x_c(t) (paper Fig. 1d).
+
+    With ``x_start`` (x_c at t = 0, a boundary minimum when the flow starts
+    forward) the first step is counted from it.
+    """
+    m = np.asarray(minima_x, float)
+    if x_start is not None:
+        m = np.concatenate([[x_start], m])
+    return np.diff(m)
+
+
+def velocity_ratios(sections: np.ndarray) -> np.ndarray:
+    """v/u~ at the end of each section (steady state when T_s >> t_R).
+
+    ``sections`` rows follow :data:`softprop.hydro.stokesian.SECTION_COLUMNS`.
+    """
+    s = np.asarray(sections, float).reshape(-1, 8)
+    return s[:, 5] / s[:, 4]
+
+
+def capillary_number(u: float, r0: float, t_R: float, w: float) -> float:
+    r"""C = 2 |u~| r0 t_R / w^2 (paper eq. 5)."""
+    return 2.0 * abs(u) * r0 * t_R / w**2

@@ -1,0 +1,190 @@
+"""Command-line interface: ``softprop run | theory | demo``.
+
+Errors in the input are one line on stderr naming the parameter and its valid
+range, exit status 2, no traceback; a numerical blow-up exits with status 3
+after writing the last good state.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from softprop.errors import ParameterError, SimulationError
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
+                  help="Soft particles in zero-mean oscillating channel flows (Stokesian bead models).")
+
+SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="KEY=VALUE parameter override (repeatable)")]
+ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of parameters")]
+OutOpt = Annotated[Optional[Path], typer.Option("--out", help="output directory (trajectory, summary, plot)")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="print one JSON object on stdout")]
+
+
+def _fail(msg: str, code: int) -> None:
+    typer.echo(f"softprop: error: {msg}", err=True)
+    raise typer.Exit(code)
+
+
+def _format_warning(message, category, filename, lineno, file=None, line=None):
+    return f"softprop: warning: {message}\n"
+
+
+warnings.formatwarning = _format_warning
+
+
+class _LazyProgress:
+    """A rich progress bar that appears only once a run has taken > 2 s, on a TTY."""
+
+    def __init__(self, label: str, enabled: bool):
+        self.label = label
+        self.enabled = enabled
+        self.t0 = time.perf_counter()
+        self.bar = None
+        self.task = None
+
+    def __call__(self, frac: float):
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.t0 < 2.0:
+                return
+            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+            self.bar = Progress(TextColumn(self.label), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+                                TimeRemainingColumn(), transient=True)
+            self.bar.start()
+            self.task = self.bar.add_task(self.label, total=1.0)
+        self.bar.update(self.task, completed=frac)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.stop()
+
+
+def _gather(config: Optional[Path], sets: Optional[list[str]]) -> dict:
+    from softprop.config import load_toml, parse_set
+
+    values = {}
+    if config is not None:
+        values.update(load_toml(config))
+    values.update(parse_set(sets or []))
+    return values
+
+
+def run_model(model: str, values: dict, out: Optional[Path], as_json: bool) -> dict:
+    from softprop.config import RunConfig
+    from softprop.simulate import simulate
+
+    values = dict(values)
+    values.pop("model", None)
+    cfg = RunConfig.from_flat(model, values)
+    prog = _LazyProgress(f"{model}", enabled=(not as_json) and sys.stderr.isatty())
+    try:
+        summary = simulate(cfg, out_dir=out, progress=prog)
+    finally:
+        prog.close()
+    return summary
+
+
+@app.command()
+def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring")],
+        set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False):
+    """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
+    from softprop.io.summary import to_json
+
+    try:
+        values = _gather(config, set_)
+        if model not in ("minimal", "ring"):
+            if model in ("capsule", "rbc"):
+                raise ParameterError("MODEL", f"{model!r} is not available yet; valid: minimal, ring")
+            raise ParameterError("MODEL", f"must be one of minimal, ring, got {model!r}")
+        summary = run_model(model, values, out, json_)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
+    if json_:
+        typer.echo(to_json(summary))
+    else:
+        _print_summary(summary)
+
+
+def _print_summary(s: dict) -> None:
+    typer.echo(f"model {s['model']}: d0 = {s['d0']:.4g}, t_R = {s['t_R']:.4g}, C1 = {s['C1']:.4g}, "
+               f"C2 = {s['C2']:.4g}, T1/t_R = {s['T1_over_tR']:.3g}")
+    typer.echo("  dx/d0 per period (stroboscopic): " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx"]))
+    typer.echo("  dx/d0 per period (minima):       " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx_minima"]))
+    typer.echo(f"  v/u~ (forward, backward) = {s['v_over_u']}, dy/d0 = "
+               + ", ".join(f"{d:.5g}" for d in s["dy_over_d0"]))
+    ff = s["fast_forward"]
+    typer.echo(f"  steps {s['steps']} (rejected {s['rejected_steps']}), fast-forward skipped "
+               f"{100 * ff['skipped_time_fraction']:.1f}% of the time, wall {s['wall_s']:.2f} s")
+
+
+@app.command()
+def theory(model: Annotated[str, typer.Argument(help="minimal")],
+           set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = False):
+    """Closed forms of the minimal model: quasi-static (default), expansion, and the paper's printed form."""
+    from softprop.config import coerce
+    from softprop.io.summary import to_json
+    from softprop.theory.minimal import MMParams, all_forms
+
+    try:
+        if model != "minimal":
+            raise ParameterError("MODEL", f"theory exists for: minimal, got {model!r}")
+        values = _gather(config, set_)
+        keys = {"eta", "a", "b", "k", "w", "u1", "A", "T1", "u2"}
+        ignored = {"dt", "periods", "mobility", "integrator", "model", "rtol", "fast_forward"}
+        kw = {}
+        for k, v in values.items():
+            if k in ignored:
+                continue
+            if k not in keys:
+                raise ParameterError(k, "unknown parameter for theory minimal; valid keys: " + ", ".join(sorted(keys)))
+            kw[k] = coerce(k, v, "float")
+        res = all_forms(MMParams(**kw))
+    except ParameterError as e:
+        _fail(str(e), 2)
+    if json_:
+        typer.echo(to_json(res))
+    else:
+        typer.echo(f"minimal model theory: C1 = {res['C1']:.4g}, C2 = {res['C2']:.4g}")
+        for key in ("vp_quasistatic", "vp_expansion", "vp_printed", "dx_over_d0_quasistatic",
+                    "dx_over_d0_expansion", "dx_over_d0_printed", "dy1", "dy2"):
+            typer.echo(f"  {key:24s} {res[key]:.6g}")
+
+
+@app.command()
+def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-demo"),
+         quick: Annotated[bool, typer.Option("--quick", help="adaptive integrator, fewer periods")] = False):
+    """The main job (for now): the minimal model and the ring at the paper's parameters, with theory."""
+    from softprop.experiments import demo as demo_mod
+
+    try:
+        prog = sys.stderr.isatty()
+        res = demo_mod.run({"quick": quick, "progress": prog}, out_dir=out)
+        demo_mod.plot(res, out)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
+    typer.echo(demo_mod.report(res))
+    typer.echo(f"wrote {out}/demo.json, {out}/demo.png and per-model trajectories")
+
+
+def main():  # pragma: no cover - console entry point
+    try:
+        app()
+    except KeyboardInterrupt:
+        typer.echo("softprop: interrupted; completed periods are in the checkpoint", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

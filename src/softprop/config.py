@@ -1,0 +1,339 @@
+"""Validated, frozen configuration: one dataclass per concern.
+
+Every field carries its unit, a one-line description and its valid range in
+``metadata``; construction validates and raises :class:`ParameterError` naming
+the parameter and its range. :class:`RunConfig` assembles the concerns for one
+model and resolves a flat ``{key: value}`` mapping (the CLI's ``--set`` and TOML
+files) into them, refusing unknown keys and conflicting drivers.
+
+All values are in simulation units (see :mod:`softprop.units` for SI).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import warnings
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from softprop.errors import ParameterError
+
+
+class SoftpropWarning(UserWarning):
+    """A run is valid but outside the regime where the paper's reasoning holds."""
+
+
+def P(default, unit: str, doc: str, lo=None, hi=None, lo_open=True, hi_open=True, choices=None):
+    """A documented, range-checked config field."""
+    return field(default=default, metadata=dict(unit=unit, doc=doc, lo=lo, hi=hi, lo_open=lo_open,
+                                                hi_open=hi_open, choices=choices))
+
+
+def _range_text(m) -> str:
+    if m["choices"] is not None:
+        return "one of " + ", ".join(map(str, m["choices"]() if callable(m["choices"]) else m["choices"]))
+    lo = "-inf" if m["lo"] is None else m["lo"]
+    hi = "inf" if m["hi"] is None else m["hi"]
+    lb = "(" if (m["lo"] is None or m["lo_open"]) else "["
+    rb = ")" if (m["hi"] is None or m["hi_open"]) else "]"
+    return f"in {lb}{lo}, {hi}{rb}"
+
+
+def _validate(obj) -> None:
+    for f in fields(obj):
+        m = f.metadata
+        if not m:
+            continue
+        v = getattr(obj, f.name)
+        if v is None:
+            continue
+        if m["choices"] is not None:
+            ch = m["choices"]() if callable(m["choices"]) else m["choices"]
+            if v not in ch:
+                raise ParameterError(f.name, f"must be {_range_text(m)}, got {v!r}")
+            continue
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise ParameterError(f.name, f"must be a finite number {_range_text(m)}, got {v!r}")
+        lo, hi = m["lo"], m["hi"]
+        bad = (lo is not None and (v <= lo if m["lo_open"] else v < lo)) or \
+              (hi is not None and (v >= hi if m["hi_open"] else v > hi))
+        if bad:
+            raise ParameterError(f.name, f"must be {_range_text(m)}, got {v!r}")
+
+
+class _Validated:
+    def __post_init__(self):
+        _validate(self)
+
+
+def _mobilities():
+    from softprop.hydro.mobility import MOBILITIES
+    return sorted(MOBILITIES)
+
+
+def _integrators():
+    from softprop.hydro.integrators import INTEGRATORS
+    return sorted(INTEGRATORS)
+
+
+@dataclass(frozen=True)
+class FluidConfig(_Validated):
+    eta: float = P(1.0, "viscosity", "dynamic viscosity of the suspending liquid", lo=0)
+
+
+@dataclass(frozen=True)
+class FlowConfig(_Validated):
+    u1: float = P(40.0, "length/time", "forward centre-line velocity; its sign sets the direction")
+    A: float = P(2.0, "1", "oscillation asymmetry T2/T1 = -u1/u2", lo=0)
+    T1: float = P(0.6, "time", "duration of the forward section", lo=0)
+    w: float = P(3.0, "length", "channel half-width (walls at y = +-w; unbounded flow otherwise)", lo=0)
+    waveform: str = P("rectangular", "-", "time dependence of the amplitude",
+                      choices=("rectangular", "smoothed", "two_harmonic"))
+    tau_s: float = P(0.0, "time", "switch width of the 'smoothed' waveform", lo=0, lo_open=False)
+    u2: float | None = P(None, "length/time", "backward velocity; default -u1/A (non-progressing)")
+    allow_net_flow: bool = field(default=False, metadata={})
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.u1 == 0:
+            raise ParameterError("u1", "must be a finite non-zero velocity, got 0")
+        if self.u2 is not None and not self.allow_net_flow:
+            if not math.isclose(self.u2, -self.u1 / self.A, rel_tol=1e-12):
+                raise ParameterError("u2", f"conflicts with u1 and A: a zero-mean flow needs u2 = -u1/A = "
+                                     f"{-self.u1 / self.A:.6g}; set allow_net_flow=true for a net flow")
+
+    @property
+    def T2(self) -> float:
+        return self.A * self.T1
+
+    @property
+    def period(self) -> float:
+        return self.T1 + self.T2
+
+    @property
+    def U2(self) -> float:
+        return -self.u1 / self.A if self.u2 is None else self.u2
+
+    def make_waveform(self):
+        from softprop.flows.waveforms import RectangularPulse, SmoothedPulse, TwoHarmonic
+
+        if self.waveform == "rectangular":
+            return RectangularPulse(self.u1, self.A, self.T1, self.u2, self.allow_net_flow)
+        if self.waveform == "smoothed":
+            if self.tau_s <= 0:
+                raise ParameterError("tau_s", f"must be in (0, T1/2 = {0.5 * self.T1}) for waveform=smoothed")
+            return SmoothedPulse(self.u1, self.A, self.T1, self.tau_s)
+        # two_harmonic with the same period and peak scale as the rectangular pulse
+        return TwoHarmonic(self.u1, self.period)
+
+    def make_profile(self):
+        from softprop.flows.profiles import PlanePoiseuille
+
+        return PlanePoiseuille(self.w)
+
+
+@dataclass(frozen=True)
+class MinimalConfig(_Validated):
+    a: float = P(0.1, "length", "bead radius", lo=0)
+    b: float = P(2.0, "length", "rest length of the short springs (d0 = 2b)", lo=0)
+    k: float = P(60.0, "force/length", "spring constant", lo=0)
+
+    def make_particle(self):
+        from softprop.particles.minimal import minimal_model
+
+        return minimal_model(self.a, self.b, self.k)
+
+
+@dataclass(frozen=True)
+class RingConfig(_Validated):
+    a: float = P(0.1, "length", "bead radius", lo=0)
+    r0: float = P(3.0, "length", "radius of the initial circle (d0 = 2 r0)", lo=0)
+    k: float = P(10.0, "force/length", "bond spring constant", lo=0)
+    kappa: float = P(50.0, "energy", "bending rigidity", lo=0)
+    N: int = P(10, "1", "number of beads", lo=3, lo_open=False)
+
+    def __post_init__(self):
+        super().__post_init__()
+        if int(self.N) != self.N:
+            raise ParameterError("N", f"must be an integer in [3, inf), got {self.N!r}")
+
+    def make_particle(self):
+        from softprop.particles.ring import ring_polymer
+
+        return ring_polymer(self.a, self.r0, self.k, self.kappa, int(self.N))
+
+
+@dataclass(frozen=True)
+class NumericsConfig(_Validated):
+    dt: float = P(2e-5, "time", "time step (fixed-step schemes; first trial step for adaptive ones)", lo=0)
+    integrator: str = P("euler", "-", "time-integration scheme", choices=_integrators)
+    mobility: str = P("oseen", "-", "hydrodynamic mobility tensor", choices=_mobilities)
+    rtol: float = P(1e-7, "1", "adaptive schemes: local error tolerance relative to d0", lo=0)
+    fast_forward: float = P(0.0, "1", "phase fast-forward tolerance (0 = off), relative to |u~|",
+                            lo=0, lo_open=False, hi=1)
+    periods: int = P(10, "1", "number of flow periods", lo=1, lo_open=False)
+    max_steps: int = P(100_000_000, "1", "hard cap on accepted steps", lo=1, lo_open=False)
+
+    def __post_init__(self):
+        super().__post_init__()
+        for name in ("periods", "max_steps"):
+            if int(getattr(self, name)) != getattr(self, name):
+                raise ParameterError(name, f"must be an integer in [1, inf), got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class OutputConfig(_Validated):
+    samples_per_period: int = P(400, "1", "centre samples recorded per period", lo=2, lo_open=False)
+    snapshot_every: int = P(10, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
+
+
+PARTICLE_CONFIGS = {"minimal": MinimalConfig, "ring": RingConfig}
+
+#: paper defaults (parameter list `all_parameters` of the seed paper); the MM's
+#: "d = 3" is read as the half-width w = 3 (docs/decisions.md)
+MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
+    "minimal": dict(eta=1.0, u1=40.0, A=2.0, T1=0.6, w=3.0, a=0.1, b=2.0, k=60.0, dt=2e-5, periods=10,
+                    mobility="oseen", integrator="euler"),
+    "ring": dict(eta=1.0, u1=30.0, A=2.0, T1=10.0, w=6.0, a=0.1, r0=3.0, k=10.0, kappa=50.0, N=10,
+                 dt=2e-4, periods=5, mobility="oseen", integrator="euler"),
+}
+
+_CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfig, "output": OutputConfig}
+
+
+def _field_types(cls) -> dict[str, Any]:
+    hints = {}
+    for f in fields(cls):
+        hints[f.name] = f.type
+    return hints
+
+
+def coerce(name: str, value: Any, typ) -> Any:
+    """Convert a CLI/TOML value to the field's type, with a one-line error."""
+    t = str(typ)
+    if isinstance(value, str):
+        v = value.strip()
+        if t == "bool":
+            if v.lower() in ("1", "true", "yes", "on"):
+                return True
+            if v.lower() in ("0", "false", "no", "off"):
+                return False
+            raise ParameterError(name, f"must be true or false, got {value!r}")
+        if t == "str":
+            return v
+        try:
+            if t == "int":
+                fv = float(v)
+                if fv != int(fv):
+                    raise ValueError
+                return int(fv)
+            return float(v)
+        except ValueError:
+            raise ParameterError(name, f"must be a number, got {value!r}") from None
+    if t == "str" and not isinstance(value, str):
+        raise ParameterError(name, f"must be a name, got {value!r}")
+    if t == "int" and isinstance(value, float) and value == int(value):
+        return int(value)
+    return value
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """A complete, resolved run description for one model."""
+
+    model: str
+    fluid: FluidConfig
+    flow: FlowConfig
+    particle: Any
+    numerics: NumericsConfig
+    output: OutputConfig
+
+    @classmethod
+    def valid_keys(cls, model: str) -> list[str]:
+        keys = []
+        for c in (*_CONCERNS.values(), PARTICLE_CONFIGS[model]):
+            keys += [f.name for f in fields(c)]
+        return keys
+
+    @classmethod
+    def from_flat(cls, model: str, values: dict[str, Any] | None = None) -> "RunConfig":
+        if model not in PARTICLE_CONFIGS:
+            raise ParameterError("MODEL", f"must be one of {', '.join(PARTICLE_CONFIGS)}, got {model!r}")
+        merged = dict(MODEL_DEFAULTS[model])
+        for k, v in (values or {}).items():
+            merged[k] = v
+        concerns = dict(_CONCERNS, particle=PARTICLE_CONFIGS[model])
+        owner = {}
+        for cname, c in concerns.items():
+            for f in fields(c):
+                owner[f.name] = (cname, f.type)
+        kwargs: dict[str, dict] = {c: {} for c in concerns}
+        for k, v in merged.items():
+            if k not in owner:
+                raise ParameterError(k, f"unknown parameter for model {model!r}; valid keys: "
+                                     + ", ".join(sorted(owner)))
+            cname, typ = owner[k]
+            kwargs[cname][k] = coerce(k, v, typ)
+        built = {c: concerns[c](**kw) for c, kw in kwargs.items()}
+        return cls(model=model, **built)
+
+    def flat(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"model": self.model}
+        for part in (self.fluid, self.flow, self.particle, self.numerics, self.output):
+            out.update(dataclasses.asdict(part))
+        out["u2"] = self.flow.U2
+        out["T2"] = self.flow.T2
+        return out
+
+    def warn_regime(self, t_R: float, stiffness: float, zeta: float) -> list[str]:
+        """Warnings for the paper's conditions T1, T2 >> t_R and an explicit-dt stability margin."""
+        msgs = []
+        for name, T in (("T1", self.flow.T1), ("T2", self.flow.T2)):
+            if T < 10 * t_R:
+                msgs.append(f"{name} = {T:.4g} is not much larger than t_R = {t_R:.4g} (the quasi-static "
+                            "picture of the paper needs T >> t_R)")
+        from softprop.hydro.integrators import INTEGRATORS
+
+        if not INTEGRATORS[self.numerics.integrator].adaptive:
+            # largest relaxation rate of the free-draining spring network
+            lam = stiffness / zeta
+            if self.numerics.dt * lam > 0.5:
+                msgs.append(f"dt = {self.numerics.dt:.3g} is large for the stiffest mode (rate {lam:.3g}; "
+                            f"explicit schemes need dt << {1 / lam:.3g}); use a smaller dt or integrator=dopri5")
+        for m in msgs:
+            warnings.warn(m, SoftpropWarning, stacklevel=2)
+        return msgs
+
+
+def load_toml(path) -> dict[str, Any]:
+    """Read a TOML file into a flat {key: value} dict (tables are flattened)."""
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except FileNotFoundError:
+        raise ParameterError("--config", f"file not found: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError("--config", f"not valid TOML ({e})") from None
+    flat: dict[str, Any] = {}
+
+    def walk(d):
+        for k, v in d.items():
+            if isinstance(v, dict):
+                walk(v)
+            else:
+                flat[k] = v
+
+    walk(data)
+    return flat
+
+
+def parse_set(items: list[str]) -> dict[str, str]:
+    """Parse ``KEY=VALUE`` strings."""
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise ParameterError("--set", f"expects KEY=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out

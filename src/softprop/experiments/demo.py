@@ -1,0 +1,90 @@
+"""Demo (the current main job): MM and ring at the paper's parameters, beside the MM theory.
+
+``run(params) -> dict`` and ``plot(result, out_dir)``, like every experiment.
+"""
+from __future__ import annotations
+
+
+from pathlib import Path
+
+from softprop.config import RunConfig
+from softprop.io.summary import to_json
+from softprop.simulate import simulate
+from softprop.theory.minimal import MMParams, all_forms
+
+
+def run(params: dict | None = None, out_dir=None) -> dict:
+    """Run both models.
+
+    Parameters
+    ----------
+    params : dict
+        ``quick`` (bool): dopri5 with fast-forward and 3 periods instead of the
+        paper's explicit Euler over 10 (MM) and 5 (ring) periods.
+    """
+    params = dict(params or {})
+    quick = bool(params.get("quick", False))
+    out = Path(out_dir) if out_dir is not None else None
+    res = {"quick": quick, "models": {}}
+    for model in ("minimal", "ring"):
+        over = dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-5, periods=3) if quick else {}
+        cfg = RunConfig.from_flat(model, over)
+        prog = None
+        if params.get("progress"):
+            from softprop.cli import _LazyProgress
+
+            prog = _LazyProgress(model, True)
+        try:
+            s = simulate(cfg, out_dir=(out / model) if out is not None else None, progress=prog)
+        finally:
+            if prog is not None:
+                prog.close()
+        res["models"][model] = s
+    th = all_forms(MMParams())
+    free = simulate(RunConfig.from_flat("minimal", dict(mobility="none", integrator="dopri5", rtol=1e-9, periods=3)))
+    res["theory_minimal"] = th
+    res["minimal_free_draining"] = {k: free[k] for k in ("dx", "dx_over_d0", "v_over_u", "dy")}
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "demo.json").write_text(to_json(res))
+    return res
+
+
+def report(res: dict) -> str:
+    mm, ring = res["models"]["minimal"], res["models"]["ring"]
+    th = res["theory_minimal"]
+    lines = [
+        f"minimal model (Oseen): dx/d0 = {mm['dx_over_d0']:.5g}  (C1 = {mm['C1']:.4g}, A = 2)",
+        f"  free draining sim:   dx/d0 = {res['minimal_free_draining']['dx_over_d0']:.5g}",
+        f"  theory quasi-static: dx/d0 = {th['dx_over_d0_quasistatic']:.5g} (steady-state part, v_p T/d0)",
+        f"  theory expansion:    dx/d0 = {th['dx_over_d0_expansion']:.5g}",
+        f"  paper eq. (7):       dx/d0 = {th['dx_over_d0_printed']:.5g}  (printed closed form; see docs)",
+        f"ring polymer (Oseen):  dx/d0 = {ring['dx_over_d0']:.5g}  (C1 = {ring['C1']:.4g}, A = 2)",
+    ]
+    return "\n".join(lines)
+
+
+def plot(res: dict, out_dir) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+
+    from softprop.io.hdf5 import read_trajectory
+
+    out = Path(out_dir)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    for ax, model in zip(axes, ("minimal", "ring")):
+        s = res["models"][model]
+        tr = read_trajectory(out / model / "trajectory.h5")
+        T = s["params"]["T1"] + s["params"]["T2"]
+        ax.plot(tr["time"] / T, tr["centre"][:, 0] / s["d0"], "k-", lw=0.8)
+        ax.plot(tr["minima_t"] / T, tr["minima_x"] / s["d0"], "o", color="tab:blue", ms=4)
+        ax.set_xlabel("t / T")
+        ax.set_ylabel("x_c / d0")
+        ax.set_title(f"{model}: dx/d0 = {s['dx_over_d0']:.4g}, C1 = {s['C1']:.3g}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(out / "demo.png", dpi=120)
+    plt.close(fig)
+

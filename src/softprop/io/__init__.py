@@ -1,0 +1,1 @@
+"""Trajectory (HDF5) and summary (JSON) output."""

@@ -1,0 +1,50 @@
+"""HDF5 trajectory: time, centre, lateral extension, bead snapshots, minima, sections.
+
+Every resolved parameter is stored as a root attribute; the summary as a JSON
+string attribute ``summary``.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from softprop.hydro.stokesian import SECTION_COLUMNS
+
+
+def write_trajectory(path, state, params: dict, summary: dict | None = None) -> None:
+    from softprop.io.summary import to_json
+
+    path = Path(path)
+    tmp = path.with_suffix(".tmp.h5")
+    a = state.to_arrays()
+    with h5py.File(tmp, "w") as f:
+        for k, v in params.items():
+            f.attrs[k] = "none" if v is None else v
+        if summary is not None:
+            f.attrs["summary"] = to_json(summary)
+        f["time"] = a["sample_t"]
+        f["centre"] = a["sample_c"]
+        f["dy"] = a["sample_dy"]
+        f["snapshots/time"] = a["snap_t"]
+        f["snapshots/positions"] = a["snap_x"]
+        f["snapshots/positions"].attrs["layout"] = "(n_snapshots, 3, n_beads)"
+        f["minima/time"] = a["minima_t"]
+        f["minima/x"] = a["minima_x"]
+        f["stroboscopic_x"] = a["strobe_x"]
+        f["sections"] = a["sections"]
+        f["sections"].attrs["columns"] = ",".join(SECTION_COLUMNS)
+    os.replace(tmp, path)
+
+
+def read_trajectory(path) -> dict:
+    with h5py.File(path, "r") as f:
+        out = {k: np.asarray(f[k]) for k in ("time", "centre", "dy", "stroboscopic_x", "sections")}
+        out["snapshot_time"] = np.asarray(f["snapshots/time"])
+        out["snapshots"] = np.asarray(f["snapshots/positions"])
+        out["minima_t"] = np.asarray(f["minima/time"])
+        out["minima_x"] = np.asarray(f["minima/x"])
+        out["attrs"] = dict(f.attrs)
+    return out

@@ -1,0 +1,79 @@
+"""Particle *types* (reference geometry, topology, moduli) and *instances*.
+
+Following ESPResSo's object-in-fluid split, a :class:`ParticleType` holds what is
+computed once (reference positions, bonds, energy terms, characteristic size
+and relaxation time); a particle instance is just its bead positions, a (3, N)
+float64 C-contiguous array.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from softprop.mechanics.base import Term
+
+
+@dataclass
+class ParticleType:
+    """A soft particle model.
+
+    Attributes
+    ----------
+    name : str
+        Model name ('minimal', 'ring', ...).
+    reference : (3, N) ndarray
+        Undeformed bead positions, centred at the origin (length).
+    terms : list of Term
+        Energy terms; the total force is their sum.
+    radius : float
+        Bead radius a (length).
+    r0 : float
+        Characteristic radius entering the capillary number (length); d0 = 2 r0.
+    stiffness : float
+        Modulus setting the relaxation time t_R = zeta / stiffness (force/length).
+    params : dict
+        The model parameters it was built from.
+    """
+
+    name: str
+    reference: np.ndarray
+    terms: list[Term]
+    radius: float
+    r0: float
+    stiffness: float
+    params: dict = field(default_factory=dict)
+
+    @property
+    def n_beads(self) -> int:
+        return self.reference.shape[1]
+
+    @property
+    def d0(self) -> float:
+        """Undeformed diameter 2 r0."""
+        return 2.0 * self.r0
+
+    def relaxation_time(self, eta: float) -> float:
+        """t_R = zeta / k with the Stokes friction zeta = 6 pi eta a."""
+        return 6.0 * math.pi * eta * self.radius / self.stiffness
+
+    def instance(self, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Bead positions (3, N) of an undeformed particle centred at ``origin``."""
+        return np.ascontiguousarray(self.reference + np.asarray(origin, float)[:, None])
+
+    def energy(self, x: np.ndarray) -> float:
+        return float(sum(t.energy(x) for t in self.terms))
+
+    def forces(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Total force -dE/dx, (3, N)."""
+        if out is None:
+            out = np.zeros_like(x)
+        else:
+            out[...] = 0.0
+        for t in self.terms:
+            t.add_forces(x, out)
+        return out
+
+    def max_stiffness(self) -> float:
+        return float(sum(t.stiffness() for t in self.terms))
