@@ -40,8 +40,13 @@ def driver_options(cfg: RunConfig) -> DriverOptions:
 
 
 def params_hash(cfg: RunConfig) -> str:
-    """Hash of the complete resolved parameter set (identifies a checkpoint)."""
-    blob = json.dumps(cfg.flat(), sort_keys=True, default=str).encode()
+    """Hash of the resolved parameter set without ``periods`` (identifies a checkpoint).
+
+    ``periods`` is left out so that a longer run of the same system resumes from
+    a shorter one's checkpoint.
+    """
+    flat = {k: v for k, v in cfg.flat().items() if k != "periods"}
+    blob = json.dumps(flat, sort_keys=True, default=str).encode()
     return hashlib.sha256(blob).hexdigest()[:16]
 
 
@@ -67,7 +72,7 @@ def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=
         ckpt = out / "checkpoint.npz"
         if resume and ckpt.exists():
             with np.load(ckpt, allow_pickle=False) as d:
-                if str(d["params_hash"]) == h:
+                if str(d["params_hash"]) == h and int(d["period"]) <= cfg.numerics.periods:
                     state = RunState.from_arrays(dict(d))
 
     def on_period(s: RunState):

@@ -25,6 +25,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from softprop.errors import ParameterError, SimulationError
@@ -33,6 +34,37 @@ from softprop.flows.waveforms import Waveform
 from softprop.hydro.integrators import INTEGRATORS
 from softprop.hydro.mobility import Mobility
 from softprop.particles.base import ParticleType
+
+
+@numba.njit(cache=True)
+def _step_stats(x, k1, x_new):
+    """Centre x of x, mean velocity of k1, and the largest bead distance from the centre of x_new
+    (inf if x_new is not finite): one pass instead of several numpy reductions per step."""
+    n = x.shape[1]
+    xc = 0.0
+    v0 = 0.0
+    v1 = 0.0
+    v2 = 0.0
+    c0 = 0.0
+    c1 = 0.0
+    c2 = 0.0
+    for i in range(n):
+        xc += x[0, i]
+        v0 += k1[0, i]
+        v1 += k1[1, i]
+        v2 += k1[2, i]
+        c0 += x_new[0, i]
+        c1 += x_new[1, i]
+        c2 += x_new[2, i]
+    c0 /= n
+    c1 /= n
+    c2 /= n
+    spread = 0.0
+    for i in range(n):
+        d = max(abs(x_new[0, i] - c0), abs(x_new[1, i] - c1), abs(x_new[2, i] - c2))
+        if not (d <= spread):
+            spread = d if d == d else np.inf
+    return xc / n, v0 / n, v1 / n, v2 / n, spread
 
 
 class StokesianSystem:
@@ -221,12 +253,12 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
             x_sec0 = float(x[0].mean())
             k1 = None
             ff_ref = None
+            ff_next = ts
             if scheme.adaptive:
                 h = h_adapt if h_adapt is not None else min(te - ts, 1e-2 * t_R)
             else:
                 n_steps = max(1, math.ceil((te - ts) / opts.dt - 1e-9))
                 h = (te - ts) / n_steps
-            vc = None
             while t < te - 1e-12 * max(1.0, abs(te)):
                 h_try = min(h, te - t)
                 x_new, err, k1, k_last = scheme.step(f, t, x, h_try, k1)
@@ -243,19 +275,18 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                     h = h_try * fac
                     if h_try < te - t:
                         h_adapt = h
-                vc = k1.mean(axis=1)
+                xc_now, vcx, _, _, spread = _step_stats(x, k1, x_new)
                 # local minimum of x_c: centre x-velocity crosses from < 0 to >= 0
-                xc_now = float(x[0].mean())
-                if prev is not None and prev[1] < 0.0 <= vc[0]:
+                if prev is not None and prev[1] < 0.0 <= vcx:
                     t_a, v_a, x_a = prev
-                    w = v_a / (v_a - vc[0]) if vc[0] != v_a else 0.0
+                    w = v_a / (v_a - vcx) if vcx != v_a else 0.0
                     tm = t_a + w * (t - t_a)
                     # the minimum of a parabola through the two velocity samples
                     xm = x_a + v_a * (tm - t_a) * 0.5
                     state.minima_t.append(tm)
                     state.minima_x.append(min(xm, x_a, xc_now))
-                prev = (t, float(vc[0]), xc_now)
-                if not np.isfinite(x_new).all() or np.abs(x_new - x_new.mean(1, keepdims=True)).max() > opts.blowup_factor * d0:
+                prev = (t, vcx, xc_now)
+                if not spread <= opts.blowup_factor * d0:
                     _blowup(state, x, t, on_blowup, f"non-finite or exploding bead positions at t = {t + h_try:.6g}")
                 _interp_record(state, opts, T, t, x, t + h_try, x_new)
                 t += h_try
@@ -266,32 +297,30 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                 k1 = k_last
                 if state.steps >= opts.max_steps:
                     _blowup(state, x, t, on_blowup, f"max_steps = {opts.max_steps} reached")
-                # phase fast-forward
-                if opts.fast_forward > 0 and t - ts > t_R and t < te:
+                # phase fast-forward: test steadiness every t_R/20 (cheap), jump when steady
+                if opts.fast_forward > 0 and t - ts > t_R and t < te and t >= ff_next:
+                    ff_next = t + 0.05 * t_R
+                    if k1 is None:
+                        k1 = system.velocity(x, amp)
+                    vnow = k1.mean(axis=1)
                     tol = opts.fast_forward * abs(amp)
-                    k_now = k1 if k1 is not None else None
-                    kv = k_now if k_now is not None else system.velocity(x, amp)
-                    k1 = kv
-                    vnow = kv.mean(axis=1)
-                    if np.abs(kv - vnow[:, None]).max() < tol:
-                        if ff_ref is None:
-                            ff_ref = (t, vnow)
-                        elif t - ff_ref[0] >= t_R:
-                            if np.abs(vnow - ff_ref[1]).max() < tol:
-                                x_jump = x + vnow[:, None] * (te - t)
-                                _interp_record(state, opts, T, t, x, te, x_jump)
-                                state.skipped_time += te - t
-                                state.skipped_steps += (te - t) / h_try
-                                x = np.ascontiguousarray(x_jump)
-                                t = te
-                                state.t, state.x = t, x
-                                k1 = None
-                                vc = vnow
-                                prev = (t, float(vnow[0]), float(x[0].mean()))
-                                break
-                            ff_ref = (t, vnow)
-                    else:
+                    if np.abs(k1 - vnow[:, None]).max() >= tol:
                         ff_ref = None
+                    elif ff_ref is None or t - ff_ref[0] < t_R:
+                        ff_ref = ff_ref or (t, vnow)
+                    elif np.abs(vnow - ff_ref[1]).max() >= tol:
+                        ff_ref = (t, vnow)
+                    else:
+                        # steady: the rest of the section is a rigid translation with vnow
+                        x_jump = np.ascontiguousarray(x + vnow[:, None] * (te - t))
+                        _interp_record(state, opts, T, t, x, te, x_jump)
+                        state.skipped_time += te - t
+                        state.skipped_steps += (te - t) / h_try
+                        x, t = x_jump, te
+                        state.t, state.x = t, x
+                        k1 = None
+                        prev = (t, float(vnow[0]), float(x[0].mean()))
+                        break
                 if progress is not None:
                     now = time.perf_counter()
                     if now - wall_last > 0.1:
@@ -299,6 +328,9 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                         progress(t / (periods * T))
             t = te
             v_end = float(system.velocity(x, wf(te - 1e-12 * T) if amp is None else amp)[0].mean())
+            # the centre velocity is discontinuous at a switch (Stokes flow has no inertia): the
+            # last sample of a section is its end, so a minimum at the switch is found exactly
+            prev = (te, v_end, float(x[0].mean()))
             state.sections.append([p, sec.index, ts, te, np.nan if amp is None else amp, v_end,
                                    (float(x[0].mean()) - x_sec0) / (te - ts), float(x[1].max() - x[1].min())])
         state.period = p + 1

@@ -1,0 +1,70 @@
+"""Waveforms (zero mean, sections, refusals) and the Poiseuille profile."""
+import math
+
+import numpy as np
+import pytest
+
+from softprop.errors import ParameterError
+from softprop.flows import WAVEFORMS, PlanePoiseuille, RectangularPulse, SmoothedPulse, TwoHarmonic
+
+
+def all_waveforms():
+    return [RectangularPulse(40.0, 2.0, 0.6), RectangularPulse(-3.0, 4.5, 2.0),
+            SmoothedPulse(40.0, 2.0, 0.6, 0.05), TwoHarmonic(2.0, 3.0)]
+
+
+def test_registry_is_covered():
+    assert {type(w).name for w in all_waveforms()} == set(WAVEFORMS)
+
+
+@pytest.mark.parametrize("wf", all_waveforms(), ids=lambda w: w.name)
+def test_zero_mean(wf):
+    assert abs(wf.mean()) < 1e-9 * wf.peak()
+    wf.check_zero_mean()
+
+
+def test_rectangular_values_and_sections():
+    wf = RectangularPulse(40.0, 2.0, 0.6)
+    assert wf.period == pytest.approx(1.8)
+    assert wf(0.0) == 40.0 and wf(0.5999) == 40.0 and wf(0.6) == -20.0 and wf(1.7999) == -20.0
+    assert wf(1.8) == 40.0
+    s = wf.sections()
+    assert [(x.t0, x.t1, x.amplitude) for x in s] == [(0.0, 0.6, 40.0), (0.6, pytest.approx(1.8), -20.0)]
+    assert 40.0 * 0.6 + (-20.0) * 1.2 == pytest.approx(0.0)
+
+
+def test_net_flow_refused_unless_asked():
+    with pytest.raises(ParameterError, match="waveform"):
+        RectangularPulse(40.0, 2.0, 0.6, u2=-10.0)
+    wf = RectangularPulse(40.0, 2.0, 0.6, u2=-10.0, allow_net_flow=True)
+    assert wf.mean() == pytest.approx((40 * 0.6 - 10 * 1.2) / 1.8)
+
+
+def test_smoothed_plateaus():
+    wf = SmoothedPulse(40.0, 2.0, 0.6, 0.01)
+    assert wf(0.3) == pytest.approx(40.0, rel=1e-6)
+    assert wf(1.2) == pytest.approx(-20.0, rel=1e-6)
+
+
+@pytest.mark.parametrize("kw,name", [(dict(u1=1, A=0, T1=1), "A"), (dict(u1=1, A=2, T1=-1), "T1"),
+                                     (dict(u1=0, A=2, T1=1), "u1")])
+def test_bad_waveform_parameters(kw, name):
+    with pytest.raises(ParameterError, match=f"^{name}:"):
+        RectangularPulse(**kw)
+
+
+def test_poiseuille_profile():
+    prof = PlanePoiseuille(3.0)
+    x = np.ascontiguousarray(np.array([[0.0, 1.0, 2.0], [0.0, 1.5, -3.0], [5.0, 0.0, 1.0]]))
+    v = prof.velocity(x, 2.0)
+    assert np.allclose(v[0], [2.0, 2.0 * (1 - 0.25), 0.0])
+    assert np.allclose(v[1:], 0.0)
+    # the curvature in the capillary number: |d2u/dy2| = 2 u / w^2
+    ys = np.linspace(-1, 1, 5)
+    xx = np.ascontiguousarray(np.vstack([np.zeros(5), ys, np.zeros(5)]))
+    u = prof.velocity(xx, 2.0)[0]
+    d2 = (u[2] - 2 * u[1] + u[0]) / (ys[1] - ys[0]) ** 2
+    assert abs(d2) == pytest.approx(prof.curvature(2.0))
+    with pytest.raises(ParameterError, match="^w:"):
+        PlanePoiseuille(0.0)
+    assert math.isfinite(prof.curvature(-1.0))
