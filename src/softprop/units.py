@@ -1,0 +1,95 @@
+"""The one place where SI quantities meet simulation units (pint).
+
+A :class:`UnitSystem` fixes three scales, a length L, a time T and a viscosity
+ETA (hence a force ETA L^2/T, an energy ETA L^3/T, a modulus per length ETA L/T,
+...). ``to_sim`` turns a pint quantity (or a string such as ``"4.8 mm/s"``) into a
+pure number in those units after checking its dimension; ``to_si`` goes back.
+
+Example
+-------
+>>> u = UnitSystem.from_strings(length="1 um", time="1 ms", viscosity="1 mPa*s")
+>>> round(u.to_sim("4.8 mm/s", "velocity"), 6)
+4.8
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+from softprop.errors import ParameterError
+
+
+@lru_cache(maxsize=1)
+def ureg():
+    import pint
+
+    return pint.UnitRegistry()
+
+
+#: dimension name -> (exponent of L, of T, of ETA); SI reference unit
+DIMENSIONS = {
+    "length": ((1, 0, 0), "m"),
+    "time": ((0, 1, 0), "s"),
+    "viscosity": ((0, 0, 1), "Pa*s"),
+    "velocity": ((1, -1, 0), "m/s"),
+    "rate": ((0, -1, 0), "1/s"),
+    "force": ((2, -1, 1), "N"),
+    "energy": ((3, -1, 1), "J"),
+    "spring_constant": ((1, -1, 1), "N/m"),
+    "surface_modulus": ((1, -1, 1), "N/m"),
+    "force_density": ((-1, -1, 1), "N/m^3"),
+}
+
+
+def quantity(value, name: str = "value"):
+    """Parse a string or pass a pint quantity through; a one-line error otherwise."""
+    Q = ureg().Quantity
+    if isinstance(value, Q):
+        return value
+    try:
+        return Q(value)
+    except Exception:
+        raise ParameterError(name, f"is not a physical quantity: {value!r}") from None
+
+
+@dataclass(frozen=True)
+class UnitSystem:
+    """Scales of the simulation units, stored in SI (m, s, Pa s)."""
+
+    length_m: float
+    time_s: float
+    viscosity_pas: float
+
+    @classmethod
+    def from_strings(cls, length="1 m", time="1 s", viscosity="1 Pa*s") -> "UnitSystem":
+        L = quantity(length, "length").to("m").magnitude
+        T = quantity(time, "time").to("s").magnitude
+        E = quantity(viscosity, "viscosity").to("Pa*s").magnitude
+        for n, v in (("length", L), ("time", T), ("viscosity", E)):
+            if not v > 0:
+                raise ParameterError(n, f"scale must be in (0, inf), got {v}")
+        return cls(L, T, E)
+
+    def scale(self, dimension: str) -> float:
+        """SI value of one simulation unit of ``dimension``."""
+        if dimension not in DIMENSIONS:
+            raise ParameterError("dimension", f"must be one of {', '.join(DIMENSIONS)}, got {dimension!r}")
+        (p, q, r), _ = DIMENSIONS[dimension]
+        return self.length_m**p * self.time_s**q * self.viscosity_pas**r
+
+    def to_sim(self, value, dimension: str, name: str | None = None) -> float:
+        """Convert a quantity to a number in simulation units, checking its dimension."""
+        name = name or dimension
+        q = quantity(value, name)
+        si_unit = DIMENSIONS[dimension][1] if dimension in DIMENSIONS else None
+        if si_unit is None:
+            self.scale(dimension)
+        try:
+            si = q.to(si_unit).magnitude
+        except Exception:
+            raise ParameterError(name, f"must have dimension of {dimension} ({si_unit}), got {q.units:~}") from None
+        return float(si / self.scale(dimension))
+
+    def to_si(self, number: float, dimension: str):
+        """Convert a number in simulation units to a pint quantity in SI."""
+        return ureg().Quantity(number * self.scale(dimension), DIMENSIONS[dimension][1])
