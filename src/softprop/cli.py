@@ -120,7 +120,7 @@ def _print_summary(s: dict) -> None:
                f"C2 = {s['C2']:.4g}, T1/t_R = {s['T1_over_tR']:.3g}")
     typer.echo("  dx/d0 per period (stroboscopic): " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx"]))
     typer.echo("  dx/d0 per period (minima):       " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx_minima"]))
-    typer.echo(f"  v/u~ (forward, backward) = {s['v_over_u']}, dy/d0 = "
+    typer.echo("  v/u~ (forward, backward) = " + ", ".join(f"{v:.6g}" for v in s["v_over_u"] if v is not None) + ", dy/d0 = "
                + ", ".join(f"{d:.5g}" for d in s["dy_over_d0"]))
     ff = s["fast_forward"]
     typer.echo(f"  steps {s['steps']} (rejected {s['rejected_steps']}), fast-forward skipped "
