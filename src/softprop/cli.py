@@ -93,17 +93,18 @@ def run_model(model: str, values: dict, out: Optional[Path], as_json: bool) -> d
 
 
 @app.command()
-def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring")],
+def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule")],
         set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
     from softprop.io.summary import to_json
 
     try:
         values = _gather(config, set_)
-        if model not in ("minimal", "ring"):
-            if model in ("capsule", "rbc"):
-                raise ParameterError("MODEL", f"{model!r} is not available yet; valid: minimal, ring")
-            raise ParameterError("MODEL", f"must be one of minimal, ring, got {model!r}")
+        if model not in ("minimal", "ring", "capsule"):
+            if model == "rbc":
+                raise ParameterError("MODEL", "'rbc' needs the lattice-Boltzmann channel (not available yet); "
+                                     "valid: minimal, ring, capsule")
+            raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, got {model!r}")
         summary = run_model(model, values, out, json_)
     except ParameterError as e:
         _fail(str(e), 2)

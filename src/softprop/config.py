@@ -188,7 +188,28 @@ class OutputConfig(_Validated):
     snapshot_every: int = P(10, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
 
 
-PARTICLE_CONFIGS = {"minimal": MinimalConfig, "ring": RingConfig}
+@dataclass(frozen=True)
+class CapsuleConfig(_Validated):
+    a: float = P(0.2, "length", "bead radius", lo=0)
+    b: float = P(1.0, "length", "mean initial edge length of the icosphere (b = 1: r0 = 6.634)", lo=0)
+    kS: float = P(0.2, "energy/area", "Neo-Hookean shear modulus kappa_S", lo=0)
+    kB: float = P(0.1, "energy", "bending rigidity kappa_B of the dihedral bending energy", lo=0, lo_open=False)
+    kV: float = P(3.0, "energy/volume", "volume modulus kappa_V", lo=0, lo_open=False)
+    subdivisions: int = P(3, "1", "icosphere subdivisions (3: 642 nodes)", lo=0, lo_open=False, hi=5,
+                          hi_open=False)
+
+    def __post_init__(self):
+        super().__post_init__()
+        if int(self.subdivisions) != self.subdivisions:
+            raise ParameterError("subdivisions", f"must be an integer in [0, 5], got {self.subdivisions!r}")
+
+    def make_particle(self):
+        from softprop.particles.capsule import capsule
+
+        return capsule(self.a, self.b, self.kS, self.kB, self.kV, int(self.subdivisions))
+
+
+PARTICLE_CONFIGS = {"minimal": MinimalConfig, "ring": RingConfig, "capsule": CapsuleConfig}
 
 #: paper defaults (parameter list `all_parameters` of the seed paper); the MM's
 #: "d = 3" is read as the half-width w = 3 (docs/decisions.md)
@@ -197,6 +218,8 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
                     mobility="oseen", integrator="euler"),
     "ring": dict(eta=1.0, u1=30.0, A=2.0, T1=10.0, w=6.0, a=0.1, r0=3.0, k=10.0, kappa=50.0, N=10,
                  dt=2e-4, periods=5, mobility="oseen", integrator="euler"),
+    "capsule": dict(eta=1.0, u1=1.5, A=2.0, T1=1250.0, w=20.0, a=0.2, b=1.0, kS=0.2, kB=0.1, kV=3.0,
+                    subdivisions=3, dt=0.05, periods=10, mobility="rpy", integrator="euler"),
 }
 
 _CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfig, "output": OutputConfig}

@@ -4,7 +4,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softprop.mechanics import TERMS, HarmonicBonds, LogCosBending
+from softprop.mechanics import TERMS, HarmonicBonds, LogCosBending, MeyerBending
 from softprop.particles import minimal_model, ring_polymer
 from tests.conftest import central_gradient
 
@@ -18,6 +18,11 @@ def _terms_and_configs(rng):
             x = p.instance() + 0.3 * rng.normal(size=p.reference.shape)
             for t in p.terms:
                 out.append((t, np.ascontiguousarray(x)))
+    from tests.unit.test_membranes import _deformed, membrane_terms
+
+    X, x, f = _deformed(1)
+    out += [(t, x) for t in membrane_terms(X, f)]
+    out.append((MeyerBending(f, 0.1), x))
     return out
 
 
@@ -28,6 +33,8 @@ def test_registry_covers_all_terms_used(rng):
 
 def test_force_is_minus_gradient(rng):
     for term, x in _terms_and_configs(rng):
+        if not term.exact_gradient:
+            continue  # Meyer's force: compared with the Helfrich gradient in test_membranes
         F = term.forces(x)
         G = central_gradient(term.energy, x)
         scale = np.abs(G).max()

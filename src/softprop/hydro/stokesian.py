@@ -171,6 +171,7 @@ class DriverOptions:
     snapshot_every: int = 10
     max_steps: int = 100_000_000
     blowup_factor: float = 1e3
+    check_every: int = 50
 
 
 def _interp_record(state, opts, T, t0, x0, t1, x1):
@@ -237,6 +238,7 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
     wall0 = time.perf_counter()
     wall_last = wall0
     x = state.x
+    x_last_good, t_last_good = x, state.t
     # previous centre velocity sample, for minima detection: (t, vcx, xc)
     prev = None
     h_adapt = None
@@ -295,6 +297,11 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                 state.t = t
                 state.x = x
                 k1 = k_last
+                if particle.faces is not None and state.steps % opts.check_every == 0:
+                    why = particle.check(x)
+                    if why is not None:
+                        _blowup(state, x_last_good, t_last_good, on_blowup, f"{why} at step {state.steps}")
+                    x_last_good, t_last_good = x, t
                 if state.steps >= opts.max_steps:
                     _blowup(state, x, t, on_blowup, f"max_steps = {opts.max_steps} reached")
                 # phase fast-forward: test steadiness every t_R/20 (cheap), jump when steady

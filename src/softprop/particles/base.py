@@ -35,6 +35,10 @@ class ParticleType:
         Modulus setting the relaxation time t_R = zeta / stiffness (force/length).
     params : dict
         The model parameters it was built from.
+    relaxation : {'friction', 'membrane'}
+        t_R = zeta / stiffness (bead-spring models) or eta r0 / stiffness (membranes, stiffness = kappa_S).
+    faces : (F, 3) int array or None
+        Triangles of a membrane model (for checks and output).
     """
 
     name: str
@@ -44,6 +48,8 @@ class ParticleType:
     r0: float
     stiffness: float
     params: dict = field(default_factory=dict)
+    relaxation: str = "friction"
+    faces: np.ndarray | None = None
 
     @property
     def n_beads(self) -> int:
@@ -55,8 +61,23 @@ class ParticleType:
         return 2.0 * self.r0
 
     def relaxation_time(self, eta: float) -> float:
-        """t_R = zeta / k with the Stokes friction zeta = 6 pi eta a."""
+        """t_R = zeta / k (zeta = 6 pi eta a) for bead-spring models, eta r0 / kappa_S for membranes."""
+        if self.relaxation == "membrane":
+            return eta * self.r0 / self.stiffness
         return 6.0 * math.pi * eta * self.radius / self.stiffness
+
+    def check(self, x: np.ndarray) -> str | None:
+        """A reason why the state x is invalid (inverted face, volume drift > 5%), or None."""
+        for t in self.terms:
+            if t.name == "strain":
+                bad = t.inverted_faces(x)
+                if bad.size:
+                    return f"face {int(bad[0])} inverted or collapsed ({bad.size} faces)"
+            if t.name == "volume":
+                drift = t.volume(x) / t.V0 - 1.0
+                if abs(drift) > 0.05:
+                    return f"volume drift {100 * drift:+.1f}% exceeds 5%"
+        return None
 
     def instance(self, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
         """Bead positions (3, N) of an undeformed particle centred at ``origin``."""

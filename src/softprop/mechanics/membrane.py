@@ -1,0 +1,443 @@
+r"""Membrane energies and forces of triangulated closed surfaces (supplement, "Treatment of the soft particles").
+
+Terms (all act on x of shape (3, N)):
+
+* :class:`VolumeConservation` — :math:`E_V = (\kappa_V / V_0)(V - V_0)^2`.
+* :class:`InPlaneStrain` — :math:`E_S = \sum_f A_f^{(0)} \varepsilon(I_1, I_2)` with linear (constant-strain)
+  triangles; :math:`I_1 = \lambda_1^2 + \lambda_2^2 - 2`, :math:`I_2 = \lambda_1^2\lambda_2^2 - 1` from the
+  right Cauchy-Green tensor of each face. Laws in :data:`STRAIN_LAWS`: ``neo_hookean``
+  :math:`\tfrac{\kappa_S}{2}(I_1 - 1 + \tfrac{1}{I_2 + 1})` and ``skalak``
+  :math:`\tfrac{\kappa_S}{12}(I_1^2 + 2I_1 - 2I_2) + \tfrac{\kappa_\alpha}{12} I_2^2`.
+* :class:`DihedralBending` — :math:`\tfrac{\kappa_B}{2}\sum_{\langle ij\rangle}(1 - \cos\beta_{ij})`, β the angle
+  between the normals of the two faces sharing an edge.
+* :class:`MeyerBending` — the Meyer et al. (2003) discrete Helfrich force of the supplement,
+  :math:`\mathbf F_i = 2\kappa_B[\Delta_s H + 2H(H^2 - K)] A_i^{mixed} \hat n_i` with H_0 = 0. It is not
+  the exact gradient of a discrete energy (``exact_gradient = False``); :func:`helfrich_energy` is the discrete
+  energy :math:`2\kappa_B \sum_i H_i^2 A_i` it approximates the gradient of.
+
+Small-deformation moduli (linearised, checked in the tests): Neo-Hookean shear modulus = kappa_S, area
+modulus 3 kappa_S; the paper's Skalak form has shear modulus kappa_S / 3 and area modulus
+(kappa_S + 2 kappa_alpha)/3 (docs/membranes.md).
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from softprop.mechanics.base import Term, register
+
+_JIT = dict(cache=True, error_model="numpy")
+
+NEO_HOOKEAN = 0
+SKALAK = 1
+STRAIN_LAWS = {"neo_hookean": NEO_HOOKEAN, "skalak": SKALAK}
+
+
+# ---------------------------------------------------------------------------------------------- volume
+@numba.njit(**_JIT)
+def _volume(x, faces):
+    v = 0.0
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        v += (x[0, a] * (x[1, b] * x[2, c] - x[2, b] * x[1, c])
+              + x[1, a] * (x[2, b] * x[0, c] - x[0, b] * x[2, c])
+              + x[2, a] * (x[0, b] * x[1, c] - x[1, b] * x[0, c]))
+    return v / 6.0
+
+
+@numba.njit(**_JIT)
+def _volume_forces(x, faces, coef, out):
+    # dV/dx_a = (x_b x x_c)/6 for every face containing a (cyclically)
+    for f in range(faces.shape[0]):
+        for r in range(3):
+            a = faces[f, r]
+            b = faces[f, (r + 1) % 3]
+            c = faces[f, (r + 2) % 3]
+            out[0, a] -= coef * (x[1, b] * x[2, c] - x[2, b] * x[1, c]) / 6.0
+            out[1, a] -= coef * (x[2, b] * x[0, c] - x[0, b] * x[2, c]) / 6.0
+            out[2, a] -= coef * (x[0, b] * x[1, c] - x[1, b] * x[0, c]) / 6.0
+
+
+@register
+class VolumeConservation(Term):
+    """E_V = (kappa_V / V0) (V - V0)^2 (kappa_V: energy / volume... as in the paper)."""
+
+    name = "volume"
+
+    def __init__(self, faces, kappa_V: float, V0: float):
+        self.faces = np.ascontiguousarray(faces, dtype=np.int64)
+        self.kappa_V = float(kappa_V)
+        self.V0 = float(V0)
+
+    def volume(self, x):
+        return float(_volume(x, self.faces))
+
+    def energy(self, x):
+        return self.kappa_V / self.V0 * (self.volume(x) - self.V0) ** 2
+
+    def add_forces(self, x, out):
+        dV = self.volume(x) - self.V0
+        _volume_forces(x, self.faces, 2.0 * self.kappa_V / self.V0 * dV, out)
+
+    def stiffness(self):
+        return 2.0 * self.kappa_V / self.V0 * (self.V0 ** (2.0 / 3.0)) ** 2 / self.faces.shape[0]
+
+
+# ---------------------------------------------------------------------------------------------- strain
+@numba.njit(**_JIT)
+def _strain_density(law, I1, I2, kS, ka):
+    if law == 0:
+        return 0.5 * kS * (I1 - 1.0 + 1.0 / (I2 + 1.0)), 0.5 * kS, -0.5 * kS / ((I2 + 1.0) ** 2)
+    w = kS / 12.0 * (I1 * I1 + 2.0 * I1 - 2.0 * I2) + ka / 12.0 * I2 * I2
+    return w, kS / 12.0 * (2.0 * I1 + 2.0), -kS / 6.0 + ka / 6.0 * I2
+
+
+@numba.njit(**_JIT)
+def _strain(x, faces, M, detP2, A0, law, kS, ka, out, dens, want_forces):
+    e = 0.0
+    for f in range(faces.shape[0]):
+        a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
+        q1x = x[0, b] - x[0, a]
+        q1y = x[1, b] - x[1, a]
+        q1z = x[2, b] - x[2, a]
+        q2x = x[0, c] - x[0, a]
+        q2y = x[1, c] - x[1, a]
+        q2z = x[2, c] - x[2, a]
+        g11 = q1x * q1x + q1y * q1y + q1z * q1z
+        g12 = q1x * q2x + q1y * q2y + q1z * q2z
+        g22 = q2x * q2x + q2y * q2y + q2z * q2z
+        m11, m12, m22 = M[f, 0], M[f, 1], M[f, 2]
+        # tr C = tr(G M), det C = det G / det(P)^2 with P the rest edge matrix
+        trC = g11 * m11 + 2.0 * g12 * m12 + g22 * m22
+        detC = (g11 * g22 - g12 * g12) / detP2[f]
+        w, w1, w2 = _strain_density(law, trC - 2.0, detC - 1.0, kS, ka)
+        e += A0[f] * w
+        dens[f] = w
+        if want_forces:
+            s2 = w2 / detP2[f]
+            # dE/dq1 = A0 [w1 (2 m11 q1 + 2 m12 q2) + w2/detP^2 (2 g22 q1 - 2 g12 q2)]
+            c11 = A0[f] * (2.0 * w1 * m11 + 2.0 * s2 * g22)
+            c12 = A0[f] * (2.0 * w1 * m12 - 2.0 * s2 * g12)
+            c22 = A0[f] * (2.0 * w1 * m22 + 2.0 * s2 * g11)
+            fbx = -(c11 * q1x + c12 * q2x)
+            fby = -(c11 * q1y + c12 * q2y)
+            fbz = -(c11 * q1z + c12 * q2z)
+            fcx = -(c12 * q1x + c22 * q2x)
+            fcy = -(c12 * q1y + c22 * q2y)
+            fcz = -(c12 * q1z + c22 * q2z)
+            out[0, b] += fbx
+            out[1, b] += fby
+            out[2, b] += fbz
+            out[0, c] += fcx
+            out[1, c] += fcy
+            out[2, c] += fcz
+            out[0, a] -= fbx + fcx
+            out[1, a] -= fby + fcy
+            out[2, a] -= fbz + fcz
+    return e
+
+
+@register
+class InPlaneStrain(Term):
+    """Hyperelastic in-plane strain with constant-strain triangles.
+
+    Parameters
+    ----------
+    faces : (F, 3) int
+    reference : (3, N) rest positions (the rest geometry is computed once here)
+    law : 'neo_hookean' | 'skalak'
+    kappa_S : float
+        Strain modulus (energy / area).
+    kappa_alpha : float
+        Area-dilation modulus of the Skalak law (energy / area); ignored by Neo-Hookean.
+    """
+
+    name = "strain"
+
+    def __init__(self, faces, reference, law="neo_hookean", kappa_S=1.0, kappa_alpha=0.0):
+        if law not in STRAIN_LAWS:
+            from softprop.errors import ParameterError
+
+            raise ParameterError("law", f"must be one of {', '.join(STRAIN_LAWS)}, got {law!r}")
+        self.faces = np.ascontiguousarray(faces, dtype=np.int64)
+        self.law = law
+        self.law_id = STRAIN_LAWS[law]
+        self.kappa_S = float(kappa_S)
+        self.kappa_alpha = float(kappa_alpha)
+        X = np.asarray(reference, float)
+        p1 = X[:, self.faces[:, 1]] - X[:, self.faces[:, 0]]
+        p2 = X[:, self.faces[:, 2]] - X[:, self.faces[:, 0]]
+        # rest Gram matrix H = P^T P; M = P^-1 P^-T = H^-1 in any orthonormal in-plane basis
+        h11 = (p1 * p1).sum(0)
+        h12 = (p1 * p2).sum(0)
+        h22 = (p2 * p2).sum(0)
+        det = h11 * h22 - h12 * h12
+        self.M = np.ascontiguousarray(np.stack([h22 / det, -h12 / det, h11 / det], 1))
+        self.detP2 = np.ascontiguousarray(det)
+        self.A0 = np.ascontiguousarray(0.5 * np.sqrt(det))
+        self._dens = np.zeros(self.faces.shape[0])
+        self._dummy = np.zeros((3, X.shape[1]))
+
+    def energy(self, x):
+        return float(_strain(x, self.faces, self.M, self.detP2, self.A0, self.law_id, self.kappa_S,
+                             self.kappa_alpha, self._dummy, self._dens, False))
+
+    def add_forces(self, x, out):
+        _strain(x, self.faces, self.M, self.detP2, self.A0, self.law_id, self.kappa_S, self.kappa_alpha, out,
+                self._dens, True)
+
+    def energy_density(self, x) -> np.ndarray:
+        """Strain energy per undeformed area of each face, (F,)."""
+        self.energy(x)
+        return self._dens.copy()
+
+    def small_strain_moduli(self) -> tuple[float, float]:
+        """(shear modulus, area-dilation modulus) of the linearised law."""
+        if self.law == "neo_hookean":
+            return self.kappa_S, 3.0 * self.kappa_S
+        return self.kappa_S / 3.0, (self.kappa_S + 2.0 * self.kappa_alpha) / 3.0
+
+    def stiffness(self):
+        mu, K = self.small_strain_moduli()
+        return 6.0 * (mu + K)
+
+    def inverted_faces(self, x) -> np.ndarray:
+        """Indices of faces whose area collapsed below 1e-6 of the rest area (inversion/degeneracy)."""
+        a, b, c = (x[:, self.faces[:, i]] for i in range(3))
+        A = 0.5 * np.linalg.norm(np.cross(b - a, c - a, axis=0), axis=0)
+        return np.nonzero(A < 1e-6 * self.A0)[0]
+
+
+# ---------------------------------------------------------------------------------------------- dihedral
+@numba.njit(**_JIT)
+def _dihedral(x, quads, kB, out, want_forces):
+    e = 0.0
+    for q in range(quads.shape[0]):
+        i, j, k, l = quads[q, 0], quads[q, 1], quads[q, 2], quads[q, 3]
+        # face 1 (i, j, k): N1 = (j - i) x (k - i); face 2 (j, i, l): N2 = (i - j) x (l - j)
+        ax, ay, az = x[0, j] - x[0, i], x[1, j] - x[1, i], x[2, j] - x[2, i]
+        bx, by, bz = x[0, k] - x[0, i], x[1, k] - x[1, i], x[2, k] - x[2, i]
+        n1x, n1y, n1z = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+        cx, cy, cz = x[0, i] - x[0, j], x[1, i] - x[1, j], x[2, i] - x[2, j]
+        dx, dy, dz = x[0, l] - x[0, j], x[1, l] - x[1, j], x[2, l] - x[2, j]
+        n2x, n2y, n2z = cy * dz - cz * dy, cz * dx - cx * dz, cx * dy - cy * dx
+        l1 = math.sqrt(n1x * n1x + n1y * n1y + n1z * n1z)
+        l2 = math.sqrt(n2x * n2x + n2y * n2y + n2z * n2z)
+        cb = (n1x * n2x + n1y * n2y + n1z * n2z) / (l1 * l2)
+        e += 0.5 * kB * (1.0 - cb)
+        if not want_forces:
+            continue
+        # dE/dcos = -kB/2; g = dcos/dN
+        s = -0.5 * kB
+        g1x = s * (n2x / (l1 * l2) - cb * n1x / (l1 * l1))
+        g1y = s * (n2y / (l1 * l2) - cb * n1y / (l1 * l1))
+        g1z = s * (n2z / (l1 * l2) - cb * n1z / (l1 * l1))
+        g2x = s * (n1x / (l1 * l2) - cb * n2x / (l2 * l2))
+        g2y = s * (n1y / (l1 * l2) - cb * n2y / (l2 * l2))
+        g2z = s * (n1z / (l1 * l2) - cb * n2z / (l2 * l2))
+        # N = (p - o) x (r - o): dE/dp = (r - o) x g, dE/dr = g x (p - o), dE/do = -(dE/dp + dE/dr)
+        # face 1: o = i, p = j, r = k
+        fjx, fjy, fjz = by * g1z - bz * g1y, bz * g1x - bx * g1z, bx * g1y - by * g1x
+        fkx, fky, fkz = g1y * az - g1z * ay, g1z * ax - g1x * az, g1x * ay - g1y * ax
+        # face 2: o = j, p = i, r = l
+        gix, giy, giz = dy * g2z - dz * g2y, dz * g2x - dx * g2z, dx * g2y - dy * g2x
+        glx, gly, glz = g2y * cz - g2z * cy, g2z * cx - g2x * cz, g2x * cy - g2y * cx
+        out[0, j] -= fjx - gix - glx
+        out[1, j] -= fjy - giy - gly
+        out[2, j] -= fjz - giz - glz
+        out[0, k] -= fkx
+        out[1, k] -= fky
+        out[2, k] -= fkz
+        out[0, i] -= -(fjx + fkx) + gix
+        out[1, i] -= -(fjy + fky) + giy
+        out[2, i] -= -(fjz + fkz) + giz
+        out[0, l] -= glx
+        out[1, l] -= gly
+        out[2, l] -= glz
+    return e
+
+
+@register
+class DihedralBending(Term):
+    """(kappa_B / 2) sum over edges (1 - cos beta) (Gompper & Kroll), flat at rest."""
+
+    name = "dihedral_bending"
+
+    def __init__(self, dihedral_quads, kappa_B: float):
+        self.quads = np.ascontiguousarray(dihedral_quads, dtype=np.int64)
+        self.kappa_B = float(kappa_B)
+        self._dummy = None
+
+    def energy(self, x):
+        if self._dummy is None or self._dummy.shape != x.shape:
+            self._dummy = np.zeros_like(x)
+        return float(_dihedral(x, self.quads, self.kappa_B, self._dummy, False))
+
+    def add_forces(self, x, out):
+        _dihedral(x, self.quads, self.kappa_B, out, True)
+
+    def stiffness(self):
+        return 12.0 * self.kappa_B
+
+
+# ---------------------------------------------------------------------------------------------- Meyer
+@numba.njit(**_JIT)
+def _meyer_geometry(x, faces, n_vert):
+    """Mixed areas, cot-Laplacian of x (supplement sign: sum w (x_i - x_j)), angle-weighted normals,
+    angle sums, and the per-face cotangents (F, 3) (cot of the angle at each corner)."""
+    A = np.zeros(n_vert)
+    L = np.zeros((3, n_vert))
+    nrm = np.zeros((3, n_vert))
+    ang = np.zeros(n_vert)
+    cots = np.zeros((faces.shape[0], 3))
+    for f in range(faces.shape[0]):
+        v = (faces[f, 0], faces[f, 1], faces[f, 2])
+        ex = np.empty((3, 3))  # ex[:, r] = edge opposite corner r: v[r+2] - v[r+1]
+        for r in range(3):
+            p, q = v[(r + 1) % 3], v[(r + 2) % 3]
+            for d in range(3):
+                ex[d, r] = x[d, q] - x[d, p]
+        # face normal (unnormalised) = e2 x e0 ... use (v1 - v0) x (v2 - v0)
+        ux, uy, uz = x[0, v[1]] - x[0, v[0]], x[1, v[1]] - x[1, v[0]], x[2, v[1]] - x[2, v[0]]
+        wx, wy, wz = x[0, v[2]] - x[0, v[0]], x[1, v[2]] - x[1, v[0]], x[2, v[2]] - x[2, v[0]]
+        nx, ny, nz = uy * wz - uz * wy, uz * wx - ux * wz, ux * wy - uy * wx
+        dbl = math.sqrt(nx * nx + ny * ny + nz * nz)
+        af = 0.5 * dbl
+        theta = np.empty(3)
+        for r in range(3):
+            # angle at corner r between edges to the other two corners
+            p, q = v[(r + 1) % 3], v[(r + 2) % 3]
+            ax_, ay_, az_ = x[0, p] - x[0, v[r]], x[1, p] - x[1, v[r]], x[2, p] - x[2, v[r]]
+            bx_, by_, bz_ = x[0, q] - x[0, v[r]], x[1, q] - x[1, v[r]], x[2, q] - x[2, v[r]]
+            dot = ax_ * bx_ + ay_ * by_ + az_ * bz_
+            cot = dot / dbl
+            cots[f, r] = cot
+            theta[r] = math.atan2(dbl, dot)
+        obtuse = -1
+        for r in range(3):
+            if theta[r] > 0.5 * math.pi:
+                obtuse = r
+        for r in range(3):
+            i = v[r]
+            j = v[(r + 1) % 3]
+            k = v[(r + 2) % 3]
+            # edge (j, k) is opposite corner r: weight cot(theta_r)
+            c = cots[f, r]
+            for d in range(3):
+                L[d, j] += c * (x[d, j] - x[d, k])
+                L[d, k] += c * (x[d, k] - x[d, j])
+            ang[i] += theta[r]
+            for d in range(3):
+                nrm[d, i] += theta[r] * (nx, ny, nz)[d] / dbl
+            if obtuse < 0:
+                lij2 = (x[0, i] - x[0, j]) ** 2 + (x[1, i] - x[1, j]) ** 2 + (x[2, i] - x[2, j]) ** 2
+                lik2 = (x[0, i] - x[0, k]) ** 2 + (x[1, i] - x[1, k]) ** 2 + (x[2, i] - x[2, k]) ** 2
+                # Voronoi area: edges ij (opposite k) and ik (opposite j)
+                A[i] += 0.125 * (lij2 * cots[f, (r + 2) % 3] + lik2 * cots[f, (r + 1) % 3])
+            elif obtuse == r:
+                A[i] += 0.5 * af
+            else:
+                A[i] += 0.25 * af
+    for i in range(n_vert):
+        s = math.sqrt(nrm[0, i] ** 2 + nrm[1, i] ** 2 + nrm[2, i] ** 2)
+        for d in range(3):
+            nrm[d, i] /= s
+            L[d, i] /= 2.0 * A[i]
+    return A, L, nrm, ang, cots
+
+
+@numba.njit(**_JIT)
+def _meyer_forces(x, faces, kB, lap_sign, out, H_out, K_out):
+    n = x.shape[1]
+    A, L, nrm, ang, cots = _meyer_geometry(x, faces, n)
+    H = np.empty(n)
+    for i in range(n):
+        H[i] = 0.5 * (L[0, i] * nrm[0, i] + L[1, i] * nrm[1, i] + L[2, i] * nrm[2, i])
+        K_out[i] = (2.0 * math.pi - ang[i]) / A[i]
+        H_out[i] = H[i]
+    LH = np.zeros(n)
+    for f in range(faces.shape[0]):
+        for r in range(3):
+            j = faces[f, (r + 1) % 3]
+            k = faces[f, (r + 2) % 3]
+            c = cots[f, r]
+            LH[j] += c * (H[j] - H[k])
+            LH[k] += c * (H[k] - H[j])
+    for i in range(n):
+        # LH uses the supplement's sign, sum w (H_i - H_j) = -(Laplace-Beltrami of H); the exact gradient
+        # of the discrete Helfrich energy needs +Laplace-Beltrami, i.e. lap_sign = -1 (docs/membranes.md)
+        lap = lap_sign * LH[i] / (2.0 * A[i])
+        mag = 2.0 * kB * (lap + 2.0 * H[i] * (H[i] * H[i] - K_out[i])) * A[i]
+        for d in range(3):
+            out[d, i] += mag * nrm[d, i]
+
+
+def helfrich_energy(x, faces, kappa_B) -> float:
+    """Discrete Helfrich energy 2 kappa_B sum_i H_i^2 A_i (H0 = 0) with Meyer's H and mixed areas."""
+    A, L, nrm, _, _ = _meyer_geometry(np.ascontiguousarray(x), faces, x.shape[1])
+    H = 0.5 * (L * nrm).sum(0)
+    return float(2.0 * kappa_B * (H * H * A).sum())
+
+
+def curvatures(x, faces):
+    """(H, K, A_mixed, normals) at every vertex (Meyer et al. 2003 operators)."""
+    n = x.shape[1]
+    A, L, nrm, ang, _ = _meyer_geometry(np.ascontiguousarray(x), faces, n)
+    H = 0.5 * (L * nrm).sum(0)
+    K = (2 * np.pi - ang) / A
+    return H, K, A, nrm
+
+
+def remove_net_force_and_torque(x, F):
+    """Project out the rigid-body part (net force, net torque about the centre) of a force field, in place."""
+    F -= F.mean(axis=1, keepdims=True)
+    r = x - x.mean(axis=1, keepdims=True)
+    tau = np.cross(r.T, F.T).sum(0)
+    # inertia-like tensor I = sum (|r|^2 1 - r r^T); the correction F_i -= w x r_i with I w = tau
+    I = (r * r).sum() * np.eye(3) - r @ r.T
+    w = np.linalg.solve(I, tau)
+    F -= np.cross(w, r.T).T
+    return F
+
+
+@register
+class MeyerBending(Term):
+    """Meyer et al. discrete Helfrich bending force (not an exact gradient).
+
+    ``momentum_correction`` (default True) removes the small net force and torque the discrete operator
+    leaves (it vanishes with refinement; measured in the tests), so the internal force is momentum-free.
+    ``literal=True`` uses the supplement's eq. as printed, whose Laplacian term has the opposite sign
+    (its Delta_s is defined with (chi_i - chi_j)); that force points up the energy gradient. Default False:
+    F = 2 kappa_B [Delta_LB H + 2H(H^2 - K)] A n, which matches -grad of the discrete Helfrich energy.
+    """
+
+    name = "meyer_bending"
+    exact_gradient = False
+
+    def __init__(self, faces, kappa_B: float, momentum_correction: bool = True, literal: bool = False):
+        self.faces = np.ascontiguousarray(faces, dtype=np.int64)
+        self.kappa_B = float(kappa_B)
+        self.momentum_correction = momentum_correction
+        self.lap_sign = 1.0 if literal else -1.0
+        self.H = None
+        self.K = None
+
+    def energy(self, x):
+        return helfrich_energy(x, self.faces, self.kappa_B)
+
+    def add_forces(self, x, out):
+        n = x.shape[1]
+        if self.H is None or self.H.size != n:
+            self.H = np.zeros(n)
+            self.K = np.zeros(n)
+        if self.momentum_correction:
+            F = np.zeros_like(x)
+            _meyer_forces(x, self.faces, self.kappa_B, self.lap_sign, F, self.H, self.K)
+            out += remove_net_force_and_torque(x, F)
+        else:
+            _meyer_forces(x, self.faces, self.kappa_B, self.lap_sign, out, self.H, self.K)
+
+    def stiffness(self):
+        return 50.0 * self.kappa_B

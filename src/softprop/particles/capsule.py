@@ -1,0 +1,30 @@
+"""Elastic capsule: icosphere mesh, Neo-Hookean strain, dihedral bending, volume conservation."""
+from __future__ import annotations
+
+from softprop.mechanics.membrane import DihedralBending, InPlaneStrain, VolumeConservation
+from softprop.particles.base import ParticleType
+from softprop.particles.mesh import MeshTopology, icosphere, mean_edge_length, volume
+
+
+def capsule(a: float = 0.2, b: float = 1.0, kS: float = 0.2, kB: float = 0.1, kV: float = 3.0,
+            subdivisions: int = 3) -> ParticleType:
+    """Capsule particle type.
+
+    The icosphere (subdivisions = 3: 642 nodes, 1280 faces) is scaled so that the mean edge length is b;
+    r0 is the radius of the sphere carrying the nodes (b = 1 gives r0 = 6.634, the paper's 6.63). The
+    reference volume V0 is the volume of that mesh (so that the rest shape is force-free in E_V).
+
+    Parameters
+    ----------
+    a : bead radius (length); b : mean edge length (length); kS : Neo-Hookean shear modulus (energy/area);
+    kB : bending rigidity (energy); kV : volume modulus (energy/volume); subdivisions : icosphere level.
+    """
+    v, f = icosphere(subdivisions)
+    r0 = b / mean_edge_length(v, f)
+    x = v * r0
+    top = MeshTopology(f, x.shape[1])
+    V0 = volume(x, f)
+    terms = [InPlaneStrain(f, x, "neo_hookean", kS), DihedralBending(top.dihedral, kB), VolumeConservation(f, kV, V0)]
+    return ParticleType("capsule", x, terms, radius=a, r0=r0, stiffness=kS,
+                        params=dict(a=a, b=b, kS=kS, kB=kB, kV=kV, subdivisions=subdivisions, V0=V0),
+                        relaxation="membrane", faces=f)

@@ -1,0 +1,180 @@
+"""Membrane meshes and mechanics: topology checks, curvature operators, Meyer force, moduli."""
+import math
+
+import numpy as np
+import pytest
+
+from softprop.errors import ParameterError
+from softprop.mechanics.membrane import (
+    DihedralBending,
+    InPlaneStrain,
+    MeyerBending,
+    VolumeConservation,
+    curvatures,
+    helfrich_energy,
+)
+from softprop.particles import capsule, red_blood_cell
+from softprop.particles.mesh import MeshTopology, area, biconcave, icosphere, mean_edge_length, volume
+from tests.conftest import central_gradient
+
+
+def test_icosphere_counts_and_capsule_radius():
+    v, f = icosphere(3)
+    assert v.shape == (3, 642) and f.shape == (1280, 3)
+    top = MeshTopology(f, 642)
+    assert top.edges.shape == (1920, 2)
+    assert np.allclose(np.linalg.norm(v, axis=0), 1.0)
+    c = capsule(b=1.0)
+    # the paper quotes r0 = 6.63 for b = 1
+    assert c.r0 == pytest.approx(6.63, abs=0.01)
+    assert mean_edge_length(c.reference, c.faces) == pytest.approx(1.0)
+    assert volume(c.reference, c.faces) > 0  # outward orientation
+
+
+def test_bad_meshes_are_refused():
+    v, f = icosphere(1)
+    with pytest.raises(ParameterError, match="not closed"):
+        MeshTopology(f[1:], v.shape[1])
+    with pytest.raises(ParameterError, match="non-manifold or inconsistently oriented"):
+        MeshTopology(np.vstack([f, f[:1]]), v.shape[1])
+    flipped = f.copy()
+    flipped[0] = flipped[0, ::-1]
+    with pytest.raises(ParameterError, match="mesh"):
+        MeshTopology(flipped, v.shape[1])
+
+
+def test_biconcave_shape():
+    v, f = icosphere(3)
+    x = biconcave(v, 9.0)
+    assert x[1].max() == pytest.approx(9.0, rel=1e-3) and x[2].max() == pytest.approx(9.0, rel=1e-3)
+    # Evans-Fung: centre thickness r0 * C0, maximum thickness ~ 0.66 r0
+    assert 2 * x[0].max() == pytest.approx(0.656 * 9.0, rel=0.02)
+    assert volume(x, f) > 0
+    MeshTopology(f, x.shape[1])
+
+
+@pytest.mark.parametrize("s", [2, 3, 4])
+def test_sphere_mean_curvature_within_one_percent(s):
+    v, f = icosphere(s)
+    R = 2.5
+    H, K, A, n = curvatures(np.ascontiguousarray(v * R), f)
+    assert np.abs(H * R - 1).max() < 0.01
+    assert np.allclose((n * v).sum(0), 1.0, atol=1e-3)  # normals point outwards
+    assert A.sum() == pytest.approx(area(v * R, f), rel=1e-12)
+    if s >= 3:
+        assert abs(K.mean() * R * R - 1) < 0.01
+    # Gauss-Bonnet holds exactly for the angle deficit
+    assert (K * A).sum() == pytest.approx(4 * math.pi, rel=1e-12)
+
+
+def _deformed(s=2, seed=0):
+    v, f = icosphere(s)
+    X = np.ascontiguousarray(4.0 * v)
+    r = np.random.default_rng(seed)
+    x = np.ascontiguousarray(X * np.array([[1.25], [0.9], [1.0]]) + 0.05 * r.normal(size=X.shape))
+    return X, x, f
+
+
+def membrane_terms(X, f):
+    top = MeshTopology(f, X.shape[1])
+    return [VolumeConservation(f, 3.0, volume(X, f)), InPlaneStrain(f, X, "neo_hookean", 0.2),
+            InPlaneStrain(f, X, "skalak", 0.2, 20.0), DihedralBending(top.dihedral, 0.1)]
+
+
+def test_exact_terms_force_is_minus_gradient():
+    X, x, f = _deformed(1)
+    for t in membrane_terms(X, f):
+        F = t.forces(x)
+        G = central_gradient(t.energy, x)
+        assert np.abs(F - G).max() < 1e-6 * np.abs(G).max(), t.name
+        assert abs(t.energy(X)) < 1e-12 or t.name == "dihedral_bending"
+
+
+def test_membrane_forces_have_no_net_force_or_torque():
+    X, x, f = _deformed(2, seed=3)
+    for t in membrane_terms(X, f) + [MeyerBending(f, 0.1)]:
+        F = t.forces(x)
+        scale = np.abs(F).max()
+        assert np.abs(F.sum(1)).max() < 1e-10 * scale, t.name
+        assert np.abs(np.cross(x.T, F.T).sum(0)).max() < 1e-9 * scale * np.abs(x).max(), t.name
+
+
+def test_meyer_force_approaches_helfrich_gradient_with_refinement():
+    errs = []
+    for s in (1, 2, 3):
+        v, f = icosphere(s)
+        x = np.ascontiguousarray(biconcave(v, 3.0))
+        t = MeyerBending(f, 0.1)
+        F = t.forces(x)
+        G = central_gradient(lambda y: helfrich_energy(y, f, 0.1), x, h=1e-5)
+        errs.append(np.linalg.norm(F - G) / np.linalg.norm(G))
+    # measured: 0.29, 0.16, 0.058 (642 nodes)
+    assert errs[0] > errs[1] > errs[2]
+    assert errs[2] < 0.1
+
+
+def test_meyer_literal_sign_points_up_the_gradient():
+    v, f = icosphere(2)
+    x = np.ascontiguousarray(v * np.array([[3.0], [2.0], [1.5]]))
+    G = central_gradient(lambda y: helfrich_energy(y, f, 0.1), x, h=1e-5)
+    lit = MeyerBending(f, 0.1, literal=True).forces(x)
+    ok = MeyerBending(f, 0.1).forces(x)
+    cos = lambda a, b: (a * b).sum() / np.linalg.norm(a) / np.linalg.norm(b)  # noqa: E731
+    assert cos(lit, G) < -0.9 and cos(ok, G) > 0.99
+
+
+def test_meyer_force_vanishes_on_sphere():
+    v, f = icosphere(3)
+    F = MeyerBending(f, 0.1).forces(np.ascontiguousarray(3 * v))
+    # H^2 - K and Laplacian of H vanish for a sphere up to discretisation: tiny compared with kB/R
+    assert np.abs(F).max() < 1e-3 * 0.1 / 3
+
+
+@pytest.mark.parametrize("law", ["neo_hookean", "skalak"])
+def test_small_strain_moduli(law):
+    # one flat triangle, small biaxial stretch e1, e2: W = mu (e1^2 + e2^2) + (K - mu)/2 (e1 + e2)^2
+    X = np.ascontiguousarray(np.array([[0.0, 1.0, 0.2], [0.0, 0.0, 0.9], [0.0, 0.0, 0.0]]))
+    t = InPlaneStrain(np.array([[0, 1, 2]]), X, law, kappa_S=0.3, kappa_alpha=7.0)
+    mu, K = t.small_strain_moduli()
+    A0 = t.A0[0]
+    for e1, e2 in ((1e-4, 0.0), (1e-4, 1e-4), (1e-4, -1e-4)):
+        x = np.ascontiguousarray(X * np.array([[1 + e1], [1 + e2], [1.0]]))
+        W = t.energy(x) / A0
+        expect = mu * (e1**2 + e2**2) + 0.5 * (K - mu) * (e1 + e2) ** 2
+        assert W == pytest.approx(expect, rel=2e-3)
+
+
+def test_neo_hookean_equibiaxial_closed_form():
+    X = np.ascontiguousarray(np.array([[0.0, 1.0, 0.3], [0.0, 0.0, 0.8], [0.0, 0.0, 0.0]]))
+    t = InPlaneStrain(np.array([[0, 1, 2]]), X, "neo_hookean", kappa_S=0.5)
+    lam = 1.3
+    W = t.energy(np.ascontiguousarray(lam * X)) / t.A0[0]
+    assert W == pytest.approx(0.25 * (2 * lam**2 - 3 + lam**-4))
+
+
+def test_rbc_rest_state_nearly_force_free_and_checks():
+    r = red_blood_cell()
+    x = r.instance()
+    assert r.check(x) is None
+    squeezed = np.ascontiguousarray(x * 0.9)
+    assert "volume drift" in r.check(squeezed)
+    inverted = x.copy()
+    a, b, c = r.faces[0]
+    inverted[:, b] = inverted[:, a]
+    assert "inverted" in r.check(np.ascontiguousarray(inverted))
+
+
+def test_cotangent_operators_match_libigl():
+    igl = pytest.importorskip("igl")
+    from softprop.mechanics.membrane import _meyer_geometry
+
+    v, f = icosphere(2)
+    x = np.ascontiguousarray(biconcave(v, 3.0))
+    A, L, n, ang, cots = _meyer_geometry(x, f, x.shape[1])
+    V = np.ascontiguousarray(x.T)
+    F = np.ascontiguousarray(f.astype(np.int32))
+    Lc = igl.cotmatrix(V, F)  # sum over j of (cot a + cot b)/2 (x_j - x_i)
+    M = igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI)
+    assert np.allclose(M.diagonal(), A, rtol=1e-10)
+    ref = -(2 * Lc @ V).T / (2 * A)  # the supplement's sign: sum w (x_i - x_j) / (2A)
+    assert np.allclose(L, ref, rtol=1e-8, atol=1e-10)
