@@ -162,6 +162,28 @@ def theory(model: Annotated[str, typer.Argument(help="minimal")],
 
 
 @app.command()
+def figure(name: Annotated[str, typer.Argument(help="fig2 | fig3 | fig4")],
+           quick: Annotated[bool, typer.Option("--quick/--full", help="quick preset (default) or the paper's mesh")] = True,
+           out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-figures")):
+    """Run a paper figure's sweep, write its PNG/PDF and data (JSON)."""
+    from softprop import experiments
+    from softprop.io.summary import to_json
+
+    try:
+        mod = experiments.get(name)
+        res = mod.run({"quick": quick})
+        out.mkdir(parents=True, exist_ok=True)
+        (out / f"{name}.json").write_text(to_json(res))
+        paths = mod.plot(res, out)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
+    typer.echo(f"{name}: {res.get('caption', '')}")
+    typer.echo("wrote " + ", ".join(str(p) for p in [out / f"{name}.json", *paths]))
+
+
+@app.command()
 def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-demo"),
          quick: Annotated[bool, typer.Option("--quick", help="adaptive integrator, fewer periods")] = False):
     """The main job (for now): the minimal model and the ring at the paper's parameters, with theory."""

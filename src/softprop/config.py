@@ -170,8 +170,8 @@ class NumericsConfig(_Validated):
     integrator: str = P("euler", "-", "time-integration scheme", choices=_integrators)
     mobility: str = P("oseen", "-", "hydrodynamic mobility tensor", choices=_mobilities)
     rtol: float = P(1e-7, "1", "adaptive schemes: local error tolerance relative to d0", lo=0)
-    fast_forward: float = P(0.0, "1", "phase fast-forward tolerance (0 = off), relative to |u~|",
-                            lo=0, lo_open=False, hi=1)
+    fast_forward: float = P(0.0, "1", "phase fast-forward: error budget of a skipped section in units of d0 "
+                            "(0 = off)", lo=0, lo_open=False, hi=1)
     periods: int = P(10, "1", "number of flow periods", lo=1, lo_open=False)
     max_steps: int = P(100_000_000, "1", "hard cap on accepted steps", lo=1, lo_open=False)
 

@@ -95,6 +95,12 @@ def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=
 
         write_trajectory(out / "trajectory.h5", state, cfg.flat(), summary)
         write_summary(out / "summary.json", summary)
+        if system.particle.faces is not None:
+            from softprop.io.vtk import write_membrane_series, write_membrane_vtu
+
+            arr = state.to_arrays()
+            write_membrane_vtu(out / "final.vtu", system.particle, state.x)
+            write_membrane_series(out / "membrane.xdmf", system.particle, arr["snap_t"], arr["snap_x"])
         try:
             from softprop.experiments.plots import plot_centre
 

@@ -1,1 +1,13 @@
-"""One module per paper figure: run(params) -> dict, plot(result)."""
+"""One module per paper figure: run(params) -> dict, plot(result, out_dir) -> paths."""
+FIGURES = ("fig2", "fig3", "fig4")
+
+
+def get(name: str):
+    """The experiment module of a figure."""
+    import importlib
+
+    from softprop.errors import ParameterError
+
+    if name not in FIGURES:
+        raise ParameterError("NAME", f"must be one of {', '.join(FIGURES)}, got {name!r}")
+    return importlib.import_module(f"softprop.experiments.{name}")

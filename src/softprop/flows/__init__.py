@@ -1,5 +1,5 @@
 """Waveforms (time dependence) and velocity profiles of the channel flow."""
-from softprop.flows.profiles import PlanePoiseuille
-from softprop.flows.waveforms import WAVEFORMS, RectangularPulse, Section, SmoothedPulse, TwoHarmonic, Waveform
+from softprop.flows.profiles import PlanePoiseuille, SimpleShear
+from softprop.flows.waveforms import WAVEFORMS, RectangularPulse, Section, SmoothedPulse, Steady, TwoHarmonic, Waveform
 
-__all__ = ["PlanePoiseuille", "RectangularPulse", "Section", "SmoothedPulse", "TwoHarmonic", "WAVEFORMS", "Waveform"]
+__all__ = ["PlanePoiseuille", "SimpleShear", "Steady", "RectangularPulse", "Section", "SmoothedPulse", "TwoHarmonic", "WAVEFORMS", "Waveform"]

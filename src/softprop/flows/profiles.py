@@ -50,3 +50,25 @@ class PlanePoiseuille:
     def curvature(self, amp: float) -> float:
         """|d^2 u_x / dy^2| = 2|amp|/w^2, the quantity in the capillary number."""
         return 2.0 * abs(amp) / self.w**2
+
+
+@numba.njit(cache=True)
+def _add_shear(x, rate, out):
+    for i in range(x.shape[1]):
+        out[0, i] += rate * x[1, i]
+
+
+@dataclass(frozen=True)
+class SimpleShear:
+    """Simple shear u = amp * y e_x: with a unit-amplitude waveform, amp is the shear rate (1/time).
+
+    Used for validation (Taylor deformation of capsules); not a channel flow.
+    """
+
+    def add_velocity(self, x: np.ndarray, amp: float, out: np.ndarray) -> None:
+        _add_shear(x, amp, out)
+
+    def velocity(self, x: np.ndarray, amp: float) -> np.ndarray:
+        out = np.zeros_like(x)
+        self.add_velocity(x, amp, out)
+        return out

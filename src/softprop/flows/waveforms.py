@@ -233,4 +233,32 @@ class TwoHarmonic(Waveform):
         return [Section(0.0, self.period_, None, 0)]
 
 
-WAVEFORMS = {"rectangular": RectangularPulse, "smoothed": SmoothedPulse, "two_harmonic": TwoHarmonic}
+
+
+
+@dataclass(frozen=True)
+class Steady(Waveform):
+    """A constant amplitude for a time ``duration`` (one 'period'): the sudden onset of a steady flow.
+
+    Its mean is not zero: it is a net flow by construction and only used where that is the point
+    (Fig. 2's start-up, validation in shear).
+    """
+
+    amplitude: float
+    duration: float
+    name = "steady"
+
+    def __post_init__(self):
+        if not (self.duration > 0 and math.isfinite(self.duration)):
+            raise ParameterError("duration", f"must be in (0, inf), got {self.duration}")
+
+    @property
+    def period(self) -> float:
+        return self.duration
+
+    def __call__(self, t: float) -> float:
+        return self.amplitude
+
+    def sections(self) -> list[Section]:
+        return [Section(0.0, self.duration, self.amplitude, 0)]
+WAVEFORMS = {"rectangular": RectangularPulse, "smoothed": SmoothedPulse, "two_harmonic": TwoHarmonic, "steady": Steady}

@@ -13,11 +13,12 @@ Phase fast-forward
 ------------------
 The flow does not depend on x and the mobility is translation invariant, so once
 the shape is steady inside a constant section the rest of the section is a pure
-translation. With ``fast_forward = tol > 0`` the driver jumps to the section end
-once (i) every bead moves with the centre velocity to within ``tol * |u~|`` and
-(ii) the centre velocity changed by less than ``tol * |u~|`` over the last
-relaxation time t_R. The error of the skipped displacement is then of order
-``tol * |u~| * T_skip``.
+translation. With ``fast_forward = tol > 0`` the driver samples the centre
+velocity every t_R/4, estimates from the last three samples how much it will
+still change (geometric/exponential approach), and jumps to the section end once
+that change times the skipped time is below ``tol * d0``; the jump uses the
+extrapolated steady velocity. ``tol`` is thus the error budget of the skipped
+displacement per section in units of the particle diameter.
 """
 from __future__ import annotations
 
@@ -254,7 +255,7 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
             t = ts
             x_sec0 = float(x[0].mean())
             k1 = None
-            ff_ref = None
+            ff_hist = []
             ff_next = ts
             if scheme.adaptive:
                 h = h_adapt if h_adapt is not None else min(te - ts, 1e-2 * t_R)
@@ -304,30 +305,32 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                     x_last_good, t_last_good = x, t
                 if state.steps >= opts.max_steps:
                     _blowup(state, x, t, on_blowup, f"max_steps = {opts.max_steps} reached")
-                # phase fast-forward: test steadiness every t_R/20 (cheap), jump when steady
+                # phase fast-forward: sample the centre velocity every t_R/4; from the last three samples
+                # estimate the geometric (exponential) approach to the steady velocity, and jump once
+                # the error of the skipped displacement is below tol * d0
                 if opts.fast_forward > 0 and t - ts > t_R and t < te and t >= ff_next:
-                    ff_next = t + 0.05 * t_R
+                    ff_next = t + 0.25 * t_R
                     if k1 is None:
                         k1 = system.velocity(x, amp)
                     vnow = k1.mean(axis=1)
-                    tol = opts.fast_forward * abs(amp)
-                    if np.abs(k1 - vnow[:, None]).max() >= tol:
-                        ff_ref = None
-                    elif ff_ref is None or t - ff_ref[0] < t_R:
-                        ff_ref = ff_ref or (t, vnow)
-                    elif np.abs(vnow - ff_ref[1]).max() >= tol:
-                        ff_ref = (t, vnow)
-                    else:
-                        # steady: the rest of the section is a rigid translation with vnow
-                        x_jump = np.ascontiguousarray(x + vnow[:, None] * (te - t))
-                        _interp_record(state, opts, T, t, x, te, x_jump)
-                        state.skipped_time += te - t
-                        state.skipped_steps += (te - t) / h_try
-                        x, t = x_jump, te
-                        state.t, state.x = t, x
-                        k1 = None
-                        prev = (t, float(vnow[0]), float(x[0].mean()))
-                        break
+                    ff_hist.append(vnow)
+                    # the shape must be steady too: the beads' velocities relative to the centre would
+                    # deform the particle by more than tol * d0 within t_R otherwise (a transient such as
+                    # the flip of the MM can hold the centre velocity momentarily stationary)
+                    deforming = np.abs(k1 - vnow[:, None]).max() * t_R > opts.fast_forward * d0
+                    if deforming:
+                        ff_hist = []
+                    elif len(ff_hist) >= 3:
+                        jump = _ff_jump(ff_hist[-3:], te - t, 0.25 * t_R, opts.fast_forward * d0)
+                        if jump is not None:
+                            x_jump = np.ascontiguousarray(x + jump[:, None])
+                            _interp_record(state, opts, T, t, x, te, x_jump)
+                            state.skipped_time += te - t
+                            state.skipped_steps += (te - t) / h_try
+                            x, t = x_jump, te
+                            state.t, state.x = t, x
+                            k1 = None
+                            break
                 if progress is not None:
                     now = time.perf_counter()
                     if now - wall_last > 0.1:
@@ -349,6 +352,36 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
     if progress is not None:
         progress(1.0)
     return state
+
+
+def _ff_jump(v3, T_skip, dt_s, tol_len):
+    """Displacement over the skipped time T_skip, or None if not yet steady enough.
+
+    v3: centre velocities (3,) at three times spaced dt_s. With differences d1 = v1 - v0, d2 = v2 - v1 and
+    ratio q = d2/d1 (|q| < 1 for a decaying transient), the velocity still changes by about
+    |d2| |q|/(1 - |q|); that times T_skip must be below tol_len. The jump uses the Aitken-extrapolated steady
+    velocity plus the remaining transient displacement (v2 - v_inf) tau, tau = -dt_s / ln|q|.
+    """
+    v0, v1, v2 = v3
+    d1 = v1 - v0
+    d2 = v2 - v1
+    disp = np.empty(3)
+    for c in range(3):
+        if d2[c] == 0.0:
+            disp[c] = v2[c] * T_skip
+            continue
+        if d1[c] == 0.0:
+            return None
+        q = d2[c] / d1[c]
+        if not abs(q) < 0.95:
+            return None
+        rest = abs(d2[c]) * abs(q) / (1.0 - abs(q))
+        if rest * T_skip > tol_len:
+            return None
+        v_inf = v2[c] + d2[c] * q / (1.0 - q)
+        tau = -dt_s / np.log(abs(q)) if q > 0 else 0.0
+        disp[c] = v_inf * T_skip + (v2[c] - v_inf) * tau * (1.0 - np.exp(-T_skip / tau) if tau > 0 else 0.0)
+    return disp
 
 
 def _blowup(state, x, t, on_blowup, why):

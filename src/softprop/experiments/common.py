@@ -1,0 +1,43 @@
+"""Shared pieces of the figure experiments: presets and one sweep point."""
+from __future__ import annotations
+
+from softprop.config import RunConfig
+from softprop.simulate import simulate
+
+#: numerical presets per model for sweeps. 'quick' keeps the paper's physics (same r0, moduli, flow) on a
+#: coarser mesh (capsule: 162 nodes, b rescaled so that r0 = 6.63 stays) with adaptive steps and the
+#: fast-forward; 'full' keeps the paper's mesh.
+PRESETS = {
+    "quick": {
+        "minimal": dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-4, periods=2),
+        "ring": dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-4, periods=2),
+        "capsule": dict(integrator="dopri5", rtol=1e-6, fast_forward=1e-4, periods=2, subdivisions=2, b=1.9859,
+                        a=0.3972),
+    },
+    "full": {
+        "minimal": dict(integrator="dopri5", rtol=1e-9, periods=10),
+        "ring": dict(integrator="dopri5", rtol=1e-9, periods=5),
+        "capsule": dict(integrator="dopri5", rtol=1e-7, fast_forward=1e-5, periods=4),
+    },
+}
+
+KEEP = ("model", "C1", "C2", "d0", "t_R", "dx", "dx_over_d0", "v_over_u", "dy_over_d0", "steps", "wall_s",
+        "fast_forward")
+
+
+def point(model: str, overrides: dict, preset: str = "quick") -> dict:
+    """Run one sweep point and keep the summary keys a figure needs."""
+    cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **overrides})
+    s = simulate(cfg)
+    out = {k: s[k] for k in KEEP}
+    out["u1"] = cfg.flow.u1
+    out["A"] = cfg.flow.A
+    return out
+
+
+def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:
+    """Forward amplitude giving capillary number C1 for the model's (preset) geometry."""
+    cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **kw})
+    p = cfg.particle.make_particle()
+    t_R = p.relaxation_time(cfg.fluid.eta)
+    return C1 * cfg.flow.w**2 / (2.0 * p.r0 * t_R)

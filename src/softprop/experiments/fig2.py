@@ -1,0 +1,88 @@
+"""Fig. 2: shape-dependent entrainment of a capsule in *steady* Poiseuille flow.
+
+(a) lateral extension Delta y(t) after a sudden onset of the flow at C' = 0.98 and C'' = 0.49;
+(b) snapshots of the stationary shapes; (c) plateau Delta y / d0 and v/u~ against C.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from softprop.config import RunConfig
+from softprop.experiments.common import PRESETS
+from softprop.flows.waveforms import Steady
+from softprop.hydro.mobility import Mobility
+from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run as drive
+
+CAPTION = ("Shape-dependent entrainment of capsules in stationary Poiseuille flow. a) Delta y(t) after the onset "
+           "of the flow at t = 0 for C' = 0.98 and C'' = 0.49. b) Stationary shapes. c) Plateau Delta y and "
+           "v/u~ against C: increasing Delta y gives decreasing v/u~.")
+
+
+def startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
+    pre = {k: v for k, v in PRESETS[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
+    cfg = RunConfig.from_flat("capsule", pre)
+    p = cfg.particle.make_particle()
+    eta = cfg.fluid.eta
+    t_R = p.relaxation_time(eta)
+    w = cfg.flow.w
+    u = C * w**2 / (2 * p.r0 * t_R)
+    system = StokesianSystem(p, cfg.flow.make_profile(), Steady(u, duration_tR * t_R), Mobility("rpy", eta, p.radius))
+    st = drive(system, 1, DriverOptions(integrator="dopri5", rtol=pre.get("rtol", 1e-6), samples_per_period=240,
+                                        snapshot_every=240))
+    v = system.velocity(st.x, u).mean(axis=1)[0]
+    return {"C": C, "u": u, "t_R": t_R, "d0": p.d0, "t_over_tR": (np.asarray(st.sample_t) / t_R).tolist(),
+            "dy_over_d0": (np.asarray(st.sample_dy) / p.d0).tolist(), "plateau_dy_over_d0": st.sample_dy[-1] / p.d0,
+            "v_over_u": float(v / u), "final_shape": st.x.tolist(), "faces": p.faces.tolist()}
+
+
+def run(params: dict | None = None) -> dict:
+    params = dict(params or {})
+    preset = "quick" if params.get("quick", True) else "full"
+    Cs = params.get("C") or [0.1, 0.25, 0.49, 0.75, 0.98, 1.25]
+    curves = {str(C): startup(C, preset) for C in Cs}
+    return {"figure": "fig2", "preset": preset, "caption": CAPTION, "C": Cs, "runs": curves,
+            "C_prime": 0.98, "C_double_prime": 0.49}
+
+
+def plot(res: dict, out_dir) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig = plt.figure(figsize=(11, 3.6))
+    ax_a = fig.add_subplot(1, 3, 1)
+    ax_b = fig.add_subplot(1, 3, 2)
+    ax_c = fig.add_subplot(1, 3, 3)
+    for key, lab in (("0.98", "C' = 0.98"), ("0.49", "C'' = 0.49")):
+        r = res["runs"].get(key)
+        if r is None:
+            continue
+        ax_a.plot(r["t_over_tR"], r["dy_over_d0"], label=lab)
+        x = np.asarray(r["final_shape"])
+        sl = np.abs(x[2] - x[2].mean()) < 0.15 * r["d0"]
+        ax_b.plot((x[0][sl] - x[0].mean()) / r["d0"], x[1][sl] / r["d0"], ".", ms=3, label=lab)
+    ax_a.set_xlabel(r"$t / t_R$")
+    ax_a.set_ylabel(r"$\Delta y / d_0$")
+    ax_a.legend(fontsize=8)
+    ax_b.set_aspect("equal")
+    ax_b.set_xlabel(r"$(x - x_c)/d_0$")
+    ax_b.set_ylabel(r"$y / d_0$")
+    ax_b.set_title("nodes near z = 0 (stationary)", fontsize=8)
+    Cs = [float(c) for c in res["runs"]]
+    ax_c.plot(Cs, [res["runs"][c]["plateau_dy_over_d0"] for c in res["runs"]], "o-", color="tab:blue")
+    ax_c.set_xlabel("C")
+    ax_c.set_ylabel(r"plateau $\Delta y / d_0$", color="tab:blue")
+    ax2 = ax_c.twinx()
+    ax2.plot(Cs, [res["runs"][c]["v_over_u"] for c in res["runs"]], "s--", color="tab:red")
+    ax2.set_ylabel(r"$v / \tilde u$", color="tab:red")
+    fig.tight_layout()
+    paths = [out / "fig2.png", out / "fig2.pdf"]
+    for p in paths:
+        fig.savefig(p, dpi=130)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,53 @@
+"""Fig. 4: net step Delta x / d0 against the asymmetry A (T1 and u1 fixed, T2 = A T1, u2 = -u1/A)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from softprop.experiments.common import point
+from softprop.theory.minimal import MMParams, all_forms
+
+CAPTION = ("Propulsion step Delta x in units of the initial particle diameter d0 as a function of the asymmetry "
+           "of the oscillating flow, A, for the same particles as in Fig. 3.")
+
+
+def run(params: dict | None = None) -> dict:
+    params = dict(params or {})
+    preset = "quick" if params.get("quick", True) else "full"
+    As = params.get("A") or ([1.0, 2.0, 3.0, 4.0, 5.0] if preset == "quick" else [1, 1.5, 2, 3, 4, 5, 6])
+    res = {"figure": "fig4", "preset": preset, "caption": CAPTION, "series": {}}
+    for model in ("minimal", "ring", "capsule"):
+        res["series"][model] = [point(model, dict(A=float(A)), preset) for A in As]
+    res["theory_minimal"] = [{"A": float(A), **{k: all_forms(MMParams(A=float(A)))[f"dx_over_d0_{k}"]
+                                                 for k in ("quasistatic", "expansion", "printed")}}
+                             for A in np.linspace(1.0, max(As), 40)]
+    return res
+
+
+def plot(res: dict, out_dir) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    style = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
+    for model, pts in res["series"].items():
+        c, ls, m = style[model]
+        ax.plot([p["A"] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker=m, color=c,
+                label=f"{model} (simulation)")
+    th = res["theory_minimal"]
+    ax.plot([t["A"] for t in th], [t["quasistatic"] for t in th], color="tab:orange", label="MM theory, quasi-static")
+    ax.axhline(0, color="gray", lw=0.5)
+    ax.set_xlabel("A")
+    ax.set_ylabel(r"$\Delta x / d_0$")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    paths = [out / "fig4.png", out / "fig4.pdf"]
+    for p in paths:
+        fig.savefig(p, dpi=130)
+    plt.close(fig)
+    return paths

@@ -1,0 +1,96 @@
+"""Validation experiments of the membrane mechanics against literature.
+
+* :func:`capsule_shear` — Neo-Hookean capsule in simple shear (Stokesian, RPY): steady Taylor deformation
+  against Ca = eta gamma_dot r0 / kappa_S (Ramanujan & Pozrikidis 1998; small-Ca limit 25/4 Ca).
+* :func:`rbc_stretch` — optical-tweezers stretching of an RBC in physical units (Mills et al. 2004).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from softprop.analysis.shape import taylor_deformation
+from softprop.flows.profiles import SimpleShear
+from softprop.flows.waveforms import Steady
+from softprop.hydro.mobility import Mobility
+from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run
+from softprop.particles.capsule import capsule
+
+DATA = Path(__file__).resolve().parents[3] / "tests" / "data"
+
+
+def load_reference(name: str) -> np.ndarray:
+    """A literature table kept in tests/data (header lines start with '#')."""
+    lines = [ln for ln in (DATA / name).read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    names = [c.strip() for c in lines[0].split(",")]
+    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    return np.rec.fromarrays(rows.T, names=names)
+
+
+def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float = 3.0, a: float = 0.2,
+                  strain: float = 12.0, relax: float = 8.0, rtol: float = 1e-5) -> dict:
+    """Steady deformation of a Neo-Hookean capsule (r0 = 6.63 for every mesh) in u = gamma_dot y e_x.
+
+    Runs for ``relax`` t_R plus ``strain`` / gamma_dot and reports D at the end and 10% earlier (its drift
+    tells whether the steady state was reached).
+    """
+    b = 6.6344 * [1.0514622, 0.5822835, 0.2993321, 0.1507297, 0.0759][subdivisions] if subdivisions < 5 else 1.0
+    p = capsule(a=a * b, b=b, kS=0.2, kB=kB, kV=kV, subdivisions=subdivisions)
+    eta = 1.0
+    t_R = p.relaxation_time(eta)
+    rate = Ca * p.stiffness / (eta * p.r0)
+    t_end = relax * t_R + strain / rate
+    system = StokesianSystem(p, SimpleShear(), Steady(rate, t_end), Mobility("rpy", eta, p.radius))
+    opts = DriverOptions(integrator="dopri5", rtol=rtol, samples_per_period=50, snapshot_every=5)
+    st = run(system, 1, opts)
+    D, L, B, ang = taylor_deformation(st.x, p.faces)
+    D_early = taylor_deformation(st.snap_x[-2], p.faces)[0] if len(st.snap_x) >= 2 else np.nan
+    return {"Ca": Ca, "D": D, "D_earlier": D_early, "L_over_d0": L / p.d0, "B_over_d0": B / p.d0,
+            "angle_deg": float(np.degrees(ang)), "n_nodes": p.n_beads, "steps": st.steps,
+            "gamma_t": rate * t_end, "D_small_Ca_theory": 25.0 / 4.0 * Ca}
+
+
+def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 um", shear_modulus="5 uN/m",
+                bending_modulus="2e-19 J", kS_over_mu: float = 3.0, kalpha_over_kS: float = 100.0,
+                fraction: float = 0.05, subdivisions: int = 3, ftol_pN: float = 1e-4) -> dict:
+    """Optical-tweezers stretching of an RBC, parameters in SI converted by softprop.units.
+
+    The paper's Skalak form has small-strain shear modulus kS/3, so by default kS = 3 * shear_modulus
+    (``kS_over_mu``); ``fraction`` of the nodes at each end (largest and smallest y) share the force.
+    Static equilibrium by FIRE, each force starting from the previous solution. Returns the axial (D_A,
+    along the pull) and transverse (D_T) diameters in um per force.
+    """
+    from softprop.hydro.relax import fire
+    from softprop.particles.rbc import red_blood_cell
+    from softprop.units import UnitSystem
+
+    u = UnitSystem.from_strings(length="1 um", time="1 ms", viscosity="1 mPa*s")  # force unit = 1 pN
+    d0 = u.to_sim(diameter, "length", "diameter")
+    mu = u.to_sim(shear_modulus, "surface_modulus", "shear_modulus")
+    kB = u.to_sim(bending_modulus, "energy", "bending_modulus")
+    kS = kS_over_mu * mu
+    p = red_blood_cell(r0=d0 / 2, a=0.1, kS=kS, kalpha=kalpha_over_kS * kS, kB=kB, kV=1e4 * kS / d0,
+                       subdivisions=subdivisions)
+    x = p.instance()
+    n_end = max(1, int(round(fraction * p.n_beads)))
+    order = np.argsort(x[1])
+    im, ip = order[:n_end], order[-n_end:]
+    ftol = u.to_sim(f"{ftol_pN} pN", "force")
+    rows = []
+    for F in forces_pN:
+        fext = u.to_sim(f"{F} pN", "force", "force") / n_end
+
+        def total(y, fext=fext):
+            f = p.forces(np.ascontiguousarray(y))
+            f[1, ip] += fext
+            f[1, im] -= fext
+            return f
+
+        x, iters, fmax = fire(total, x, ftol)
+        vol = p.terms[2].volume(x) / p.terms[2].V0 - 1
+        rows.append({"force_pN": F, "D_A_um": u.to_si(float(x[1].max() - x[1].min()), "length").to("um").magnitude,
+                     "D_T_um": u.to_si(float(x[2].max() - x[2].min()), "length").to("um").magnitude,
+                     "iterations": iters, "volume_change": vol})
+    return {"rows": rows, "kS": kS, "shear_modulus_small_strain": kS / 3.0, "kB": kB, "n_end_nodes": int(n_end),
+            "n_nodes": p.n_beads}

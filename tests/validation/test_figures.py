@@ -1,0 +1,52 @@
+"""Figure experiments run (tiny grids) and reproduce the paper's qualitative claims."""
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from softprop.cli import app
+from softprop.experiments import fig2, fig3, fig4
+
+
+def test_fig3_signs_and_growth(tmp_path):
+    r = fig3.run({"quick": True, "C1": {"minimal": [0.25, 0.75], "ring": [0.25, 0.75], "capsule": [0.75, 1.0]}})
+    mm, ring, cap = (r["series"][m] for m in ("minimal", "ring", "capsule"))
+    assert 0 < mm[0]["dx_over_d0"] < mm[1]["dx_over_d0"]
+    assert 0 > ring[0]["dx_over_d0"] > ring[1]["dx_over_d0"]
+    assert 0 > cap[0]["dx_over_d0"] > cap[1]["dx_over_d0"]
+    # the quasi-static theory bounds the MM simulation from above (the start-up transient is negative)
+    th = {round(t["C1"], 6): t for t in r["theory_minimal"]}
+    assert th and all(t["quasistatic"] >= t["expansion"] * 0.5 for t in th.values())
+    paths = fig3.plot(r, tmp_path)
+    assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
+
+
+def test_fig4_A1_gives_zero_and_grows_with_A(tmp_path):
+    r = fig4.run({"quick": True, "A": [1.0, 3.0]})
+    for model in ("minimal", "ring", "capsule"):
+        s = r["series"][model]
+        # zero up to the start-up transient and the fast-forward budget (1e-4 d0 per section)
+        assert abs(s[0]["dx_over_d0"]) < 5e-4
+        assert abs(s[1]["dx_over_d0"]) > 20 * abs(s[0]["dx_over_d0"])
+    fig4.plot(r, tmp_path)
+
+
+def test_fig2_capsule_widens_and_lags_more_with_C(tmp_path):
+    r = fig2.run({"quick": True, "C": [0.49, 0.98]})
+    a, b = r["runs"]["0.49"], r["runs"]["0.98"]
+    assert b["plateau_dy_over_d0"] > a["plateau_dy_over_d0"]
+    assert b["v_over_u"] < a["v_over_u"] < 1
+    fig2.plot(r, tmp_path)
+
+
+def test_figure_cli(tmp_path):
+    res = CliRunner().invoke(app, ["figure", "nofig", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "NAME" in res.output
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["fig2", "fig3", "fig4"])
+def test_figure_cli_quick_full_grid(tmp_path, name):
+    res = CliRunner().invoke(app, ["figure", name, "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / f"{name}.json").read_text())["figure"] == name
