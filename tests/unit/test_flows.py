@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from softprop.errors import ParameterError
-from softprop.flows import WAVEFORMS, PlanePoiseuille, RectangularPulse, SmoothedPulse, TwoHarmonic
+from softprop.flows import WAVEFORMS, PlanePoiseuille, RectangularPulse, SimpleShear, SmoothedPulse, Steady, TwoHarmonic
 
 
 def all_waveforms():
@@ -14,7 +14,21 @@ def all_waveforms():
 
 
 def test_registry_is_covered():
-    assert {type(w).name for w in all_waveforms()} == set(WAVEFORMS)
+    assert {type(w).name for w in all_waveforms()} | {"steady"} == set(WAVEFORMS)
+
+
+def test_steady_is_a_net_flow_and_refused_as_oscillation():
+    wf = Steady(2.0, 5.0)
+    assert wf(1.0) == 2.0 and wf.mean() == pytest.approx(2.0)
+    with pytest.raises(ParameterError, match="waveform"):
+        wf.check_zero_mean()
+    wf.check_zero_mean(allow_net_flow=True)
+
+
+def test_simple_shear_profile():
+    x = np.ascontiguousarray(np.array([[1.0, 2.0], [0.5, -2.0], [0.0, 3.0]]))
+    v = SimpleShear().velocity(x, 0.3)
+    assert np.allclose(v[0], [0.15, -0.6]) and np.allclose(v[1:], 0)
 
 
 @pytest.mark.parametrize("wf", all_waveforms(), ids=lambda w: w.name)

@@ -23,7 +23,7 @@ def run(params: dict | None = None) -> dict:
     grids = params.get("C1") or {
         "minimal": [0.1, 0.25, 0.5, 0.75, 1.0],
         "ring": [0.1, 0.25, 0.5, 0.75, 1.0],
-        "capsule": [0.25, 0.5, 1.0, 1.5] if preset == "quick" else [0.25, 0.5, 0.75, 1.0, 1.5, 2.0],
+        "capsule": [0.25, 0.5, 0.75, 1.0] if preset == "quick" else [0.25, 0.5, 0.75, 1.0, 1.25],
     }
     res = {"figure": "fig3", "preset": preset, "A": A, "caption": CAPTION, "series": {}}
     for model, Cs in grids.items():
