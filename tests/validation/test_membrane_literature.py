@@ -36,22 +36,28 @@ def test_rbc_stretching_full_table():
 
 
 def test_capsule_taylor_deformation_quick():
-    """Bead capsule (162 nodes, a = 0.2 b) in simple shear: D grows with Ca but stays below the
-    boundary-integral band; the bead model under-deforms (docs/membranes.md)."""
+    """Bead capsule (162 nodes, a = 0.2 b) in simple shear against the boundary-integral band.
+
+    The table's Ca uses the literature's modulus E_s = 3 G_s; the paper's law has G_s = kappa_S
+    (docs/membranes.md). Measured: D = 0.064-0.075 (ref 0.08), 0.26 (0.25), 0.503 (0.50)."""
     ref = load_reference("capsule_shear_taylor_deformation.csv")
     Ds = []
     for Ca in (0.0125, 0.05, 0.2):
         r = capsule_shear(Ca, subdivisions=2, strain=12)
-        Ds.append(r["D"])
         Dref = float(ref["D_approx"][np.isclose(ref["Ca"], Ca)][0])
-        assert 0.2 * Dref < r["D"] < 1.1 * Dref
-        assert 0 < r["angle_deg"] < 50  # inclined towards the flow direction, below 45 deg as Ca grows
+        D = 0.5 * (r["D"] + r["D_earlier"])  # the coarse mesh tank-treads with a small D oscillation
+        Ds.append(D)
+        assert D == pytest.approx(Dref, rel=0.25)
+        assert 15 < r["angle_deg"] < 45  # inclined towards the flow, less as Ca grows
     assert Ds[0] < Ds[1] < Ds[2]
+    # the small-Ca theory 25/4 Ca holds at the smallest Ca
+    assert Ds[0] == pytest.approx(25 / 4 * 0.0125, rel=0.25)
 
 
 @pytest.mark.slow
 def test_capsule_taylor_deformation_paper_mesh():
+    """642 nodes: measured D = 0.085, 0.166, 0.268, 0.386, 0.512 against 0.08, 0.15, 0.25, 0.37, 0.50."""
     ref = load_reference("capsule_shear_taylor_deformation.csv")
     for Ca, Dref in zip(ref["Ca"], ref["D_approx"]):
-        r = capsule_shear(float(Ca), subdivisions=3, a=0.5, strain=12)
-        assert 0.5 * Dref < r["D"] < 1.15 * Dref
+        r = capsule_shear(float(Ca), subdivisions=3, strain=12)
+        assert r["D"] == pytest.approx(float(Dref), rel=0.15)

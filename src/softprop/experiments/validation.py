@@ -29,17 +29,25 @@ def load_reference(name: str) -> np.ndarray:
 
 
 def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float = 3.0, a: float = 0.2,
-                  strain: float = 12.0, relax: float = 8.0, rtol: float = 1e-5) -> dict:
+                  strain: float = 12.0, relax: float = 8.0, rtol: float = 1e-5, convention: str = "E_s") -> dict:
     """Steady deformation of a Neo-Hookean capsule (r0 = 6.63 for every mesh) in u = gamma_dot y e_x.
 
-    Runs for ``relax`` t_R plus ``strain`` / gamma_dot and reports D at the end and 10% earlier (its drift
-    tells whether the steady state was reached).
+    ``Ca`` = eta gamma_dot r0 / modulus. With ``convention = 'E_s'`` (default, the boundary-integral
+    literature's: the Neo-Hookean law written with E_s = 3 G_s) the modulus is 3 kappa_S, since the paper's
+    law (kappa_S/2)(I1 - 1 + 1/(I2 + 1)) has shear modulus G_s = kappa_S; with 'G_s' it is kappa_S
+    (docs/membranes.md). Runs for ``relax`` t_R plus ``strain`` / gamma_dot and reports D at the end and
+    10% of the run earlier (their difference shows whether the steady state was reached).
     """
+    from softprop.errors import ParameterError
+
+    if convention not in ("E_s", "G_s"):
+        raise ParameterError("convention", f"must be 'E_s' or 'G_s', got {convention!r}")
     b = 6.6344 * [1.0514622, 0.5822835, 0.2993321, 0.1507297, 0.0759][subdivisions] if subdivisions < 5 else 1.0
     p = capsule(a=a * b, b=b, kS=0.2, kB=kB, kV=kV, subdivisions=subdivisions)
     eta = 1.0
     t_R = p.relaxation_time(eta)
-    rate = Ca * p.stiffness / (eta * p.r0)
+    modulus = 3.0 * p.stiffness if convention == "E_s" else p.stiffness
+    rate = Ca * modulus / (eta * p.r0)
     t_end = relax * t_R + strain / rate
     system = StokesianSystem(p, SimpleShear(), Steady(rate, t_end), Mobility("rpy", eta, p.radius))
     opts = DriverOptions(integrator="dopri5", rtol=rtol, samples_per_period=50, snapshot_every=5)
@@ -48,7 +56,8 @@ def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float =
     D_early = taylor_deformation(st.snap_x[-2], p.faces)[0] if len(st.snap_x) >= 2 else np.nan
     return {"Ca": Ca, "D": D, "D_earlier": D_early, "L_over_d0": L / p.d0, "B_over_d0": B / p.d0,
             "angle_deg": float(np.degrees(ang)), "n_nodes": p.n_beads, "steps": st.steps,
-            "gamma_t": rate * t_end, "D_small_Ca_theory": 25.0 / 4.0 * Ca}
+            "gamma_t": rate * t_end, "Ca_Gs": eta * rate * p.r0 / p.stiffness,
+            "D_small_Ca_theory": 25.0 / 4.0 * eta * rate * p.r0 / (3.0 * p.stiffness)}
 
 
 def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 um", shear_modulus="5 uN/m",
