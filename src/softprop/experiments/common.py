@@ -41,3 +41,38 @@ def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:
     p = cfg.particle.make_particle()
     t_R = p.relaxation_time(cfg.fluid.eta)
     return C1 * cfg.flow.w**2 / (2.0 * p.r0 * t_R)
+
+
+STYLE = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
+
+
+def series_axes(res: dict, xkey: str):
+    """A new figure with every model's simulated Delta x / d0 against ``xkey`` (the series of a sweep)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(5.5, 4))
+    for model, pts in res["series"].items():
+        c, ls, m = STYLE.get(model, ("gray", "-", "x"))
+        ax.plot([p[xkey] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker=m, color=c,
+                label=f"{model} (simulation)")
+    ax.axhline(0, color="gray", lw=0.5)
+    ax.set_ylabel(r"$\Delta x / d_0$")
+    return fig, ax
+
+
+def save(fig, out_dir, name: str):
+    """Write NAME.png and NAME.pdf into out_dir; returns the paths."""
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    paths = [out / f"{name}.png", out / f"{name}.pdf"]
+    for p in paths:
+        fig.savefig(p, dpi=130)
+    plt.close(fig)
+    return paths

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import point, u1_for_C1
+from softprop.experiments.common import point, save, series_axes, u1_for_C1
 from softprop.theory.minimal import MMParams, all_forms
 
 CAPTION = ("Propulsion step Delta x as a function of the capillary number of the forward flow section, C1, "
@@ -45,31 +45,12 @@ def run(params: dict | None = None) -> dict:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    style = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
-    for model, pts in res["series"].items():
-        c, ls, m = style.get(model, ("gray", "-", "x"))
-        ax.plot([p["C1"] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker=m, color=c,
-                label=f"{model} (simulation)")
+    fig, ax = series_axes(res, "C1")
     th = res["theory_minimal"]
     C = [t["C1"] for t in th]
     ax.plot(C, [t["quasistatic"] for t in th], color="tab:orange", label="MM theory, quasi-static")
     ax.plot(C, [t["expansion"] for t in th], color="tab:orange", ls=":", label="MM theory, expansion")
-    ax.axhline(0, color="gray", lw=0.5)
     ax.set_xlabel(r"$C_1$")
-    ax.set_ylabel(r"$\Delta x / d_0$")
     ax.set_title(f"A = {res['A']:g} ({res['preset']} preset)", fontsize=9)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    paths = [out / "fig3.png", out / "fig3.pdf"]
-    for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
-    return paths
+    return save(fig, out_dir, "fig3")

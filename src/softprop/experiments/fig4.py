@@ -5,7 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import point, u1_for_C1
+from softprop.experiments.common import point, save, series_axes, u1_for_C1
 from softprop.theory.minimal import MMParams, all_forms
 
 CAPTION = ("Propulsion step Delta x in units of the initial particle diameter d0 as a function of the asymmetry "
@@ -30,28 +30,9 @@ def run(params: dict | None = None) -> dict:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(5.5, 4))
-    style = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
-    for model, pts in res["series"].items():
-        c, ls, m = style[model]
-        ax.plot([p["A"] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker=m, color=c,
-                label=f"{model} (simulation)")
+    fig, ax = series_axes(res, "A")
     th = res["theory_minimal"]
     ax.plot([t["A"] for t in th], [t["quasistatic"] for t in th], color="tab:orange", label="MM theory, quasi-static")
-    ax.axhline(0, color="gray", lw=0.5)
     ax.set_xlabel("A")
-    ax.set_ylabel(r"$\Delta x / d_0$")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    paths = [out / "fig4.png", out / "fig4.pdf"]
-    for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
-    return paths
+    return save(fig, out_dir, "fig4")
