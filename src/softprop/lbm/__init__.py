@@ -1,0 +1,1 @@
+"""Lattice Boltzmann fluid (lbmpy/pystencils generated D3Q19 kernels) for walled channels."""

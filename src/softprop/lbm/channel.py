@@ -1,0 +1,216 @@
+r"""D3Q19 BGK lattice Boltzmann channel with Guo forcing and halfway bounce-back walls (supplement eqs.).
+
+Lattice units (dx = dt = 1). The fluid occupies ``ny = 2w`` nodes across the channel; the walls sit halfway
+between the outermost fluid nodes and the ghost layers (halfway bounce-back), at y = +-w measured from the
+channel centre, so node j is at y_j = j - (ny - 1)/2. x and z are periodic. Kinematic viscosity
+nu = (tau - 1/2)/3, dynamic eta = rho nu.
+
+The kernels are generated once per (shape, tau, target) by lbmpy 2.1 / pystencils 2.1 and compiled with the
+machine's C compiler; the compiled-object cache goes to ``$SOFTPROP_CODEGEN_CACHE`` or, by default, a
+directory under the system temp dir (not the user's home). The per-node force array ``force`` (shape
+(Sx, ny, Sz, 3), force density in lattice units) enters through Guo's scheme; callers write it in place each
+step (body force plus immersed-boundary forces) and must zero it themselves.
+"""
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from softprop.errors import ParameterError, SimulationError
+
+
+def codegen_cache_dir() -> Path:
+    d = os.environ.get("SOFTPROP_CODEGEN_CACHE")
+    p = Path(d) if d else Path(tempfile.gettempdir()) / f"softprop-codegen-{os.getuid()}"
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def cpu_vector_target():
+    """The widest x86 vector target this CPU supports (read from /proc/cpuinfo; no py-cpuinfo needed)."""
+    import pystencils as ps
+
+    try:
+        flags = Path("/proc/cpuinfo").read_text().split("flags")[1].split("\n")[0]
+    except (OSError, IndexError):
+        return ps.Target.GenericCPU
+    if " avx512f" in flags:
+        return ps.Target.X86_AVX512
+    if " avx2" in flags or " avx " in flags:
+        return ps.Target.X86_AVX
+    return ps.Target.GenericCPU
+
+
+@dataclass(frozen=True)
+class ChannelConfig:
+    """Lattice and fluid parameters (lattice units).
+
+    Attributes
+    ----------
+    Sx, Sz : int
+        Periodic extents along x (flow) and z.
+    ny : int
+        Fluid nodes across the channel (= 2w).
+    tau : float
+        BGK relaxation time, > 1/2 (tau = 1 is the paper's).
+    rho : float
+        Fluid density.
+    vectorize : bool or None
+        SIMD intrinsics (None: when the CPU has AVX/AVX-512).
+    """
+
+    Sx: int = 128
+    ny: int = 47
+    Sz: int = 128
+    tau: float = 1.0
+    rho: float = 1.0
+    vectorize: bool | None = None
+
+    def __post_init__(self):
+        for n in ("Sx", "ny", "Sz"):
+            v = getattr(self, n)
+            if not (isinstance(v, (int, np.integer)) and v >= 1):
+                raise ParameterError(n, f"must be an integer in [1, inf), got {v!r}")
+        if not self.tau > 0.5:
+            raise ParameterError("tau", f"must be in (0.5, inf) for a positive viscosity, got {self.tau}")
+        if not self.rho > 0:
+            raise ParameterError("rho", f"must be in (0, inf), got {self.rho}")
+
+    @property
+    def w(self) -> float:
+        return 0.5 * self.ny
+
+    @property
+    def nu(self) -> float:
+        return (self.tau - 0.5) / 3.0
+
+    @property
+    def eta(self) -> float:
+        return self.rho * self.nu
+
+
+def _data_handling(shape):
+    """Arrays of one channel; every channel of a shape has the same field layout, so kernels are shared."""
+    import pystencils as ps
+
+    dh = ps.create_data_handling(shape, periodicity=(True, False, True), default_target=ps.Target.CPU)
+    dh.add_array("src", values_per_cell=19)
+    dh.add_array_like("dst", "src")
+    dh.add_array("F", values_per_cell=3)
+    dh.add_array("u", values_per_cell=3)
+    dh.add_array("rho", values_per_cell=1)
+    return dh
+
+
+@lru_cache(maxsize=16)
+def _kernels(shape, tau, vectorize):
+    import pystencils as ps
+    from lbmpy import ForceModel, LBMConfig, LBMOptimisation, LBStencil, Method, Stencil, create_lb_update_rule
+    from lbmpy.macroscopic_value_kernels import macroscopic_values_setter
+    from pystencils.jit import CpuJit
+
+    stencil = LBStencil(Stencil.D3Q19)
+    fields = _data_handling(shape).fields
+    src, dst, F, u, rho = (fields[n] for n in ("src", "dst", "F", "u", "rho"))
+    cfg = LBMConfig(stencil=stencil, method=Method.SRT, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
+                    force=F.center_vector, output={"velocity": u, "density": rho}, compressible=True)
+    rule = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(symbolic_field=src,
+                                                                                   symbolic_temporary_field=dst))
+    jit = CpuJit(objcache=codegen_cache_dir())
+    target = cpu_vector_target() if vectorize is not False else ps.Target.GenericCPU
+    kc = ps.CreateKernelConfig(target=target, jit=jit)
+    if target != ps.Target.GenericCPU:
+        kc.cpu.vectorize.enable = True
+        kc.cpu.vectorize.assume_inner_stride_one = True
+    try:
+        update = ps.create_kernel(rule, config=kc).compile()
+    except Exception:
+        # fall back to portable code when the vectorizer cannot handle a layout
+        update = ps.create_kernel(rule, config=ps.CreateKernelConfig(target=ps.Target.GenericCPU, jit=jit)).compile()
+        target = ps.Target.GenericCPU
+    init = ps.create_kernel(macroscopic_values_setter(rule.method, velocity=(0.0, 0.0, 0.0), density=1.0, pdfs=src,
+                                                      set_pre_collision_pdfs=True),
+                            config=ps.CreateKernelConfig(jit=jit)).compile()
+    return rule.method, update, init, str(target)
+
+
+class Channel:
+    """A D3Q19 channel fluid. Create, optionally set a body force, then :meth:`step`.
+
+    ``force`` and ``velocity`` are numpy views (Sx, ny, Sz, 3) of the interior (no ghost layers).
+    """
+
+    def __init__(self, cfg: ChannelConfig):
+        import pystencils as ps
+        from lbmpy.boundaries import LatticeBoltzmannBoundaryHandling, NoSlip
+
+        self.cfg = cfg
+        shape = (int(cfg.Sx), int(cfg.ny), int(cfg.Sz))
+        self.method, self._update, self._init, self.target = _kernels(shape, float(cfg.tau), cfg.vectorize)
+        self.dh = dh = _data_handling(shape)
+        for name in ("src", "dst", "F", "u", "rho"):
+            dh.fill(name, 0.0, ghost_layers=True)
+        self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls", target=ps.Target.CPU)
+        # slices that include ghost layers: index 0 and -1 along y are the ghost layers, i.e. halfway walls
+        self._bh.set_boundary(NoSlip(), ps.make_slice[:, 0, :], ghost_layers=True)
+        self._bh.set_boundary(NoSlip(), ps.make_slice[:, -1, :], ghost_layers=True)
+        dh.run_kernel(self._init)
+        self._sync = dh.synchronization_function(["src"])
+        gl = dh.ghost_layers_of_field("F")
+        inner = (slice(gl, -gl),) * 3
+        self.force = dh.cpu_arrays["F"][inner]
+        self.velocity = dh.cpu_arrays["u"][inner]
+        self.density = dh.cpu_arrays["rho"][inner]
+        self.time = 0
+
+    @property
+    def y(self) -> np.ndarray:
+        """y of the fluid nodes relative to the channel centre (walls at +-w)."""
+        return np.arange(self.cfg.ny) - 0.5 * (self.cfg.ny - 1)
+
+    def set_body_force(self, fx: float) -> None:
+        """Uniform force density fx along x (zeroes the other components)."""
+        self.force[...] = 0.0
+        self.force[..., 0] = fx
+
+    def step(self, n: int = 1, check_every: int = 100) -> None:
+        dh = self.dh
+        for _ in range(n):
+            self._sync()
+            self._bh()
+            dh.run_kernel(self._update)
+            dh.swap("src", "dst")
+            self.time += 1
+            if self.time % check_every == 0:
+                self.check()
+
+    def check(self) -> None:
+        """Stop on NaN or a Mach number above 0.1 (|u| / c_s, c_s = 1/sqrt 3)."""
+        umax = float(np.sqrt((self.velocity**2).sum(-1)).max())
+        if not math.isfinite(umax):
+            raise SimulationError(f"lattice Boltzmann fluid: NaN at step {self.time}")
+        if umax * math.sqrt(3.0) > 0.1:
+            raise SimulationError(f"lattice Boltzmann fluid: Mach number {umax * math.sqrt(3):.3f} > 0.1 at step "
+                                  f"{self.time} (lower the forcing or refine)")
+
+
+def poiseuille_force(u_centre: float, w: float, eta: float) -> float:
+    """Body force density giving centre-line velocity u_centre in a channel of half-width w: 2 eta u / w^2."""
+    return 2.0 * eta * u_centre / w**2
+
+
+def startup_profile(y: np.ndarray, t: float, f: float, w: float, eta: float, rho: float = 1.0, terms: int = 200):
+    """Analytic start-up of plane Poiseuille flow from rest under a sudden body force f (series solution)."""
+    nu = eta / rho
+    steady = f / (2 * eta) * (w * w - y * y)
+    s = np.zeros_like(y, dtype=float)
+    for k in range(terms):
+        n = 2 * k + 1
+        s += (-1) ** k / n**3 * np.cos(n * np.pi * y / (2 * w)) * np.exp(-(n * np.pi) ** 2 * nu * t / (4 * w * w))
+    return steady - 16 * f * w * w / (eta * np.pi**3) * s

@@ -1,0 +1,54 @@
+"""D3Q19 BGK channel (lbmpy): steady Poiseuille, convergence order, start-up series, stability checks."""
+import math
+
+import numpy as np
+import pytest
+
+from softprop.errors import ParameterError, SimulationError
+from softprop.lbm.channel import Channel, ChannelConfig, poiseuille_force, startup_profile
+
+
+def steady_error(ny, u0=1e-3, viscous_times=8.0):
+    cfg = ChannelConfig(Sx=2, ny=ny, Sz=2, tau=1.0)
+    ch = Channel(cfg)
+    f = poiseuille_force(u0, cfg.w, cfg.eta)
+    ch.set_body_force(f)
+    ch.step(int(viscous_times * cfg.w**2 / cfg.nu))
+    u = ch.velocity[0, :, 0, 0]
+    exact = f / (2 * cfg.eta) * (cfg.w**2 - ch.y**2)
+    assert np.allclose(ch.velocity[..., 1:], 0, atol=1e-12)
+    return float(np.abs(u - exact).max() / exact.max())
+
+
+def test_poiseuille_paper_width_below_one_percent():
+    assert steady_error(47) < 0.01
+
+
+def test_poiseuille_second_order_convergence():
+    errs = [steady_error(n) for n in (12, 24, 48)]
+    orders = [math.log2(errs[i] / errs[i + 1]) for i in range(2)]
+    assert errs[0] > errs[1] > errs[2]
+    assert orders[-1] == pytest.approx(2.0, abs=0.3), (errs, orders)
+
+
+def test_startup_against_series_solution():
+    cfg = ChannelConfig(Sx=2, ny=47, Sz=2)
+    ch = Channel(cfg)
+    f = poiseuille_force(1e-3, cfg.w, cfg.eta)
+    ch.set_body_force(f)
+    T = cfg.w**2 / cfg.nu
+    for frac in (0.05, 0.2, 0.6):
+        ch.step(int(round(frac * T)) - ch.time)
+        # the force acts from the first step: compare at t = steps (Guo's half-force shift is in u)
+        exact = startup_profile(ch.y, ch.time, f, cfg.w, cfg.eta)
+        u = ch.velocity[0, :, 0, 0]
+        assert np.abs(u - exact).max() < 0.01 * 1e-3, frac
+
+
+def test_bad_tau_and_mach_blowup():
+    with pytest.raises(ParameterError, match="^tau:"):
+        ChannelConfig(tau=0.5)
+    ch = Channel(ChannelConfig(Sx=2, ny=12, Sz=2))
+    ch.set_body_force(poiseuille_force(0.5, 6.0, ChannelConfig().eta))  # centre-line Mach ~ 0.9
+    with pytest.raises(SimulationError, match="Mach"):
+        ch.step(2000, check_every=50)
