@@ -93,19 +93,26 @@ def run_model(model: str, values: dict, out: Optional[Path], as_json: bool) -> d
 
 
 @app.command()
-def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule")],
+def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann)")],
         set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
     from softprop.io.summary import to_json
 
     try:
         values = _gather(config, set_)
-        if model not in ("minimal", "ring", "capsule"):
-            if model == "rbc":
-                raise ParameterError("MODEL", "'rbc' needs the lattice-Boltzmann channel (not available yet); "
-                                     "valid: minimal, ring, capsule")
-            raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, got {model!r}")
-        summary = run_model(model, values, out, json_)
+        if model not in ("minimal", "ring", "capsule", "rbc"):
+            raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, rbc, got {model!r}")
+        if model == "rbc":
+            from softprop.lbm.run import resolve, simulate_rbc
+
+            values.pop("model", None)
+            prog = _LazyProgress("rbc (lbm)", enabled=(not json_) and sys.stderr.isatty())
+            try:
+                summary = simulate_rbc(resolve(values), out_dir=out, progress=prog)
+            finally:
+                prog.close()
+        else:
+            summary = run_model(model, values, out, json_)
     except ParameterError as e:
         _fail(str(e), 2)
     except SimulationError as e:
@@ -117,6 +124,12 @@ def run(model: Annotated[str, typer.Argument(help="particle model: minimal | rin
 
 
 def _print_summary(s: dict) -> None:
+    if s.get("method") == "lbm":
+        typer.echo(f"rbc (lattice Boltzmann): d0 = {s['d0']:.4g}, t_R = {s['t_R']:.4g}, C1 = {s['C1']:.4g}, "
+                   f"chi = {s['chi']:.3g}; dx/d0 per period: " + ", ".join(f"{d / s['d0']:.5g}" for d in s["dx"])
+                   + f"; volume change {s['volume_change']:.2e}; {s['steps']} steps, {s['mlups']:.1f} MLUPS, "
+                   f"wall {s['wall_s']:.1f} s")
+        return
     typer.echo(f"model {s['model']}: d0 = {s['d0']:.4g}, t_R = {s['t_R']:.4g}, C1 = {s['C1']:.4g}, "
                f"C2 = {s['C2']:.4g}, T1/t_R = {s['T1_over_tR']:.3g}")
     typer.echo("  dx/d0 per period (stroboscopic): " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx"]))

@@ -1,0 +1,51 @@
+"""Immersed-boundary kernels: partition of unity, first moment, exact interpolation of linear fields,
+force conservation in spreading, interpolation/spreading adjointness."""
+import numpy as np
+import pytest
+
+from softprop.errors import ParameterError
+from softprop.lbm.ibm import KERNELS, ImmersedBoundary, phi
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+def test_kernel_moments(kernel):
+    for shift in np.linspace(0, 1, 11):
+        r = np.arange(-4, 5) + shift
+        w = phi(kernel, r)
+        assert w.sum() == pytest.approx(1.0, abs=1e-12)
+        assert (w * r).sum() == pytest.approx(0.0, abs=1e-12)
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+def test_interpolation_and_spreading(kernel, rng):
+    Sx, ny, Sz = 16, 20, 12
+    ib = ImmersedBoundary(ny, kernel)
+    y = np.arange(ny) - 0.5 * (ny - 1)
+    u = np.zeros((Sx, ny, Sz, 3))
+    u[..., 0] = 0.3 + 0.01 * y[None, :, None]  # linear in y: interpolated exactly away from walls
+    X = np.ascontiguousarray(np.vstack([rng.uniform(0, Sx, 50), rng.uniform(-5, 5, 50), rng.uniform(0, Sz, 50)]))
+    U = ib.interpolate(u, X)
+    assert np.allclose(U[0], 0.3 + 0.01 * X[1], atol=1e-12)
+    assert np.allclose(U[1:], 0.0)
+    F = np.ascontiguousarray(rng.normal(size=(3, 50)))
+    field = np.zeros((Sx, ny, Sz, 3))
+    ib.spread(F, X, field)
+    assert np.allclose(field.sum(axis=(0, 1, 2)), F.sum(axis=1), rtol=1e-12, atol=1e-12)
+    # adjointness: sum_nodes F . I[u] = sum_lattice S[F] . u for any u
+    v = rng.normal(size=(Sx, ny, Sz, 3))
+    assert (F * ib.interpolate(v, X)).sum() == pytest.approx((field * v).sum(), rel=1e-10)
+
+
+def test_periodic_wrap_and_wall_clipping():
+    ib = ImmersedBoundary(10, "peskin4")
+    field = np.zeros((8, 10, 8, 3))
+    X = np.ascontiguousarray(np.array([[0.2], [0.0], [7.9]]))
+    ib.spread(np.ascontiguousarray(np.array([[1.0], [0.0], [0.0]])), X, field)
+    assert field[..., 0].sum() == pytest.approx(1.0)
+    assert field[7, :, :, 0].sum() > 0 and field[:, :, 0, 0].sum() > 0  # wrapped around x and z
+    near_wall = np.ascontiguousarray(np.array([[4.0], [4.4], [4.0]]))
+    f2 = np.zeros_like(field)
+    ib.spread(np.ascontiguousarray(np.array([[1.0], [0.0], [0.0]])), near_wall, f2)
+    assert f2[..., 0].sum() < 1.0  # weights beyond the wall are dropped
+    with pytest.raises(ParameterError, match="kernel"):
+        ImmersedBoundary(10, "gauss")

@@ -1,0 +1,54 @@
+"""A red blood cell in the lattice-Boltzmann channel: smoke physics (volume, direction), JSON contract,
+stability stops, bad input."""
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from softprop.cli import app
+from softprop.errors import ParameterError, SimulationError
+from softprop.lbm.run import resolve, simulate_rbc
+
+TINY = dict(preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=300, periods=1, A=2.0, u1=4e-3)
+
+
+def test_rbc_follows_the_flow_and_conserves_volume():
+    s = simulate_rbc(resolve(TINY))
+    assert abs(s["volume_change"]) < 1e-3
+    assert s["steps"] == 900
+    # the cell is entrained: it moves forward in the forward section and back in the backward one
+    assert 0 < s["v_over_u"][0] < 1.2 and 0 < s["v_over_u"][1] < 1.2
+    for key in ("dx_over_d0", "C1", "chi", "dx", "steps", "wall_s", "params", "model"):
+        assert key in s
+    assert s["chi"] == pytest.approx(6.0 / 16.0)
+
+
+def test_rbc_cli_json_and_checkpoint(tmp_path):
+    args = ["run", "rbc", "--json", "--out", str(tmp_path)] + sum((["--set", f"{k}={v}"] for k, v in TINY.items()), [])
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["model"] == "rbc" and len(d["dx"]) == 1
+    assert (tmp_path / "checkpoint_lbm.npz").exists() and (tmp_path / "trajectory.h5").exists()
+
+
+def test_mach_limit_stops_with_last_good_state(tmp_path):
+    cfg = resolve(dict(TINY, u1=0.3))
+    with pytest.raises(SimulationError, match="Mach") as ei:
+        simulate_rbc(cfg, out_dir=tmp_path)
+    assert ei.value.state_path is not None
+    with np.load(ei.value.state_path) as d:
+        assert np.isfinite(d["x"]).all()
+
+
+@pytest.mark.parametrize("kv,name", [({"tau": 0.5}, "tau"), ({"r0": 9.0, "ny": 16}, "r0"), ({"preset": "x"}, "preset"),
+                                     ({"zz": 1}, "zz"), ({"kernel": "gauss"}, "kernel"), ({"A": 2.5, "T1": 3}, "A")])
+def test_bad_rbc_input(kv, name):
+    with pytest.raises(ParameterError, match=f"^{name}:"):
+        resolve({**TINY, **kv})
+
+
+def test_gpu_backend_refused_without_gpu():
+    with pytest.raises(ParameterError, match="^backend:"):
+        simulate_rbc(resolve(dict(TINY, backend="gpu")))
