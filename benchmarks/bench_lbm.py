@@ -64,14 +64,31 @@ def main():
         ch.dh.run_kernel(ch._update)
     el_k = time.perf_counter() - t
     mlups_k = nodes * args.steps / el_k / 1e6
+    # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move)
+    from softprop.flows.waveforms import RectangularPulse
+    from softprop.hydro.stokesian import DriverOptions
+    from softprop.lbm.coupled import Drive, run_lbm
+    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.particles.rbc import red_blood_cell
+
+    rbc = red_blood_cell(r0=min(9.0, 0.4 * ny))
+    ib = ImmersedBoundary(ny)
+    wf = RectangularPulse(1.6e-3, 1.0, float(args.steps))
+    run_lbm(rbc, ch, RectangularPulse(1.6e-3, 1.0, 1.0), 1, Drive(), DriverOptions(samples_per_period=2), ib,
+            origin=(Sx / 2, 0.0, Sz / 2))
+    t = time.perf_counter()
+    run_lbm(rbc, ch, wf, 1, Drive(), DriverOptions(samples_per_period=2), ib, origin=(Sx / 2, 0.0, Sz / 2))
+    el_ib = time.perf_counter() - t
+    mlups_ib = nodes * 2 * args.steps / el_ib / 1e6
     bw = triad_bandwidth()
     roof = bw / 304 / 1e6
     res = dict(shape=[Sx, ny, Sz], target=ch.target, build_s=build, mlups_step=mlups, mlups_kernel=mlups_k,
+               mlups_with_ibm=mlups_ib, fraction_with_ibm=mlups_ib / (bw / 304 / 1e6),
                triad_GBs=bw / 1e9, roofline_mlups=roof, fraction_step=mlups / roof, fraction_kernel=mlups_k / roof,
                python=platform.python_version())
     print(f"D3Q19 Guo {Sx}x{ny}x{Sz} ({ch.target}): full step {mlups:.1f} MLUPS, kernel alone {mlups_k:.1f} MLUPS; "
           f"triad {bw / 1e9:.1f} GB/s -> roofline {roof:.1f} MLUPS: {100 * mlups / roof:.0f}% (step), "
-          f"{100 * mlups_k / roof:.0f}% (kernel)")
+          f"{100 * mlups_k / roof:.0f}% (kernel); with one 642-node RBC (IB coupling) {mlups_ib:.1f} MLUPS")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
