@@ -52,3 +52,20 @@ def test_bad_tau_and_mach_blowup():
     ch.set_body_force(poiseuille_force(0.5, 6.0, ChannelConfig().eta))  # centre-line Mach ~ 0.9
     with pytest.raises(SimulationError, match="Mach"):
         ch.step(2000, check_every=50)
+
+
+def test_lattice_shift_is_an_exact_translation():
+    """The fast-forward's lattice shift: shifting a developed state by n sites equals having started shifted."""
+    cfg = ChannelConfig(Sx=16, ny=10, Sz=8)
+    a, b = Channel(cfg), Channel(cfg)
+    blob = np.zeros((16, 10, 8, 3))
+    blob[3:5, 4:6, 2:4, 0] = 1e-4
+    a.force[...] = blob
+    b.force[...] = np.roll(blob, 5, axis=0)
+    a.step(200)
+    b.step(200)
+    a.shift_x(5)
+    a.force[...] = np.roll(blob, 5, axis=0)
+    a.step(50)
+    b.step(50)
+    assert np.allclose(a.velocity, b.velocity, rtol=0, atol=1e-15)

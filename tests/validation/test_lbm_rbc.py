@@ -52,3 +52,13 @@ def test_bad_rbc_input(kv, name):
 def test_gpu_backend_refused_without_gpu():
     with pytest.raises(ParameterError, match="^backend:"):
         simulate_rbc(resolve(dict(TINY, backend="gpu")))
+
+
+def test_fig1_experiment_tiny(tmp_path):
+    from softprop.experiments import fig1
+
+    r = fig1.run({**{k: v for k, v in TINY.items() if k != "preset"}, "periods": 2, "snapshot_every": 5})
+    assert len(r["minima_t_over_T"]) >= 1
+    assert len(r["shape_forward"]) == 3
+    paths = fig1.plot(r, tmp_path)
+    assert all(p.exists() for p in paths)

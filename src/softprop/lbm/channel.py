@@ -174,6 +174,14 @@ class Channel:
         """y of the fluid nodes relative to the channel centre (walls at +-w)."""
         return np.arange(self.cfg.ny) - 0.5 * (self.cfg.ny - 1)
 
+    def shift_x(self, n: int) -> None:
+        """Translate the fluid state by n lattice sites along x (periodic): exact for x-invariant walls."""
+        gl = self.dh.ghost_layers_of_field("src")
+        inner = (slice(gl, -gl),) * 3
+        for name in ("src", "u", "rho"):
+            a = self.dh.cpu_arrays[name]
+            a[inner] = np.roll(a[inner], n, axis=0)
+
     def set_body_force(self, fx: float) -> None:
         """Uniform force density fx along x (zeroes the other components)."""
         self.force[...] = 0.0

@@ -57,7 +57,15 @@ class Drive:
 def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, opts: DriverOptions,
             ib: ImmersedBoundary, origin, state: RunState | None = None, on_period=None, on_blowup=None,
             progress=None) -> RunState:
-    """Run ``periods`` flow periods (time step 1); sections as in the Stokesian driver."""
+    """Run ``periods`` flow periods (time step 1); sections as in the Stokesian driver.
+
+    Phase fast-forward (``opts.fast_forward = tol > 0``): the walled channel is invariant under lattice
+    translations along x, so once the particle (and with it the flow around it) is steady in a constant
+    section, advancing m steps equals shifting the fluid and the particle by an integer n = v m lattice sites.
+    The driver picks n = floor(v * remaining) and m = round(n / v); the position error of a jump is at most
+    v/2 (< 1e-3 dx at the paper's velocities). Steadiness uses the Stokesian criteria with the relaxation time
+    max(t_R, 5 tau_visc), tau_visc = 4 w^2 / (pi^2 nu).
+    """
     T = waveform.period
     if abs(T - round(T)) > 1e-9 or any(abs(s.t1 - round(s.t1)) > 1e-9 for s in waveform.sections()):
         raise ParameterError("T1", "lattice runs need integer section lengths (in time steps)")
@@ -71,13 +79,18 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
     U = np.zeros_like(X)
     prev = None
     last_good = (X.copy(), state.t)
+    cfg = channel.cfg
+    t_relax = max(particle.relaxation_time(cfg.eta), 5 * 4 * cfg.w**2 / (math.pi**2 * cfg.nu))
+    from softprop.hydro.stokesian import _ff_jump
     wall0 = time.perf_counter()
     tick = wall0
     for p in range(state.period, periods):
         for sec in waveform.sections():
             ts, te = int(round(p * T + sec.t0)), int(round(p * T + sec.t1))
             x_sec0 = float(X[0].mean())
-            for n in range(ts, te):
+            ff_hist, ff_next = [], ts + t_relax
+            n = ts
+            while n < te:
                 amp = sec.amplitude if sec.amplitude is not None else waveform(n)
                 particle.forces(X, F)
                 channel.force[...] = 0.0
@@ -102,8 +115,31 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                 _interp_record(state, opts, T, float(n), X, float(n + 1), X_new)
                 X = np.ascontiguousarray(X_new)
                 state.steps += 1
-                state.t, state.x = float(n + 1), X
-                if state.steps % opts.check_every == 0:
+                n += 1
+                state.t, state.x = float(n), X
+                if opts.fast_forward > 0 and sec.amplitude is not None and n >= ff_next and n < te:
+                    ff_next = n + 0.25 * t_relax
+                    vnow = U.mean(axis=1)
+                    if np.abs(U - vnow[:, None]).max() * t_relax > opts.fast_forward * d0:
+                        ff_hist = []
+                    else:
+                        ff_hist.append(vnow)
+                        if len(ff_hist) >= 3 and _ff_jump(ff_hist[-3:], te - n, 0.25 * t_relax,
+                                                          opts.fast_forward * d0) is not None and vnow[0] != 0:
+                            shift = int(math.floor(abs(vnow[0]) * (te - n))) * (1 if vnow[0] > 0 else -1)
+                            m = int(round(shift / vnow[0])) if shift else 0
+                            if shift and 0 < m <= te - n:
+                                channel.shift_x(shift)
+                                X_new = X.copy()
+                                X_new[0] += shift
+                                _interp_record(state, opts, T, float(n), X, float(n + m), X_new)
+                                X = np.ascontiguousarray(X_new)
+                                state.skipped_time += m
+                                state.skipped_steps += m
+                                n += m
+                                state.t, state.x = float(n), X
+                                ff_hist = []
+                if state.steps % opts.check_every == 0 and n < te:
                     why = particle.check(X) if particle.faces is not None else None
                     if why is not None:
                         _fail(state, last_good, on_blowup, f"{why} at step {n}")

@@ -45,6 +45,8 @@ class RbcLbmConfig(_Validated):
     backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
     samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False)
     snapshot_every: int = P(40, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
+    fast_forward: float = P(0.0, "1", "phase fast-forward error budget per section in d0 (0 = off)", lo=0,
+                            lo_open=False, hi=1)
 
     def __post_init__(self):
         super().__post_init__()
@@ -108,7 +110,7 @@ def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None) -> dict:
                               subdivisions=cfg.subdivisions)
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
     opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
-                         check_every=50)
+                         check_every=50, fast_forward=cfg.fast_forward)
     ib = ImmersedBoundary(cfg.ny, cfg.kernel)
     out = Path(out_dir) if out_dir is not None else None
     flat = dataclasses.asdict(cfg)
@@ -157,6 +159,8 @@ def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None) -> dict:
         "v_over_u": [float(r[5] / r[4]) for r in secs], "dy_over_d0": [float(r[7] / d0) for r in secs],
         "volume_change": float(particle.terms[2].volume(st.x) / v0 - 1),
         "steps": int(st.steps), "mlups": nodes * st.steps / max(wall, 1e-9) / 1e6, "wall_s": wall,
+        "fast_forward": {"tol": cfg.fast_forward, "skipped_steps": st.skipped_steps,
+                         "skipped_time_fraction": st.skipped_time / (cfg.periods * cfg.T1 * (1 + cfg.A))},
     }
     if out is not None:
         from softprop.io.hdf5 import write_trajectory
