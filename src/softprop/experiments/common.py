@@ -2,7 +2,11 @@
 from __future__ import annotations
 
 from softprop.config import RunConfig
+from softprop.particles.capsule import edge_for_radius, paper_radius
 from softprop.simulate import simulate
+
+# the quick capsule keeps the paper's r0 = 6.63 and bead size a = 0.2 b on the 162-node mesh
+_QUICK_B = edge_for_radius(paper_radius(), 2)
 
 #: numerical presets per model for sweeps. 'quick' keeps the paper's physics (same r0, moduli, flow) on a
 #: coarser mesh (capsule: 162 nodes, b rescaled so that r0 = 6.63 stays) with adaptive steps and the
@@ -11,8 +15,8 @@ PRESETS = {
     "quick": {
         "minimal": dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-4, periods=2),
         "ring": dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-4, periods=2),
-        "capsule": dict(integrator="dopri5", rtol=1e-6, fast_forward=1e-4, periods=2, subdivisions=2, b=1.9859,
-                        a=0.3972),
+        "capsule": dict(integrator="dopri5", rtol=1e-6, fast_forward=1e-4, periods=2, subdivisions=2, b=_QUICK_B,
+                        a=0.2 * _QUICK_B),
     },
     "full": {
         "minimal": dict(integrator="dopri5", rtol=1e-9, periods=10),

@@ -42,7 +42,9 @@ def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float =
 
     if convention not in ("E_s", "G_s"):
         raise ParameterError("convention", f"must be 'E_s' or 'G_s', got {convention!r}")
-    b = 6.6344 * [1.0514622, 0.5822835, 0.2993321, 0.1507297, 0.0759][subdivisions] if subdivisions < 5 else 1.0
+    from softprop.particles.capsule import edge_for_radius, paper_radius
+
+    b = edge_for_radius(paper_radius(), subdivisions)  # the same r0 = 6.63 on every mesh
     p = capsule(a=a * b, b=b, kS=0.2, kB=kB, kV=kV, subdivisions=subdivisions)
     eta = 1.0
     t_R = p.relaxation_time(eta)

@@ -341,17 +341,28 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
             # the centre velocity is discontinuous at a switch (Stokes flow has no inertia): the
             # last sample of a section is its end, so a minimum at the switch is found exactly
             prev = (te, v_end, float(x[0].mean()))
-            state.sections.append([p, sec.index, ts, te, np.nan if amp is None else amp, v_end,
-                                   (float(x[0].mean()) - x_sec0) / (te - ts), float(x[1].max() - x[1].min())])
-        state.period = p + 1
-        state.strobe_x.append(float(x[0].mean()))
-        state.wall_s += time.perf_counter() - wall0
-        wall0 = time.perf_counter()
-        if on_period is not None:
-            on_period(state)
+            close_section(state, p, sec, ts, te, x, x_sec0, v_end)
+        wall0 = close_period(state, p, x, wall0, on_period)
     if progress is not None:
         progress(1.0)
     return state
+
+
+def close_section(state, p, sec, ts, te, x, x_sec0, v_end) -> None:
+    """Append the section record (columns SECTION_COLUMNS)."""
+    amp = np.nan if sec.amplitude is None else sec.amplitude
+    state.sections.append([p, sec.index, ts, te, amp, v_end, (float(x[0].mean()) - x_sec0) / (te - ts),
+                           float(x[1].max() - x[1].min())])
+
+
+def close_period(state, p, x, wall0, on_period) -> float:
+    """Book-keeping after period p (stroboscopic sample, wall time, checkpoint); returns the new wall mark."""
+    state.period = p + 1
+    state.strobe_x.append(float(x[0].mean()))
+    state.wall_s += time.perf_counter() - wall0
+    if on_period is not None:
+        on_period(state)
+    return time.perf_counter()
 
 
 def _ff_jump(v3, T_skip, dt_s, tol_len):

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from softprop.errors import ParameterError, SimulationError
-from softprop.hydro.stokesian import DriverOptions, RunState, _interp_record
+from softprop.hydro.stokesian import DriverOptions, RunState, _interp_record, close_period, close_section
 from softprop.lbm.channel import Channel
 from softprop.lbm.ibm import ImmersedBoundary
 
@@ -147,15 +147,8 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                 if progress is not None and time.perf_counter() - tick > 0.2:
                     tick = time.perf_counter()
                     progress(state.t / (periods * T))
-            v_end = float(U[0].mean())
-            state.sections.append([p, sec.index, ts, te, np.nan if sec.amplitude is None else sec.amplitude, v_end,
-                                   (float(X[0].mean()) - x_sec0) / (te - ts), float(X[1].max() - X[1].min())])
-        state.period = p + 1
-        state.strobe_x.append(float(X[0].mean()))
-        state.wall_s += time.perf_counter() - wall0
-        wall0 = time.perf_counter()
-        if on_period is not None:
-            on_period(state)
+            close_section(state, p, sec, ts, te, X, x_sec0, float(U[0].mean()))
+        wall0 = close_period(state, p, X, wall0, on_period)
     return state
 
 

@@ -6,6 +6,18 @@ from softprop.particles.base import ParticleType
 from softprop.particles.mesh import MeshTopology, icosphere, mean_edge_length, volume
 
 
+def edge_for_radius(r0: float, subdivisions: int) -> float:
+    """Mean edge length b that puts the nodes of an icosphere of this level on a sphere of radius r0."""
+    v, f = icosphere(subdivisions)
+    return r0 * mean_edge_length(v, f)
+
+
+def paper_radius() -> float:
+    """r0 of the paper's capsule (3 subdivisions, b = 1): 6.6344."""
+    v, f = icosphere(3)
+    return 1.0 / mean_edge_length(v, f)
+
+
 def capsule(a: float = 0.2, b: float = 1.0, kS: float = 0.2, kB: float = 0.1, kV: float = 3.0,
             subdivisions: int = 3) -> ParticleType:
     """Capsule particle type.
