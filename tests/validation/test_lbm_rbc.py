@@ -62,3 +62,18 @@ def test_fig1_experiment_tiny(tmp_path):
     assert len(r["shape_forward"]) == 3
     paths = fig1.plot(r, tmp_path)
     assert all(p.exists() for p in paths)
+
+
+def test_fig5_experiment_tiny_with_cache(tmp_path):
+    from softprop.experiments import fig5
+
+    params = {**{k: v for k, v in TINY.items() if k not in ("preset", "u1", "A")}, "C1": [0.1], "cache_dir": tmp_path}
+    r = fig5.run(dict(params))
+    assert set(r["series"]) == {"0.38", "0.5"}
+    chis = [r["series"][k][0]["chi"] for k in ("0.38", "0.5")]
+    assert chis[1] == pytest.approx(0.5, abs=0.03) and chis[0] < chis[1]
+    assert r["series"]["0.38"][0]["C1"] == pytest.approx(0.1, rel=1e-9)
+    assert len(list(tmp_path.glob("point_*.json"))) == 2
+    again = fig5.run(dict(params))  # from the cache: identical
+    assert again["series"] == r["series"]
+    fig5.plot(r, tmp_path)
