@@ -77,3 +77,23 @@ def test_fig5_experiment_tiny_with_cache(tmp_path):
     again = fig5.run(dict(params))  # from the cache: identical
     assert again["series"] == r["series"]
     fig5.plot(r, tmp_path)
+
+
+def test_suspension_forces_and_figS1_tiny(tmp_path):
+    from softprop.experiments import figS1
+    from softprop.particles.rbc import red_blood_cell
+    from softprop.particles.suspension import Suspension
+
+    a, b = red_blood_cell(r0=3.0, subdivisions=1), red_blood_cell(r0=3.0, kS=2e-3, subdivisions=1)
+    s = Suspension([a, b], [(0, 0, 0), (10, 0, 0)])
+    x = s.instance()
+    rng = np.random.default_rng(0)
+    y = np.ascontiguousarray(x + 0.05 * rng.normal(size=x.shape))
+    F = s.forces(y)
+    assert np.allclose(F[:, s.slices[0]], a.forces(np.ascontiguousarray(y[:, s.slices[0]])))
+    assert np.allclose(F[:, s.slices[1]], b.forces(np.ascontiguousarray(y[:, s.slices[1]])))
+    assert np.allclose(s.centres(x)[:, 0], [0, 10])
+    r = figS1.run({"Sx": 48, "ny": 16, "Sz": 16, "r0": 3.0, "subdivisions": 1, "T1": 200, "periods": 1, "u1": 4e-3})
+    assert np.asarray(r["x_over_d0"]).shape[1] == 4
+    assert all(v > 0 for v in r["maxima_over_d0"][0])  # every cell is carried forward in the forward section
+    figS1.plot(r, tmp_path)

@@ -1,0 +1,75 @@
+"""Supplement Fig. S1: four RBCs on the channel axis, 1 and 3 soft (kS), 2 and 4 stiff (2 kS); the soft ones
+progress further. Paper: x0 = 0, 31.5, 63.5, 95.5 in Sx = 128, u1 = 2.4e-3, u2 = -6e-4 (A = 4); the quick
+preset halves every length (Sx = 64, 2w = 24, r0 = 4.5)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from softprop.experiments.common import save
+
+CAPTION = ("LBM simulation of four RBCs with two elasticities: a) positions x_c(t), b) their maxima minus the "
+           "initial position, in units of d0.")
+
+
+def run(params: dict | None = None) -> dict:
+    from softprop.flows.waveforms import RectangularPulse
+    from softprop.hydro.stokesian import DriverOptions
+    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.coupled import Drive, run_lbm
+    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.lbm.run import resolve
+    from softprop.particles.rbc import red_blood_cell
+    from softprop.particles.suspension import Suspension
+
+    params = dict(params or {})
+    quick = params.pop("quick", True)
+    scale = 0.5 if quick else 1.0
+    values = {"preset": "quick" if quick else "paper", "u1": 2.4e-3, "A": 4.0, **params}
+    if quick:
+        values.setdefault("Sx", 64)
+    cfg = resolve(values)
+    x0 = [v * scale * cfg.Sx / (128 * scale) for v in (0.0, 31.5, 63.5, 95.5)]
+    kS = [cfg.kS, 2 * cfg.kS, cfg.kS, 2 * cfg.kS]  # 1.30376e-3 = 2 x 6.51879e-4 in the paper
+    types = [red_blood_cell(r0=cfg.r0, a=0.5, kS=k, kalpha=cfg.kalpha * k / cfg.kS, kB=cfg.kB, kV=cfg.kV,
+                            subdivisions=cfg.subdivisions) for k in kS]
+    susp = Suspension(types, [(x + cfg.r0, 0.0, 0.5 * cfg.Sz) for x in x0])
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau))
+    wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
+    st = run_lbm(susp, ch, wf, cfg.periods, Drive(cfg.drive), DriverOptions(samples_per_period=cfg.samples_per_period,
+                 snapshot_every=1, check_every=50), ImmersedBoundary(cfg.ny, cfg.kernel), origin=None)
+    snaps = np.asarray(st.snap_x)
+    cen = susp.centres(snaps)[..., 0]  # (S, 4)
+    rel = (cen - cen[0]) / susp.d0
+    T = wf.period
+    t = np.asarray(st.snap_t)
+    maxima = []
+    for p in range(cfg.periods):
+        sel = (t >= p * T) & (t < (p + 1) * T)
+        maxima.append(rel[sel].max(axis=0).tolist())
+    return {"figure": "figS1", "caption": CAPTION, "t_over_T": (t / T).tolist(), "x_over_d0": rel.tolist(),
+            "maxima_over_d0": maxima, "kS": kS, "soft": [0, 2], "stiff": [1, 3], "d0": susp.d0,
+            "net_over_d0": (rel[-1]).tolist()}
+
+
+def plot(res: dict, out_dir) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    x = np.asarray(res["x_over_d0"])
+    m = np.asarray(res["maxima_over_d0"])
+    for i in range(x.shape[1]):
+        lab = ("soft" if i in res["soft"] else "stiff") + f" RBC {i + 1}"
+        ls = "-" if i in res["soft"] else "--"
+        ax[0].plot(res["t_over_T"], x[:, i], ls, lw=0.8, label=lab)
+        ax[1].plot(np.arange(1, m.shape[0] + 1), m[:, i], "o" + ls, label=lab)
+    ax[0].set_xlabel("t / T")
+    ax[0].set_ylabel(r"$(x_c - x_0)/d_0$")
+    ax[1].set_xlabel("period")
+    ax[1].set_ylabel(r"maximum of $(x_c - x_0)/d_0$")
+    ax[1].legend(fontsize=7)
+    return save(fig, out_dir, "figS1")
