@@ -97,3 +97,25 @@ def test_suspension_forces_and_figS1_tiny(tmp_path):
     assert np.asarray(r["x_over_d0"]).shape[1] == 4
     assert all(v > 0 for v in r["maxima_over_d0"][0])  # every cell is carried forward in the forward section
     figS1.plot(r, tmp_path)
+
+
+def test_capsule_lbm_against_stokesian_tiny():
+    """The package's two methods on the same capsule in steady Poiseuille flow (42 nodes, chi = 0.33, 24^3 box):
+    measured v/u~ 0.944 (LBM, walls) vs 0.960 (Stokesian, unbounded), Delta y/d0 1.028 vs 0.960."""
+    from softprop.experiments.validation import capsule_lbm_vs_stokes
+
+    r = capsule_lbm_vs_stokes(C=0.5, ny=24, Sx=24, Sz=24, t_R_steps=400, relax=6, subdivisions=1, r0=4.0)
+    assert r["lbm"]["v_over_u"] == pytest.approx(r["stokes"]["v_over_u"], rel=0.03)
+    assert r["lbm"]["v_over_u"] < r["stokes"]["v_over_u"]  # the walls slow the capsule down
+    assert r["lbm"]["dy_over_d0"] == pytest.approx(r["stokes"]["dy_over_d0"], rel=0.1)
+    assert abs(r["volume_change_lbm"]) < 0.01
+
+
+@pytest.mark.slow
+def test_capsule_lbm_against_stokesian_wide_channel():
+    """642 nodes, chi = 0.22, 64 x 60 x 64: the steady v/u~ and Delta y agree within a few percent."""
+    from softprop.experiments.validation import capsule_lbm_vs_stokes
+
+    r = capsule_lbm_vs_stokes(C=0.5)
+    assert r["lbm"]["v_over_u"] == pytest.approx(r["stokes"]["v_over_u"], rel=0.03)
+    assert r["lbm"]["dy_over_d0"] == pytest.approx(r["stokes"]["dy_over_d0"], rel=0.05)

@@ -105,3 +105,44 @@ def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 u
                      "iterations": iters, "volume_change": vol})
     return {"rows": rows, "kS": kS, "shear_modulus_small_strain": kS / 3.0, "kB": kB, "n_end_nodes": int(n_end),
             "n_nodes": p.n_beads}
+
+
+def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 64, t_R_steps: float = 1000.0,
+                          relax: float = 8.0, subdivisions: int = 3, r0: float = 6.6344) -> dict:
+    """Cross-check of the two methods: a capsule in *steady* Poiseuille flow, lattice Boltzmann in a walled
+    channel of width ny (small chi) against Stokesian RPY dynamics in the unbounded flow with the same w.
+
+    Lattice units; kS is chosen so that t_R = eta r0 / kS = ``t_R_steps``; both runs last ``relax`` t_R.
+    Returns the steady v/u~ and Delta y / d0 of both.
+    """
+    from softprop.flows.profiles import PlanePoiseuille
+    from softprop.hydro.stokesian import RunState
+    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.coupled import Drive, run_lbm
+    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.particles.capsule import capsule as make_capsule, edge_for_radius
+
+    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz)
+    eta = cfg.eta
+    b = edge_for_radius(r0, subdivisions)
+    kS = eta * r0 / t_R_steps
+    # the paper's capsule ratios: kB / (kS r0^2) = 0.011, kV / kS = 15 (per length)
+    p = make_capsule(a=0.2 * b, b=b, kS=kS, kB=0.0114 * kS * r0**2, kV=15.0 * kS, subdivisions=subdivisions)
+    w = cfg.w
+    u = C * w * w / (2 * p.r0 * t_R_steps)
+    duration = int(relax * t_R_steps)
+    # lattice Boltzmann
+    ch = Channel(cfg)
+    st = run_lbm(p, ch, Steady(u, float(duration)), 1, Drive("force"),
+                 DriverOptions(samples_per_period=20, snapshot_every=20, check_every=50), ImmersedBoundary(ny),
+                 origin=(0.5 * Sx, 0.0, 0.5 * Sz))
+    U = ImmersedBoundary(ny).interpolate(ch.velocity, st.x)
+    lbm = {"v_over_u": float(U[0].mean() / u), "dy_over_d0": float((st.x[1].max() - st.x[1].min()) / p.d0)}
+    # Stokesian, unbounded, same profile
+    system = StokesianSystem(p, PlanePoiseuille(w), Steady(u, float(duration)), Mobility("rpy", eta, p.radius))
+    sst = run(system, 1, DriverOptions(integrator="dopri5", rtol=1e-6, samples_per_period=20, snapshot_every=20),
+              state=RunState(t=0.0, x=p.instance()))
+    v = system.velocity(sst.x, u).mean(axis=1)[0]
+    stokes = {"v_over_u": float(v / u), "dy_over_d0": float((sst.x[1].max() - sst.x[1].min()) / p.d0)}
+    return {"C": C, "chi": p.d0 / (2 * w), "u": u, "lbm": lbm, "stokes": stokes,
+            "volume_change_lbm": float(p.terms[2].volume(st.x) / p.terms[2].V0 - 1)}
