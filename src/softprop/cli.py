@@ -6,7 +6,6 @@ after writing the last good state.
 """
 from __future__ import annotations
 
-import json
 import sys
 import time
 import warnings

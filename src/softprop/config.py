@@ -225,13 +225,6 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
 _CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfig, "output": OutputConfig}
 
 
-def _field_types(cls) -> dict[str, Any]:
-    hints = {}
-    for f in fields(cls):
-        hints[f.name] = f.type
-    return hints
-
-
 def coerce(name: str, value: Any, typ) -> Any:
     """Convert a CLI/TOML value to the field's type, with a one-line error."""
     t = str(typ)

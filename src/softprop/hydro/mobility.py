@@ -168,7 +168,6 @@ def mobility_matrix(x: np.ndarray, eta: float, a: float, kind: str) -> np.ndarra
 
 def apply_numpy(x, F, eta, a, kind):
     """Plain-numpy vectorised H F with the same formulas (benchmark baseline), (3, N)."""
-    n = x.shape[1]
     if kind == "none":
         return F / (6 * np.pi * eta * a)
     r = x[:, :, None] - x[:, None, :]  # (3, N, N)

@@ -5,7 +5,6 @@ int arrays, counter-clockwise seen from outside (outward normals).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
