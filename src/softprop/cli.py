@@ -6,6 +6,7 @@ after writing the last good state.
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
 import warnings
@@ -184,6 +185,8 @@ def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 |
     try:
         mod = experiments.get(name)
         res = mod.run({"quick": quick})
+        for c in res.get("checks", []):
+            typer.echo(f"  [{ {True: '+', False: 'x', None: '?'}[c['agrees']] }] {c['claim']}: {c['observed']}")
         out.mkdir(parents=True, exist_ok=True)
         (out / f"{name}.json").write_text(to_json(res))
         paths = mod.plot(res, out)
@@ -211,6 +214,122 @@ def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = 
         _fail(str(e), 3)
     typer.echo(demo_mod.report(res))
     typer.echo(f"wrote {out}/demo.json, {out}/demo.png and per-model trajectories")
+
+
+@app.command()
+def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick presets (2 cores, < 30 min) or the "
+                                                  "paper's parameters (GPU for the RBC parts)")] = True,
+              only: Annotated[Optional[str], typer.Option("--only", help="comma-separated subset of "
+                                                          "fig1,fig2,fig3,fig4,fig5,figS1,sickle")] = None,
+              scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address "
+                                                               "tcp://HOST:PORT (default: a local cluster)")] = None,
+              workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes "
+                                                             "(default: the usable cores)")] = None,
+              out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-reproduce"),
+              cache: Annotated[Optional[Path], typer.Option("--cache", help="point cache (default OUT/cache)")] = None,
+              config: ConfigOpt = None):
+    """Reproduce the paper: every figure's sweep (cached, on Dask), PNG/PDF figures, data and a report."""
+    from softprop.reproduce import ORDER, reproduce as run_all
+
+    try:
+        overrides = {}
+        if config is not None:
+            from softprop.config import read_toml
+
+            values = read_toml(config)
+            unknown = set(values) - set(ORDER) - {"reproduce"}
+            if unknown:
+                raise ParameterError("config", f"tables must be figure names {', '.join(ORDER)} or [reproduce]; "
+                                               f"got {', '.join(sorted(unknown))}")
+            top = values.pop("reproduce", {})
+            overrides = values
+            quick = bool(top.get("quick", quick))
+            only = only or (",".join(top["only"]) if "only" in top else None)
+        names = [n.strip() for n in only.split(",")] if only else None
+        if names is not None:
+            from softprop.reproduce import module
+
+            for n in names:
+                module(n)
+        if workers is not None and workers < 1:
+            raise ParameterError("workers", f"must be >= 1, got {workers}")
+        rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
+                      progress=sys.stderr.isatty(), overrides=overrides)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    for n, e in rep["figures"].items():
+        marks = "".join({True: "+", False: "x", None: "?"}[c["agrees"]] for c in e.get("checks", []))
+        fail = f", {len(e['failed_points'])} failed point(s)" if e.get("failed_points") else ""
+        err = f", not assembled: {e['error']}" if e.get("error") else ""
+        typer.echo(f"{n:>7}: claims [{marks}]{fail}{err}")
+    typer.echo(f"{rep['points']} points ({rep['computed']} computed, {rep['cached']} cached) in {rep['wall_s']:.0f} s; "
+               f"report {out / 'report.md'}")
+
+
+@app.command()
+def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:d0=8um,kS=7uN/m[,kB=2e-19J] "
+                                                            "(repeat per cell type)")] = None,
+         height: Annotated[Optional[str], typer.Option("--height", help="channel height 2w, e.g. 21um")] = None,
+         u1: Annotated[Optional[str], typer.Option("--u1", help="forward centre-line velocity, e.g. 4.8mm/s")] = None,
+         A: Annotated[Optional[float], typer.Option("--A", help="asymmetry T2/T1 = -u1/u2 (>= 1)")] = None,
+         time_: Annotated[Optional[str], typer.Option("--time", help="duration, e.g. 250s")] = None,
+         cycles: Annotated[Optional[float], typer.Option("--cycles", help="duration in flow periods")] = None,
+         T1: Annotated[Optional[str], typer.Option("--T1", help="forward section, e.g. 50ms (default: the paper's "
+                                                   "T1/t_R of the first cell)")] = None,
+         viscosity: Annotated[Optional[str], typer.Option("--viscosity", help="default 1mPa*s")] = None,
+         distance: Annotated[Optional[str], typer.Option("--distance", help="separation to reach, default "
+                                                         "100um")] = None,
+         sweep_dir: Annotated[Optional[Path], typer.Option("--sweep", help="interpolate from cached RBC points "
+                                                           "in this directory (e.g. a reproduce cache)")] = None,
+         quick: Annotated[bool, typer.Option("--quick/--full", help="lattice preset of the simulations")] = True,
+         lbm: Annotated[Optional[list[str]], typer.Option("--lbm", help="KEY=VALUE override of the simulation's "
+                                                          "lattice parameters (softprop run rbc keys)")] = None,
+         cache: Annotated[Path, typer.Option("--cache", help="point cache of the simulations")] = Path("softprop-cache"),
+         workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes")] = None,
+         config: ConfigOpt = None, json_: JsonOpt = False):
+    """Plan a sorting experiment in SI units: each cell type's drift, progress, and pairwise separation."""
+    from softprop.config import parse_set, read_toml
+    from softprop.io.summary import to_json
+    from softprop.sorting import Study, format_table, plan, tables_from_records
+
+    try:
+        v = read_toml(config) if config is not None else {}
+        v = dict(v.get("sort", v))
+        cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
+               "viscosity": viscosity, "distance": distance}
+        v.update({k: x for k, x in cli.items() if x is not None})
+        lbm_over = {**v.pop("lbm", {}), **parse_set(lbm or [])}
+        sweep_dir = sweep_dir or (Path(v.pop("sweep")) if "sweep" in v else None)
+        v.pop("sweep", None)
+        allowed = {"cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance"}
+        bad = set(v) - allowed
+        if bad:
+            raise ParameterError(sorted(bad)[0], "unknown key in the sorting study; valid: " + ", ".join(sorted(allowed)))
+        for req in ("cells", "height", "u1"):
+            if v.get(req) is None:
+                raise ParameterError(req, "is required (e.g. --cell healthy:d0=8um,kS=7uN/m --height 21um "
+                                          "--u1 4.8mm/s --time 250s)")
+        if v.get("time") is None and v.get("cycles") is None:
+            raise ParameterError("time", "give --time (e.g. 250s) or --cycles N")
+        study = Study.from_inputs(**{k: x for k, x in v.items() if x is not None})
+        tables = None
+        if sweep_dir is not None:
+            if not sweep_dir.is_dir():
+                raise ParameterError("sweep", f"must be a directory of cached points, got {sweep_dir}")
+            recs = [json.loads(p.read_text()) for p in sorted(sweep_dir.glob("*.json"))]
+            tables = tables_from_records(recs)
+            if not tables:
+                raise ParameterError("sweep", f"no finished RBC points in {sweep_dir}")
+        p = plan(study, tables=tables, preset="quick" if quick else "paper", lbm_overrides=lbm_over,
+                 cache_dir=cache, workers=workers)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
+    if json_:
+        typer.echo(to_json(p.as_dict()))
+    else:
+        typer.echo(format_table(p))
 
 
 def main():  # pragma: no cover - console entry point

@@ -322,15 +322,20 @@ class RunConfig:
         return msgs
 
 
-def load_toml(path) -> dict[str, Any]:
-    """Read a TOML file into a flat {key: value} dict (tables are flattened)."""
+def read_toml(path) -> dict[str, Any]:
+    """Read a TOML file as nested dicts (one-line errors for a missing or malformed file)."""
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            return tomllib.load(fh)
     except FileNotFoundError:
         raise ParameterError("--config", f"file not found: {path}") from None
     except tomllib.TOMLDecodeError as e:
         raise ParameterError("--config", f"not valid TOML ({e})") from None
+
+
+def load_toml(path) -> dict[str, Any]:
+    """Read a TOML file into a flat {key: value} dict (tables are flattened)."""
+    data = read_toml(path)
     flat: dict[str, Any] = {}
 
     def walk(d):

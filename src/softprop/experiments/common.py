@@ -1,5 +1,14 @@
-"""Shared pieces of the figure experiments: presets and one sweep point."""
+"""Shared pieces of the figure experiments: presets, sweep points, and running a figure's sweep.
+
+Every figure module defines ``points(params) -> list[Point]`` (the sweep, each point with its complete resolved
+parameter set), ``assemble(params, results) -> dict`` (the figure's data from the points' results, ``None`` for a
+failed point), ``checks(res) -> list`` (the paper's claims about the figure, tested on the data), and
+``plot(res, out_dir)``. ``run(params)`` runs the sweep in this process; ``softprop reproduce`` runs all figures'
+points together on Dask with the point cache.
+"""
 from __future__ import annotations
+
+import dataclasses
 
 from softprop.config import RunConfig
 from softprop.particles.capsule import edge_for_radius, paper_radius
@@ -30,13 +39,57 @@ KEEP = ("model", "C1", "C2", "d0", "t_R", "dx", "dx_over_d0", "v_over_u", "dy_ov
 
 
 def point(model: str, overrides: dict, preset: str = "quick") -> dict:
-    """Run one sweep point and keep the summary keys a figure needs."""
+    """Run one sweep point (Stokesian model) and keep the summary keys a figure needs."""
     cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **overrides})
     s = simulate(cfg)
     out = {k: s[k] for k in KEEP}
     out["u1"] = cfg.flow.u1
     out["A"] = cfg.flow.A
     return out
+
+
+def _resolve_point(model: str, overrides: dict, preset: str = "quick") -> dict:
+    cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **overrides})
+    return {"model": model, **dataclasses.asdict(cfg)}
+
+
+point.resolve = _resolve_point
+
+
+def stokes_point(model: str, overrides: dict, preset: str, group: str, label: str = ""):
+    """A sweep Point for :func:`point`, keyed by the run's complete resolved configuration."""
+    from softprop.sweep import Point
+
+    kw = {"model": model, "overrides": overrides, "preset": preset}
+    return Point("softprop.experiments.common:point", kw, resolved=_resolve_point(**kw), group=group,
+                 label=label or f"{model} " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                                                        for k, v in overrides.items()))
+
+
+def point_flat(model: str, preset: str = "quick", **values) -> dict:
+    """:func:`point` with flat keyword parameters (convenient for ``softprop.sweep`` grids)."""
+    return point(model, values, preset)
+
+
+point_flat.resolve = lambda model, preset="quick", **values: _resolve_point(model, values, preset)
+
+
+def run_figure(mod, params: dict | None = None, cache_dir=None, client=None, workers: int = 1) -> dict:
+    """Run a figure module's sweep and assemble its data (in-process by default)."""
+    from softprop.sweep import run_points
+
+    params = dict(params or {})
+    pts = mod.points(params)
+    sw = run_points(pts, cache_dir=cache_dir, client=client, workers=workers)
+    res = mod.assemble(params, sw.results())
+    res["failed_points"] = [{k: r.get(k) for k in ("label", "params", "error", "traceback")} for r in sw.failed]
+    res["checks"] = mod.checks(res)
+    return res
+
+
+def check(claim: str, observed: str, agrees: bool | None) -> dict:
+    """One of the paper's claims about a figure, tested on the computed data (None: cannot be decided)."""
+    return {"claim": claim, "observed": observed, "agrees": agrees}
 
 
 def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:

@@ -2,39 +2,53 @@
 minima and net step Delta x, and the shapes at the end of the forward and backward sections."""
 from __future__ import annotations
 
-import tempfile
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import save
+from softprop.experiments.common import check, run_figure, save
+from softprop.experiments.lbm_point import KEEP, lbm_point
 
 CAPTION = ("c) RBC position x_c(t)/d0 from a lattice-Boltzmann simulation for three asymmetric flow cycles with "
            "A = 4; d) local minima of x_c(t) with the propulsion step Delta x; shapes in the forward and backward "
            "sections.")
 
 
-def run(params: dict | None = None) -> dict:
-    from softprop.io.hdf5 import read_trajectory
-    from softprop.lbm.run import resolve, simulate_rbc
+def _quick(params: dict) -> bool:
+    return bool(params.get("quick", True))
 
-    params = dict(params or {})
-    quick = params.pop("quick", True)
-    values = {"preset": "quick" if quick else "paper", **params}
-    with tempfile.TemporaryDirectory() as tmp:
-        s = simulate_rbc(resolve(values), out_dir=tmp)
-        tr = read_trajectory(Path(tmp) / "trajectory.h5")
-    T = s["params"]["T1"] * (1 + s["params"]["A"])
-    T1 = s["params"]["T1"]
-    snaps, st = tr["snapshots"], tr["snapshot_time"]
-    last = int(s["params"]["periods"]) - 1
-    i_fwd = int(np.argmin(np.abs(st - (last * T + 0.95 * T1))))
-    i_bwd = int(np.argmin(np.abs(st - (last * T + 0.95 * T))))
-    return {"figure": "fig1", "caption": CAPTION, "summary": s, "t_over_T": (tr["time"] / T).tolist(),
-            "xc_over_d0": ((tr["centre"][:, 0] - tr["centre"][0, 0]) / s["d0"]).tolist(),
-            "minima_t_over_T": (tr["minima_t"] / T).tolist(),
-            "minima_over_d0": ((tr["minima_x"] - tr["centre"][0, 0]) / s["d0"]).tolist(),
-            "shape_forward": snaps[i_fwd].tolist(), "shape_backward": snaps[i_bwd].tolist()}
+
+def points(params: dict) -> list:
+    vals = {"preset": "quick" if _quick(params) else "paper",
+            **{k: v for k, v in params.items() if k not in ("quick", "cache_dir")}}
+    return [lbm_point(vals, "fig1", "RBC x_c(t), A = 4")]
+
+
+def assemble(params: dict, results: list) -> dict:
+    r = results[0]
+    if r is None:
+        return {"figure": "fig1", "caption": CAPTION, "summary": None}
+    return {"figure": "fig1", "caption": CAPTION, "summary": {k: r[k] for k in KEEP} | {"u1": r["u1"]},
+            **{k: r[k] for k in ("t_over_T", "xc_over_d0", "minima_t_over_T", "minima_over_d0", "shape_forward",
+                                 "shape_backward")}}
+
+
+def run(params: dict | None = None) -> dict:
+    return run_figure(sys.modules[__name__], params)
+
+
+def checks(res: dict) -> list:
+    s = res.get("summary")
+    if s is None:
+        return [check("RBC: Delta x > 0 at A = 4 (Fig. 1c/d)", "point failed", None)]
+    v1, v2 = s["v_over_u"]
+    steps = ", ".join(f"{d / s['d0']:+.3g}" for d in s["dx"])
+    return [check("RBC: Delta x > 0 at A = 4 (Fig. 1c/d)",
+                  f"Delta x/d0 per period {steps} "
+                  f"(C1 = {s['C1']:.3g}, chi = {s['chi']:.3g})", s["dx_over_d0"] > 0),
+            check("v1/u1 > |v2/u2| (the cell lags less in the fast forward section)",
+                  f"{v1:.4f} vs {v2:.4f}", v1 > v2)]
 
 
 def plot(res: dict, out_dir) -> list[Path]:

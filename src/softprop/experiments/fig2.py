@@ -5,12 +5,14 @@
 """
 from __future__ import annotations
 
+import dataclasses
+import sys
 from pathlib import Path
 
 import numpy as np
 
 from softprop.config import RunConfig
-from softprop.experiments.common import PRESETS
+from softprop.experiments.common import PRESETS, check, run_figure
 from softprop.flows.waveforms import Steady
 from softprop.hydro.mobility import Mobility
 from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run as drive
@@ -37,13 +39,63 @@ def startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
             "v_over_u": float(v / u), "final_shape": st.x.tolist(), "faces": p.faces.tolist()}
 
 
-def run(params: dict | None = None) -> dict:
-    params = dict(params or {})
+def _resolve_startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
+    pre = {k: v for k, v in PRESETS[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
+    cfg = RunConfig.from_flat("capsule", pre)
+    return {"C": C, "duration_tR": duration_tR, "flow": "steady", "integrator": "dopri5",
+            "particle": dataclasses.asdict(cfg.particle), "fluid": dataclasses.asdict(cfg.fluid),
+            "w": cfg.flow.w, "rtol": pre.get("rtol", 1e-6), "samples": 240}
+
+
+startup.resolve = _resolve_startup
+
+
+def _Cs(params: dict) -> list:
+    return [float(c) for c in (params.get("C") or [0.1, 0.25, 0.49, 0.75, 0.98, 1.25])]
+
+
+def points(params: dict) -> list:
+    from softprop.sweep import Point
+
     preset = "quick" if params.get("quick", True) else "full"
-    Cs = params.get("C") or [0.1, 0.25, 0.49, 0.75, 0.98, 1.25]
-    curves = {str(C): startup(C, preset) for C in Cs}
+    return [Point("softprop.experiments.fig2:startup", {"C": C, "preset": preset},
+                  resolved=_resolve_startup(C, preset), label=f"capsule start-up C={C:g}", group="fig2")
+            for C in _Cs(params)]
+
+
+def assemble(params: dict, results: list) -> dict:
+    preset = "quick" if params.get("quick", True) else "full"
+    Cs = _Cs(params)
+    curves = {f"{C:g}": r for C, r in zip(Cs, results) if r is not None}
     return {"figure": "fig2", "preset": preset, "caption": CAPTION, "C": Cs, "runs": curves,
             "C_prime": 0.98, "C_double_prime": 0.49}
+
+
+def run(params: dict | None = None) -> dict:
+    return run_figure(sys.modules[__name__], params)
+
+
+def checks(res: dict) -> list:
+    runs = res["runs"]
+    out = []
+    if "0.98" in runs and "0.49" in runs:
+        a, b = runs["0.49"], runs["0.98"]
+        out.append(check("Delta y' > Delta y'' > d0 (capsule widens with C, bullet shape)",
+                         f"Delta y/d0 = {b['plateau_dy_over_d0']:.4g} (C' = 0.98), {a['plateau_dy_over_d0']:.4g} "
+                         "(C'' = 0.49)", b["plateau_dy_over_d0"] > a["plateau_dy_over_d0"] > 1.0))
+        # plateau within ~t_R: the last quarter of the run changes Delta y by less than 1% of d0
+        def drift(r):
+            y = np.asarray(r["dy_over_d0"])
+            return float(abs(y[-1] - y[int(0.75 * len(y))]))
+        out.append(check("Delta y reaches a plateau after a time of order t_R",
+                         f"change over the last quarter of {res['runs']['0.98']['t_over_tR'][-1]:.0f} t_R: "
+                         f"{drift(b):.2e} d0 (C'), {drift(a):.2e} d0 (C'')", max(drift(a), drift(b)) < 0.01))
+    Cs = sorted(runs, key=float)
+    if len(Cs) >= 2:
+        v = [runs[c]["v_over_u"] for c in Cs]
+        out.append(check("v/u~ decreases with increasing Delta y (increasing C)",
+                         ", ".join(f"C {c}: {x:.4f}" for c, x in zip(Cs, v)), bool(np.all(np.diff(v) < 0))))
+    return out
 
 
 def plot(res: dict, out_dir) -> list[Path]:

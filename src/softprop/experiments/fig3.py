@@ -5,34 +5,45 @@ Capsule, ring and MM simulations (Stokesian, unbounded, paper parameters but u1)
 """
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import point, save, series_axes, u1_for_C1
+from softprop.experiments.common import check, run_figure, save, series_axes, stokes_point, u1_for_C1
 from softprop.theory.minimal import MMParams, all_forms
 
 CAPTION = ("Propulsion step Delta x as a function of the capillary number of the forward flow section, C1, "
            "for different particles in unbounded flows (A = 2), in units of the initial diameters d0.")
 
 
-def run(params: dict | None = None) -> dict:
-    params = dict(params or {})
-    preset = "quick" if params.get("quick", True) else "full"
-    A = float(params.get("A", 2.0))
-    grids = params.get("C1") or {
+def _grids(params: dict, preset: str) -> dict:
+    return params.get("C1") or {
         "minimal": [0.1, 0.25, 0.5, 0.75, 1.0],
         "ring": [0.1, 0.25, 0.5, 0.75, 1.0],
         "capsule": [0.25, 0.5, 0.75, 1.0] if preset == "quick" else [0.25, 0.5, 0.75, 1.0, 1.25],
     }
+
+
+def _preset(params: dict) -> str:
+    return "quick" if params.get("quick", True) else "full"
+
+
+def points(params: dict) -> list:
+    preset = _preset(params)
+    A = float(params.get("A", 2.0))
+    return [stokes_point(model, dict(u1=u1_for_C1(model, C1, preset), A=A), preset, "fig3",
+                         f"{model} C1={C1:g}")
+            for model, Cs in _grids(params, preset).items() for C1 in Cs]
+
+
+def assemble(params: dict, results: list) -> dict:
+    preset = _preset(params)
+    A = float(params.get("A", 2.0))
     res = {"figure": "fig3", "preset": preset, "A": A, "caption": CAPTION, "series": {}}
-    for model, Cs in grids.items():
-        pts = []
-        for C1 in Cs:
-            u1 = u1_for_C1(model, C1, preset)
-            p = point(model, dict(u1=u1, A=A), preset)
-            pts.append(p)
-        res["series"][model] = pts
+    it = iter(results)
+    for model, Cs in _grids(params, preset).items():
+        res["series"][model] = [r for r in (next(it) for _ in Cs) if r is not None]
     base = MMParams(A=A)
     th = []
     for C1 in np.linspace(0.02, 1.0, 50):
@@ -42,6 +53,35 @@ def run(params: dict | None = None) -> dict:
                    "printed": f["dx_over_d0_printed"]})
     res["theory_minimal"] = th
     return res
+
+
+def run(params: dict | None = None) -> dict:
+    return run_figure(sys.modules[__name__], params)
+
+
+def checks(res: dict) -> list:
+    out = []
+    for model, sign in (("minimal", 1), ("ring", -1), ("capsule", -1)):
+        pts = res["series"].get(model, [])
+        if len(pts) < 2:
+            out.append(check(f"{model}: sign {'+' if sign > 0 else '-'}, |dx| grows with C1", "too few points", None))
+            continue
+        dx = [p["dx_over_d0"] for p in pts]
+        ok = all(sign * d > 0 for d in dx) and abs(dx[-1]) > abs(dx[0])
+        out.append(check(f"{model}: Delta x {'> 0' if sign > 0 else '< 0'} and |Delta x| grows with C1",
+                         ", ".join(f"{p['C1']:.3g}: {p['dx_over_d0']:+.4g}" for p in pts), ok))
+    mm = res["series"].get("minimal", [])
+    if mm:
+        th = res["theory_minimal"]
+        C = np.array([t["C1"] for t in th])
+        qs = np.interp([p["C1"] for p in mm], C, [t["quasistatic"] for t in th])
+        pr = np.interp([p["C1"] for p in mm], C, [t["printed"] for t in th])
+        sim = np.array([p["dx_over_d0"] for p in mm])
+        out.append(check("MM: the printed closed form (eq. 7) describes the simulated step",
+                         f"printed / simulated = {np.median(pr / sim):.3g} (median); quasi-static / simulated = "
+                         f"{np.median(qs / sim):.3g} (docs/theory_minimal_model.md)",
+                         bool(abs(np.median(pr / sim) - 1) < 0.3)))
+    return out
 
 
 def plot(res: dict, out_dir) -> list[Path]:

@@ -3,55 +3,81 @@ chi = d0 / 2w (0.38 and 0.5). The paper finds Delta x < 0 at small C1 turning po
 |Delta x| larger at chi = 0.38. C1 is varied through u1 (Mach number stays below 0.02)."""
 from __future__ import annotations
 
-import json
+import sys
 from pathlib import Path
 
-from softprop.experiments.common import save
+from softprop.experiments.common import check, run_figure, save
+from softprop.experiments.lbm_point import KEEP, lbm_point
 
 CAPTION = ("Propulsion step Delta x of a red blood cell in units of d0 against the forward capillary number C1 "
            "(LBM, bounded flow, A = 4) for chi = 0.38 and chi = 0.5.")
 
 
-def _point(values: dict, cache_dir: Path | None) -> dict:
-    from softprop.lbm.run import resolve, simulate_rbc
+#: C1 grid as multiples of the preset's own C1 (u1 = 1.6e-3 at chi = 0.38: C1 = 0.115 quick, 0.120 paper); the
+#: factor-1 point at chi = 0.38 is Fig. 1's run and is computed once
+FACTORS = {"quick": [0.5, 1.0, 2.6], "paper": [0.25, 0.5, 1.0, 2.0, 4.0]}
 
-    import hashlib
 
-    key = json.dumps(values, sort_keys=True)
-    name = f"point_{hashlib.sha256(key.encode()).hexdigest()[:16]}.json"
-    if cache_dir is not None and (cache_dir / name).exists():
-        return json.loads((cache_dir / name).read_text())
-    s = simulate_rbc(resolve(values))
-    row = {k: s[k] for k in ("C1", "chi", "dx_over_d0", "dx_over_d0_mean", "dx", "v_over_u", "dy_over_d0",
-                             "volume_change", "steps", "wall_s")}
-    row["u1"] = s["params"]["u1"]
-    if cache_dir is not None:
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        (cache_dir / name).write_text(json.dumps(row))
-    return row
+def _spec(params: dict):
+    from softprop.lbm.run import resolve
+
+    quick = bool(params.get("quick", True))
+    preset = "quick" if quick else "paper"
+    base = {"preset": preset, "A": 4.0,
+            **{k: v for k, v in params.items() if k not in ("quick", "cache_dir", "C1", "factors", "chi")}}
+    ref = resolve(base)
+    w_ref = 0.5 * ref.ny
+    C_ref = 2 * ref.r0 * ref.t_R * ref.u1 / w_ref**2
+    if params.get("C1"):
+        targets = [(float(c), None) for c in params["C1"]]
+    else:
+        targets = [(f * C_ref, f) for f in params.get("factors") or FACTORS[preset]]
+    rows = []
+    # chi = d0 / 2w: 0.38 (the preset's width) and 0.5 (a narrower channel)
+    for label, ny in (("0.38", ref.ny), ("0.5", int(round(2 * ref.r0 / 0.5)))):
+        if params.get("chi") and label not in [str(c) for c in params["chi"]]:
+            continue
+        w = 0.5 * ny
+        for C1, f in targets:
+            u1 = ref.u1 * f if (f is not None and ny == ref.ny) else C1 * w * w / (2 * ref.r0 * ref.t_R)
+            vals = {**base, "u1": u1} if ny == ref.ny else {**base, "ny": ny, "u1": u1}
+            rows.append((label, vals, C1))
+    return rows
+
+
+def points(params: dict) -> list:
+    return [lbm_point(vals, "fig5", f"RBC chi={label} C1={C1:.3g}") for label, vals, C1 in _spec(params)]
+
+
+def assemble(params: dict, results: list) -> dict:
+    series: dict[str, list] = {}
+    for (label, _, _), r in zip(_spec(params), results):
+        series.setdefault(label, [])
+        if r is not None:
+            series[label].append({k: r[k] for k in KEEP} | {"u1": r["u1"]})
+    return {"figure": "fig5", "caption": CAPTION, "series": series}
 
 
 def run(params: dict | None = None) -> dict:
-    from softprop.lbm.run import resolve
+    return run_figure(sys.modules[__name__], params)
 
-    params = dict(params or {})
-    quick = params.pop("quick", True)
-    cache = params.pop("cache_dir", None)
-    cache = Path(cache) if cache else None
-    C1s = params.pop("C1", None) or [0.06, 0.12, 0.24, 0.48]
-    base = {"preset": "quick" if quick else "paper", "A": 4.0, **params}
-    ref = resolve(base)
-    series = {}
-    # chi = d0 / 2w: 0.38 (the preset's width) and 0.5 (a narrower channel)
-    for label, ny in (("0.38", ref.ny), ("0.5", int(round(2 * ref.r0 / 0.5)))):
-        pts = []
-        for C1 in C1s:
-            cfg = resolve({**base, "ny": ny})
-            w = 0.5 * ny
-            u1 = C1 * w * w / (2 * cfg.r0 * cfg.t_R)
-            pts.append(_point({**base, "ny": ny, "u1": u1}, cache))
-        series[label] = pts
-    return {"figure": "fig5", "caption": CAPTION, "series": series}
+
+def checks(res: dict) -> list:
+    out = []
+    for label, pts in res["series"].items():
+        if len(pts) < 2:
+            continue
+        dx = [p["dx_over_d0"] for p in pts]
+        obs = ", ".join(f"{p['C1']:.3g}: {p['dx_over_d0']:+.3g}" for p in pts)
+        out.append(check(f"chi = {label}: Delta x < 0 at small C1, > 0 at larger C1", obs,
+                         dx[0] < 0 < dx[-1]))
+    a, b = res["series"].get("0.38", []), res["series"].get("0.5", [])
+    if a and b:
+        n = min(len(a), len(b))
+        larger = sum(abs(a[i]["dx_over_d0"]) > abs(b[i]["dx_over_d0"]) for i in range(n))
+        out.append(check("|Delta x| larger at chi = 0.38 than at chi = 0.5 for most C1",
+                         f"{larger} of {n} C1 values", larger > n / 2))
+    return out
 
 
 def plot(res: dict, out_dir) -> list[Path]:

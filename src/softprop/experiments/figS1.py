@@ -3,40 +3,53 @@ progress further. Paper: x0 = 0, 31.5, 63.5, 95.5 in Sx = 128, u1 = 2.4e-3, u2 =
 preset halves every length (Sx = 64, 2w = 24, r0 = 4.5)."""
 from __future__ import annotations
 
+import dataclasses
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import save
+from softprop.experiments.common import check, run_figure, save
 
 CAPTION = ("LBM simulation of four RBCs with two elasticities: a) positions x_c(t), b) their maxima minus the "
            "initial position, in units of d0.")
 
 
-def run(params: dict | None = None) -> dict:
+def _setup(values: dict, quick: bool):
+    from softprop.lbm.run import resolve
+
+    values = {"preset": "quick" if quick else "paper", "u1": 2.4e-3, "A": 4.0, **values}
+    if quick:
+        values.setdefault("Sx", 64)
+    cfg = resolve(values)
+    x0 = [v * cfg.Sx / 128 for v in (0.0, 31.5, 63.5, 95.5)]
+    kS = [cfg.kS, 2 * cfg.kS, cfg.kS, 2 * cfg.kS]  # 1.30376e-3 = 2 x 6.51879e-4 in the paper
+    return cfg, x0, kS
+
+
+def _resolve(values: dict, quick: bool = True) -> dict:
+    cfg, x0, kS = _setup(values, quick)
+    return {"model": "rbc-suspension", **dataclasses.asdict(cfg), "x0": x0, "kS_list": kS}
+
+
+def suspension_point(values: dict, quick: bool = True) -> dict:
+    """Four RBCs on the axis (1, 3 soft; 2, 4 stiff) in the walled LBM channel; positions and maxima per period."""
     from softprop.flows.waveforms import RectangularPulse
     from softprop.hydro.stokesian import DriverOptions
     from softprop.lbm.channel import Channel, ChannelConfig
     from softprop.lbm.coupled import Drive, run_lbm
     from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.lbm.run import resolve
     from softprop.particles.rbc import red_blood_cell
     from softprop.particles.suspension import Suspension
 
-    params = dict(params or {})
-    quick = params.pop("quick", True)
-    scale = 0.5 if quick else 1.0
-    values = {"preset": "quick" if quick else "paper", "u1": 2.4e-3, "A": 4.0, **params}
-    if quick:
-        values.setdefault("Sx", 64)
-    cfg = resolve(values)
-    x0 = [v * scale * cfg.Sx / (128 * scale) for v in (0.0, 31.5, 63.5, 95.5)]
-    kS = [cfg.kS, 2 * cfg.kS, cfg.kS, 2 * cfg.kS]  # 1.30376e-3 = 2 x 6.51879e-4 in the paper
+    cfg, x0, kS = _setup(values, quick)
     types = [red_blood_cell(r0=cfg.r0, a=0.5, kS=k, kalpha=cfg.kalpha * k / cfg.kS, kB=cfg.kB, kV=cfg.kV,
                             subdivisions=cfg.subdivisions) for k in kS]
     susp = Suspension(types, [(x + cfg.r0, 0.0, 0.5 * cfg.Sz) for x in x0])
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau))
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
+    t0 = time.perf_counter()
     st = run_lbm(susp, ch, wf, cfg.periods, Drive(cfg.drive), DriverOptions(samples_per_period=cfg.samples_per_period,
                  snapshot_every=1, check_every=50), ImmersedBoundary(cfg.ny, cfg.kernel), origin=None)
     snaps = np.asarray(st.snap_x)
@@ -50,7 +63,40 @@ def run(params: dict | None = None) -> dict:
         maxima.append(rel[sel].max(axis=0).tolist())
     return {"figure": "figS1", "caption": CAPTION, "t_over_T": (t / T).tolist(), "x_over_d0": rel.tolist(),
             "maxima_over_d0": maxima, "kS": kS, "soft": [0, 2], "stiff": [1, 3], "d0": susp.d0,
-            "net_over_d0": (rel[-1]).tolist()}
+            "net_over_d0": (rel[-1]).tolist(), "wall_s": time.perf_counter() - t0}
+
+
+suspension_point.resolve = _resolve
+
+
+def points(params: dict) -> list:
+    from softprop.sweep import Point
+
+    quick = bool(params.get("quick", True))
+    values = {k: v for k, v in params.items() if k not in ("quick", "cache_dir")}
+    return [Point("softprop.experiments.figS1:suspension_point", {"values": values, "quick": quick},
+                  resolved=_resolve(values, quick), label="four RBCs, soft and stiff", group="figS1")]
+
+
+def assemble(params: dict, results: list) -> dict:
+    r = results[0]
+    return r if r is not None else {"figure": "figS1", "caption": CAPTION, "maxima_over_d0": None}
+
+
+def run(params: dict | None = None) -> dict:
+    return run_figure(sys.modules[__name__], params)
+
+
+def checks(res: dict) -> list:
+    m = res.get("maxima_over_d0")
+    if not m:
+        return [check("soft RBCs (1, 3) progress further than stiff ones (2, 4)", "point failed", None)]
+    last = np.asarray(m[-1])
+    soft, stiff = last[res["soft"]], last[res["stiff"]]
+    return [check("soft RBCs (1, 3) progress further than stiff ones (2, 4)",
+                  "maxima of (x_c - x_0)/d0 in the last period: " + ", ".join(f"RBC {i + 1} {v:+.4f}"
+                                                                             for i, v in enumerate(last)),
+                  bool(soft.min() > stiff.max()))]
 
 
 def plot(res: dict, out_dir) -> list[Path]:

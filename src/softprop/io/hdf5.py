@@ -5,6 +5,7 @@ string attribute ``summary``.
 """
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -48,3 +49,39 @@ def read_trajectory(path) -> dict:
         out["minima_x"] = np.asarray(f["minima/x"])
         out["attrs"] = dict(f.attrs)
     return out
+
+
+def write_nested(path, data: dict) -> None:
+    """Write nested figure data to HDF5: dicts become groups, lists of dicts numbered subgroups, numeric lists
+    datasets, strings and scalars attributes (written atomically)."""
+    path = Path(path)
+    tmp = path.with_suffix(".tmp.h5")
+
+    def put(g, key, v):
+        key = str(key).replace("/", "_")
+        if isinstance(v, dict):
+            sub = g.create_group(key)
+            for k, x in v.items():
+                put(sub, k, x)
+        elif isinstance(v, (list, tuple)) and v and all(isinstance(x, dict) for x in v):
+            sub = g.create_group(key)
+            for i, x in enumerate(v):
+                put(sub, i, x)
+        elif isinstance(v, (list, tuple)):
+            try:
+                arr = np.asarray(v, dtype=float)
+            except (TypeError, ValueError):
+                g.attrs[key] = json.dumps(v)
+                return
+            g[key] = arr
+        elif v is None:
+            g.attrs[key] = "none"
+        elif isinstance(v, (bool, int, float, str, np.floating, np.integer)):
+            g.attrs[key] = v
+        else:
+            g.attrs[key] = str(v)
+
+    with h5py.File(tmp, "w") as f:
+        for k, v in data.items():
+            put(f, k, v)
+    os.replace(tmp, path)

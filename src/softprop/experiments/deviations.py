@@ -1,0 +1,44 @@
+"""Deviations from the paper found while reproducing it, per figure, with the document that has the evidence.
+
+These are the findings of earlier investigations (each backed by tests and docs); the report prints them beside
+the checks computed from the current run's data.
+"""
+
+DEVIATIONS = {
+    "fig1": [
+        "The quick preset halves every length (r0 = 4.5, 2w = 24, 162-node mesh, T1 = 12 t_R instead of 87 t_R) at "
+        "the paper's C1 and chi; the paper preset (3e6 steps of 770k nodes) is GPU-sized and was not run on this "
+        "CPU (docs/lbm.md).",
+    ],
+    "fig2": [
+        "On the 162-node quick mesh Delta y(t) at C' = 0.98 keeps growing slowly (a rear fold) over 12 t_R instead of "
+        "the paper's plateau within ~t_R (docs/membranes.md).",
+    ],
+    "fig3": [
+        "The supplement's closed form (eq. 7, v1 and v2) for the minimal model does not follow from its own force "
+        "balance (sqrt(1 + 2/...) -> sqrt(3) where cos(phi) -> 0): it is 19x too large at the paper's C1 and scales "
+        "as C1^(2/3) instead of C1^(5/3). The exact quasi-static solution is plotted instead "
+        "(docs/theory_minimal_model.md).",
+        "The capsule at the parameter list's u1 = 1.5 (C1 = 1.65 by eq. 5) is not periodic (it folds and breaks the "
+        "mirror symmetry); the figures sweep the capsule at C1 <= 1, where it is (docs/membranes.md).",
+        "Capillary numbers of the capsule: the Neo-Hookean law is printed with kS/2 (shear modulus kS), the Skalak "
+        "law in the kS/12 form (shear modulus kS/3); both are used as printed (docs/membranes.md).",
+    ],
+    "fig4": [
+        "The capsule runs at C1 = 0.98 (Fig. 2's C'), not at the list's u1 = 1.5, for the reason given under Fig. 3.",
+    ],
+    "fig5": [
+        "The supplement's Meyer bending force points up the energy gradient with its own Laplace-Beltrami sign; "
+        "the standard sign is used (docs/membranes.md).",
+        "Delta x is the step of the last period (the paper averages three periods; both are in the data: "
+        "dx_over_d0 and dx_over_d0_mean) -- the first period carries the start-up from the biconcave rest shape.",
+    ],
+    "figS1": [
+        "Quick preset: half the paper's lengths (Sx = 64, 2w = 24, r0 = 4.5) with the initial positions scaled.",
+    ],
+    "sickle": [
+        "The paper does not state the period of its SI example; the planner uses the period-independent drift "
+        "v = q u1 / (1 + A), q = Delta x / (u1 T1), valid for T1 >> t_R (docs/sorting.md). The paper's numbers "
+        "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke.",
+    ],
+}

@@ -1,0 +1,165 @@
+"""``softprop reproduce``: every figure's sweep on one (Dask) pool with the point cache, then figures, data and a
+report that puts each figure beside the paper's caption, the paper's claims tested on the data, and the known
+deviations."""
+from __future__ import annotations
+
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+from softprop.errors import ParameterError
+
+ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "figS1", "sickle")
+
+
+def module(name: str):
+    import importlib
+
+    if name not in ORDER:
+        raise ParameterError("only", f"must be a comma-separated subset of {','.join(ORDER)}, got {name!r}")
+    return importlib.import_module(f"softprop.experiments.{name}")
+
+
+def _progress(groups: dict[str, int], total: int, enabled: bool):
+    """A per-figure and overall progress display; a line per point on stderr when not on a terminal."""
+    if enabled:
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+        bar = Progress(TextColumn("{task.description:>8}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn())
+        tasks = {g: bar.add_task(g, total=n) for g, n in groups.items()}
+        overall = bar.add_task("all", total=total)
+        bar.start()
+
+        def on_done(point, rec, cached):
+            for g in point_groups.get(point.key, [point.group]):
+                bar.advance(tasks[g])
+            bar.advance(overall)
+
+        return on_done, bar.stop
+    done = [0]
+
+    def on_done(point, rec, cached):
+        done[0] += 1
+        state = "cached" if cached else rec["status"]
+        wall = "" if cached or rec.get("wall_s") is None else f" {rec['wall_s']:.0f} s"
+        print(f"[{done[0]}/{total}] {point.group}: {point.label}: {state}{wall}", file=sys.stderr, flush=True)
+
+    return on_done, lambda: None
+
+
+point_groups: dict[str, list[str]] = {}
+
+
+def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str | None = None,
+              out: Path = Path("softprop-reproduce"), workers: int | None = None, cache_dir: Path | None = None,
+              progress: bool = False, overrides: dict | None = None) -> dict:
+    """Run the selected figures; write ``figures/``, ``data/`` and ``report.md`` under ``out``.
+
+    ``overrides`` maps a figure name to extra parameters of its ``points``/``assemble`` (tests use it for tiny
+    grids). Returns the report's data (per figure: result, checks, failed points).
+    """
+    from softprop.io.hdf5 import write_nested
+    from softprop.io.summary import to_json
+    from softprop.sweep import run_points
+
+    names = list(only or ORDER)
+    mods = {n: module(n) for n in names}
+    out = Path(out)
+    cache = Path(cache_dir) if cache_dir is not None else out / "cache"
+    params = {n: {"quick": quick, **((overrides or {}).get(n, {}))} for n in names}
+    pts = {n: mods[n].points(params[n]) for n in names}
+    point_groups.clear()
+    for n in names:
+        for p in pts[n]:
+            point_groups.setdefault(p.key, [])
+            if n not in point_groups[p.key]:
+                point_groups[p.key].append(n)
+    all_pts = [p for n in names for p in pts[n]]
+    unique = {p.key: p for p in all_pts}
+    counts = {n: len({p.key for p in pts[n]}) for n in names}
+    on_done, stop = _progress(counts, len(unique), progress)
+    # longest first: the LBM points dominate, start them before the seconds-long Stokesian ones
+    order = sorted(unique.values(), key=lambda p: 0 if p.fn.endswith(("rbc_point", "suspension_point")) else 1)
+    t0 = time.perf_counter()
+    try:
+        sw = run_points(order, cache_dir=cache, client=scheduler, workers=workers, on_done=on_done)
+    finally:
+        stop()
+    by_key = {r["key"]: r for r in sw.records}
+    figs_dir, data_dir = out / "figures", out / "data"
+    data_dir.mkdir(parents=True, exist_ok=True)
+    report = {"quick": quick, "figures": {}, "computed": sw.computed, "cached": sw.cached,
+              "sweep_wall_s": sw.wall_s, "points": len(unique), "machine": platform.platform(),
+              "python": sys.version.split()[0]}
+    for n in names:
+        recs = [by_key[p.key] for p in pts[n]]
+        results = [r.get("result") if r.get("status") == "ok" else None for r in recs]
+        entry = {"failed_points": [{k: r.get(k) for k in ("label", "params", "error", "traceback")}
+                                   for r in recs if r.get("status") != "ok"]}
+        try:
+            res = mods[n].assemble(params[n], results)
+            entry["checks"] = mods[n].checks(res)
+            res["checks"] = entry["checks"]
+            res["failed_points"] = entry["failed_points"]
+            (data_dir / f"{n}.json").write_text(to_json(res))
+            write_nested(data_dir / f"{n}.h5", res)
+            entry["paths"] = [str(p) for p in mods[n].plot(res, figs_dir)]
+            entry["caption"] = res.get("caption", "")
+            entry["result"] = res
+        except Exception as e:  # a figure that cannot be assembled is reported, the others still are
+            import traceback
+
+            entry.update(error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc(), checks=[])
+        entry["point_wall_s"] = sum((r.get("wall_s") or 0.0) for r in recs)
+        report["figures"][n] = entry
+    report["wall_s"] = time.perf_counter() - t0
+    write_report(report, out)
+    summary = {n: {k: v for k, v in e.items() if k != "result"} for n, e in report["figures"].items()}
+    (out / "report.json").write_text(to_json({**{k: v for k, v in report.items() if k != "figures"},
+                                              "figures": summary}))
+    return report
+
+
+def _mark(a) -> str:
+    return {True: "yes", False: "**no**", None: "?"}[a]
+
+
+def write_report(report: dict, out: Path) -> Path:
+    """report.md: per figure the image, the paper's caption, checks of the paper's claims, deviations, failures."""
+    from softprop.experiments.deviations import DEVIATIONS
+
+    L = ["# softprop: reproduction of Schmidt, Förtsch, Laumann, Zimmermann, *Oscillating, non-progressing flows "
+         "induce directed cell motion*", "",
+         f"Preset: **{'quick' if report['quick'] else 'full (paper parameters)'}**. {report['points']} sweep points "
+         f"({report['computed']} computed now, {report['cached']} from the cache), wall time {report['wall_s']:.0f} s "
+         f"on {report['machine']}, Python {report['python']}.", "",
+         "Each figure: the paper's caption, the figure from this run, the paper's claims tested on this run's data, "
+         "and the deviations from the paper found so far (with the documents that hold the evidence).", ""]
+    n_no = sum(1 for e in report["figures"].values() for c in e.get("checks", []) if c["agrees"] is False)
+    n_yes = sum(1 for e in report["figures"].values() for c in e.get("checks", []) if c["agrees"] is True)
+    L += [f"Claims reproduced: {n_yes}; not reproduced: {n_no}.", ""]
+    for n, e in report["figures"].items():
+        L += [f"## {n}", "", f"*Paper:* {e.get('caption', '')}", ""]
+        for p in e.get("paths", []):
+            if p.endswith(".png"):
+                L += [f"![{n}]({Path(p).relative_to(out)})", ""]
+        if e.get("error"):
+            L += [f"**The figure could not be assembled:** `{e['error']}`", "", "```", e["traceback"], "```", ""]
+        if e.get("checks"):
+            L += ["| paper's claim | this run | agrees |", "| --- | --- | --- |"]
+            L += [f"| {c['claim']} | {c['observed']} | {_mark(c['agrees'])} |" for c in e["checks"]]
+            L += [""]
+        res = e.get("result") or {}
+        if res.get("table"):
+            L += ["```", res["table"], "```", ""]
+        if DEVIATIONS.get(n):
+            L += ["Deviations from the paper found so far:", ""] + [f"- {d}" for d in DEVIATIONS[n]] + [""]
+        for f in e.get("failed_points", []):
+            L += [f"<details><summary>failed point: {f['label']}: {f['error']}</summary>", "", "```",
+                  json.dumps(f["params"], indent=1)[:4000], "", f.get("traceback") or "", "```", "</details>", ""]
+        L += [f"Points' compute time: {e.get('point_wall_s', 0):.0f} s.", ""]
+    path = out / "report.md"
+    path.write_text("\n".join(L))
+    return path

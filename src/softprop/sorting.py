@@ -1,0 +1,396 @@
+"""Sorting planner: cell types in SI units -> dimensionless regime -> net drift -> separation.
+
+A cell type (diameter d0, shear modulus kS, optionally bending modulus kB) in a channel of height 2w driven with
+the rectangular zero-mean waveform (forward amplitude u1, asymmetry A) sits at
+
+* C1 = 2 u1 r0 t_R / w^2 with t_R = eta r0 / kS (paper eq. 5; r0 = d0 / 2),
+* chi = d0 / 2w, A, and T1 / t_R.
+
+The net step per period of a cell in the quasi-static regime (T1 >> t_R) is a fixed fraction of the forward
+stroke, Delta x = q(C1, chi, A) u1 T1, because the cell adopts its steady shape and speed within a few t_R of
+each switch and then moves at v1 (forward) and v2 (backward) with u1 T1 = |u2| T2. The drift velocity
+
+    v_drift = Delta x / T = q u1 / (1 + A)
+
+therefore does not depend on the period, which the paper's example does not state. The planner obtains q from an
+RBC simulation in the walled lattice-Boltzmann channel at the cell's (C1, chi, A) (one run per cell type, run
+through the cached sweep machinery), or interpolates it in C1 from cached RBC points at the nearest chi (the
+interpolation error is estimated as the difference between linear and quadratic interpolation).
+
+All SI <-> simulation conversions go through :mod:`softprop.units`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from softprop.errors import ParameterError
+from softprop.units import UnitSystem, quantity
+
+#: the paper's lattice run: T1 = 2e5 steps at t_R = eta r0 / kS = (1/6) 9 / 6.51879e-4 = 2301.3 steps
+PAPER_T1_OVER_TR = 2e5 / ((1.0 / 6.0) * 9.0 / 6.51879e-4)
+
+#: simulation units of a study: micrometres, milliseconds and the fluid's viscosity
+_LENGTH, _TIME = "1 um", "1 ms"
+
+
+@dataclass(frozen=True)
+class CellType:
+    """A cell type in SI units (floats in m, N/m, J)."""
+
+    name: str
+    d0_m: float
+    kS_Npm: float
+    kB_J: float | None = None
+
+    @classmethod
+    def parse(cls, spec: str) -> "CellType":
+        """``NAME:d0=8um,kS=7uN/m[,kB=2e-19J]``."""
+        if ":" not in spec:
+            raise ParameterError("cell", f"must look like NAME:d0=8um,kS=7uN/m[,kB=2e-19J], got {spec!r}")
+        name, _, rest = spec.partition(":")
+        if not name.strip():
+            raise ParameterError("cell", f"needs a name before ':', got {spec!r}")
+        kv = {}
+        for item in filter(None, (s.strip() for s in rest.split(","))):
+            k, eq, v = item.partition("=")
+            if not eq:
+                raise ParameterError("cell", f"{name}: expected KEY=VALUE, got {item!r}")
+            kv[k.strip()] = v.strip()
+        unknown = set(kv) - {"d0", "kS", "kB"}
+        if unknown:
+            raise ParameterError("cell", f"{name}: unknown key(s) {', '.join(sorted(unknown))}; valid: d0, kS, kB")
+        for k in ("d0", "kS"):
+            if k not in kv:
+                raise ParameterError("cell", f"{name}: {k} is required (e.g. d0=8um, kS=7uN/m)")
+        return cls.from_quantities(name.strip(), kv["d0"], kv["kS"], kv.get("kB"))
+
+    @classmethod
+    def from_quantities(cls, name: str, d0, kS, kB=None) -> "CellType":
+        d0_m = _si(d0, "length", f"cell {name}: d0")
+        kS_Npm = _si(kS, "surface_modulus", f"cell {name}: kS")
+        kB_J = _si(kB, "energy", f"cell {name}: kB") if kB is not None else None
+        for label, v in ((f"cell {name}: d0", d0_m), (f"cell {name}: kS", kS_Npm)):
+            if not v > 0:
+                raise ParameterError(label, f"must be in (0, inf), got {v}")
+        return cls(name, d0_m, kS_Npm, kB_J)
+
+
+def _si(value, dimension: str, name: str) -> float:
+    """A quantity in SI base units (checks the dimension through the units module)."""
+    return UnitSystem(1.0, 1.0, 1.0).to_sim(value, dimension, name)
+
+
+@dataclass(frozen=True)
+class Study:
+    """The channel and the drive, in SI units (floats in m, s, Pa s).
+
+    ``time_s`` or ``cycles`` fixes the duration; ``T1_s`` defaults to ``PAPER_T1_OVER_TR`` times the first cell
+    type's t_R (the paper's regime). ``distance_m`` is the separation a pair must reach.
+    """
+
+    cells: tuple[CellType, ...]
+    height_m: float
+    u1_mps: float
+    A: float = 4.0
+    viscosity_pas: float = 1e-3
+    time_s: float | None = None
+    cycles: float | None = None
+    T1_s: float | None = None
+    distance_m: float = 100e-6
+
+    def __post_init__(self):
+        if len(self.cells) < 1:
+            raise ParameterError("cell", "give at least one --cell NAME:d0=...,kS=...")
+        names = [c.name for c in self.cells]
+        if len(set(names)) != len(names):
+            raise ParameterError("cell", f"names must be distinct, got {', '.join(names)}")
+        for n, v in (("height", self.height_m), ("u1", self.u1_mps), ("viscosity", self.viscosity_pas),
+                     ("distance", self.distance_m)):
+            if not v > 0:
+                raise ParameterError(n, f"must be in (0, inf), got {v}")
+        if not self.A >= 1:
+            raise ParameterError("A", f"must be in [1, inf) (T2 = A T1, u2 = -u1/A), got {self.A}")
+        if (self.time_s is None) == (self.cycles is None):
+            raise ParameterError("time", "give exactly one of --time (e.g. 250s) and --cycles (e.g. 1000)")
+        for n, v in (("time", self.time_s), ("cycles", self.cycles), ("T1", self.T1_s)):
+            if v is not None and not v > 0:
+                raise ParameterError(n, f"must be in (0, inf), got {v}")
+        for c in self.cells:
+            if c.d0_m >= self.height_m:
+                raise ParameterError("height", f"must exceed every cell's d0 (chi = d0/2w < 1); {c.name} has "
+                                               f"d0 = {c.d0_m * 1e6:.3g} um, height {self.height_m * 1e6:.3g} um")
+
+    @classmethod
+    def from_inputs(cls, cells: list[str] | list[CellType], height, u1, A=4.0, viscosity="1 mPa*s", time=None,
+                    cycles=None, T1=None, distance="100 um") -> "Study":
+        """From strings or pint quantities (``height="21 um"``, ``u1="4.8 mm/s"``, ``time="250 s"``)."""
+        cts = tuple(c if isinstance(c, CellType) else CellType.parse(c) for c in cells)
+        return cls(cells=cts, height_m=_si(height, "length", "height"), u1_mps=_si(u1, "velocity", "u1"),
+                   A=_float(A, "A"), viscosity_pas=_si(viscosity, "viscosity", "viscosity"),
+                   time_s=_si(time, "time", "time") if time is not None else None,
+                   cycles=_float(cycles, "cycles") if cycles is not None else None,
+                   T1_s=_si(T1, "time", "T1") if T1 is not None else None,
+                   distance_m=_si(distance, "length", "distance"))
+
+    def units(self) -> UnitSystem:
+        return UnitSystem.from_strings(_LENGTH, _TIME, f"{self.viscosity_pas} Pa*s")
+
+
+def _float(v, name: str) -> float:
+    try:
+        return float(quantity(v, name).to("dimensionless").magnitude) if isinstance(v, str) else float(v)
+    except Exception:
+        raise ParameterError(name, f"must be a dimensionless number, got {v!r}") from None
+
+
+@dataclass(frozen=True)
+class Regime:
+    """A cell type's dimensionless regime, and the simulation-unit values it was computed from."""
+
+    name: str
+    C1: float
+    C2: float
+    chi: float
+    A: float
+    T1_over_tR: float
+    t_R_s: float
+    kB_over_kS_r0sq: float | None = None
+    sim: dict = field(default_factory=dict)
+
+
+def regimes(study: Study) -> tuple[list[Regime], float]:
+    """Every cell type's (C1, chi, A, T1/t_R), computed in the study's simulation units; and T1 in seconds."""
+    u = study.units()
+    eta = u.to_sim(f"{study.viscosity_pas} Pa*s", "viscosity")
+    w = 0.5 * u.to_sim(f"{study.height_m} m", "length")
+    u1 = u.to_sim(f"{study.u1_mps} m/s", "velocity")
+    out = []
+    T1 = None
+    for c in study.cells:
+        r0 = 0.5 * u.to_sim(f"{c.d0_m} m", "length")
+        kS = u.to_sim(f"{c.kS_Npm} N/m", "surface_modulus")
+        t_R = eta * r0 / kS
+        if T1 is None:
+            T1 = (u.to_sim(f"{study.T1_s} s", "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R)
+        C1 = 2 * u1 * r0 * t_R / w**2
+        kB = c.kB_J / (c.kS_Npm * (0.5 * c.d0_m) ** 2) if c.kB_J is not None else None
+        out.append(Regime(c.name, C1, C1 / study.A, 2 * r0 / (2 * w), study.A, T1 / t_R,
+                          float(u.to_si(t_R, "time").magnitude), kB,
+                          sim={"eta": eta, "w": w, "u1": u1, "r0": r0, "kS": kS, "t_R": t_R, "T1": T1}))
+    return out, float(u.to_si(T1, "time").magnitude)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# where q = Delta x / (u1 T1) comes from
+
+def q_of_record(r: dict) -> float:
+    """Net step per period as a fraction of the forward stroke, from an RBC point's result."""
+    p = r["params"]
+    return float(r["dx_over_d0"] * r["d0"] / (abs(p["u1"]) * p["T1"]))
+
+
+@dataclass(frozen=True)
+class Table:
+    """Cached RBC points at one (chi, A): q against C1."""
+
+    chi: float
+    A: float
+    C1: tuple[float, ...]
+    q: tuple[float, ...]
+    T1_over_tR: float
+
+    def interpolate(self, C1: float) -> tuple[float, float, bool]:
+        """(q, error estimate, extrapolated). Linear in C1; the error is |linear - quadratic| over the 3 nearest
+        points (NaN with fewer than 3)."""
+        C = np.asarray(self.C1)
+        q = np.asarray(self.q)
+        if C.size == 1:
+            return float(q[0]), math.nan, bool(C1 != C[0])
+        extrap = bool(C1 < C[0] or C1 > C[-1])
+        i = int(np.clip(np.searchsorted(C, C1) - 1, 0, C.size - 2))
+        lin = float(q[i] + (q[i + 1] - q[i]) * (C1 - C[i]) / (C[i + 1] - C[i]))
+        if C.size < 3:
+            return lin, math.nan, extrap
+        j = np.argsort(np.abs(C - C1))[:3]
+        coef = np.polyfit(C[j], q[j], 2)
+        return lin, float(abs(np.polyval(coef, C1) - lin)), extrap
+
+
+def tables_from_records(records: list[dict]) -> list[Table]:
+    """Group finished RBC points (the sweep cache's records or results) into tables by (chi, A, T1/t_R)."""
+    groups: dict[tuple, list] = {}
+    for rec in records:
+        r = rec.get("result", rec)
+        if not isinstance(r, dict) or "dx_over_d0" not in r or "chi" not in r or "params" not in r:
+            continue
+        key = (round(r["chi"], 4), float(r["params"]["A"]), round(r["T1_over_tR"], 3))
+        groups.setdefault(key, []).append((r["C1"], q_of_record(r)))
+    out = []
+    for (chi, A, tt), pts in sorted(groups.items()):
+        pts = sorted(set(pts))
+        out.append(Table(chi, A, tuple(p[0] for p in pts), tuple(p[1] for p in pts), tt))
+    return out
+
+
+def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = None) -> dict:
+    """``softprop run rbc`` parameters that put an RBC at the regime's (C1, chi, A).
+
+    The lattice cell keeps the preset's r0 and moduli; the channel width gives chi, u1 gives C1. T1 stays the
+    preset's (quick: 12 t_R) -- q does not depend on T1 in the quasi-static regime (module docstring).
+    """
+    from softprop.lbm.run import resolve
+
+    base = {"preset": preset, **(overrides or {})}
+    ref = resolve(base)
+    ny = int(round(2 * ref.r0 / reg.chi))
+    if ny <= 2 * ref.r0:
+        raise ParameterError("height", f"chi = {reg.chi:.3g} leaves no room for the cell on the lattice")
+    w = 0.5 * ny
+    u1 = reg.C1 * w * w / (2 * ref.r0 * ref.t_R)
+    T2 = reg.A * ref.T1
+    if abs(T2 - round(T2)) > 1e-9:
+        raise ParameterError("A", f"A * T1 = {T2} must be a whole number of lattice steps (T1 = {ref.T1})")
+    vals = {**base, "ny": ny, "u1": u1, "A": reg.A}
+    if reg.kB_over_kS_r0sq is not None:  # same bending-to-shear ratio as the cell (else the preset's)
+        vals["kB"] = reg.kB_over_kS_r0sq * ref.kS * ref.r0**2
+    resolve(vals)  # refuses a lattice velocity beyond the Mach limit and similar
+    return vals
+
+
+@dataclass
+class Plan:
+    """The planner's answer: per cell type and per pair, in SI units."""
+
+    study: Study
+    T1_s: float
+    cells: list[dict]
+    pairs: list[dict]
+    source: str
+    notes: list[str]
+
+    def as_dict(self) -> dict:
+        st = self.study
+        return {"inputs": {"height_m": st.height_m, "u1_m_per_s": st.u1_mps, "A": st.A,
+                           "viscosity_Pa_s": st.viscosity_pas, "time_s": self.duration_s, "cycles": self.cycles,
+                           "T1_s": self.T1_s, "T_s": self.T1_s * (1 + st.A), "distance_m": st.distance_m,
+                           "cells": [{"name": c.name, "d0_m": c.d0_m, "kS_N_per_m": c.kS_Npm, "kB_J": c.kB_J}
+                                     for c in st.cells]},
+                "source": self.source, "cells": self.cells, "pairs": self.pairs, "notes": self.notes}
+
+    @property
+    def period_s(self) -> float:
+        return self.T1_s * (1 + self.study.A)
+
+    @property
+    def duration_s(self) -> float:
+        return self.study.time_s if self.study.time_s is not None else self.study.cycles * self.period_s
+
+    @property
+    def cycles(self) -> float:
+        return self.duration_s / self.period_s
+
+
+def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True, preset: str = "quick",
+         lbm_overrides: dict | None = None, cache_dir=None, client=None, workers: int | None = None) -> Plan:
+    """Drift, progress and pairwise separation of the study's cell types.
+
+    Parameters
+    ----------
+    tables : list of Table, optional
+        Cached RBC points; when given, q is interpolated from the table with the nearest chi at the study's A.
+    simulate : bool
+        Without tables: run one RBC point per cell type (``preset`` lattice, ``lbm_overrides`` on top).
+    """
+    regs, T1_s = regimes(study)
+    notes = []
+    rows = []
+    if tables:
+        source = "interpolated from cached RBC points"
+        for reg in regs:
+            cand = [t for t in tables if abs(t.A - reg.A) < 1e-9]
+            if not cand:
+                raise ParameterError("A", f"no cached RBC points at A = {reg.A:g} (have "
+                                          f"{', '.join(sorted({f'{t.A:g}' for t in tables}))}); run with --simulate")
+            t = min(cand, key=lambda t: abs(t.chi - reg.chi))
+            q, err, extrap = t.interpolate(reg.C1)
+            rows.append({"q": q, "q_error": err, "extrapolated": extrap, "table_chi": t.chi,
+                         "table_C1_range": [min(t.C1), max(t.C1)], "sim_T1_over_tR": t.T1_over_tR})
+            if abs(t.chi - reg.chi) > 0.02:
+                notes.append(f"{reg.name}: chi = {reg.chi:.3f} read from points at chi = {t.chi:.3f}")
+            if extrap:
+                notes.append(f"{reg.name}: C1 = {reg.C1:.3g} outside the cached range "
+                             f"[{min(t.C1):.3g}, {max(t.C1):.3g}], extrapolated linearly")
+    elif simulate:
+        from softprop.experiments.lbm_point import lbm_point
+        from softprop.sweep import run_points
+
+        source = f"simulated (LBM, {preset} preset)"
+        pts = [lbm_point(lattice_values(r, preset, lbm_overrides), "sort", f"{r.name} C1={r.C1:.3g}")
+               for r in regs]
+        sw = run_points(pts, cache_dir=cache_dir, client=client, workers=workers)
+        for reg, rec in zip(regs, sw.records):
+            if rec.get("status") != "ok":
+                raise ParameterError("cell", f"{reg.name}: the simulation failed: {rec.get('error')}")
+            r = rec["result"]
+            rows.append({"q": q_of_record(r), "q_error": math.nan, "extrapolated": False, "table_chi": r["chi"],
+                         "sim_T1_over_tR": r["T1_over_tR"], "sim_dx_over_d0_per_period": r["dx"],
+                         "sim_wall_s": rec.get("wall_s")})
+    else:
+        raise ParameterError("source", "give cached points (--sweep DIR) or allow --simulate")
+
+    dur = study.time_s if study.time_s is not None else study.cycles * T1_s * (1 + study.A)
+    cells = []
+    for reg, ct, row in zip(regs, study.cells, rows):
+        v = row["q"] * study.u1_mps / (1 + study.A)
+        step = row["q"] * study.u1_mps * T1_s
+        cells.append({"name": reg.name, "C1": reg.C1, "C2": reg.C2, "chi": reg.chi, "A": reg.A,
+                      "t_R_s": reg.t_R_s, "T1_over_tR": reg.T1_over_tR, "q": row["q"], "q_error": row["q_error"],
+                      "drift_m_per_s": v, "step_per_period_m": step, "step_per_period_over_d0": step / ct.d0_m,
+                      "progress_m": v * dur,
+                      "progress_error_m": abs(row["q_error"]) * study.u1_mps / (1 + study.A) * dur,
+                      **{k: row[k] for k in row if k not in ("q", "q_error")}})
+        if reg.T1_over_tR < 5:
+            notes.append(f"{reg.name}: T1 = {reg.T1_over_tR:.2g} t_R is not >> t_R; the T1-independent drift "
+                         "(quasi-static regime) is an approximation there")
+    pairs = []
+    stroke = study.u1_mps * T1_s
+    for i in range(len(cells)):
+        for j in range(i + 1, len(cells)):
+            a, b = cells[i], cells[j]
+            dv = abs(a["drift_m_per_s"] - b["drift_m_per_s"])
+            t_sep = study.distance_m / dv if dv > 0 else math.inf
+            fastest = max(abs(a["drift_m_per_s"]), abs(b["drift_m_per_s"]))
+            pairs.append({"pair": [a["name"], b["name"]], "separation_m": dv * dur,
+                          "time_to_separate_s": t_sep, "cycles_to_separate": t_sep / (T1_s * (1 + study.A)),
+                          # the cells travel the forward stroke back and forth and drift on top of it
+                          "channel_length_m": stroke + fastest * t_sep})
+    return Plan(study, T1_s, cells, pairs, source, notes)
+
+
+def format_table(p: Plan) -> str:
+    """Plain-text report of a plan (the CLI prints it; --json gives the dict)."""
+    st = p.study
+    lines = [f"channel 2w = {st.height_m * 1e6:.4g} um, u1 = {st.u1_mps * 1e3:.4g} mm/s, A = {st.A:g}, "
+             f"eta = {st.viscosity_pas * 1e3:.3g} mPa s, T1 = {p.T1_s * 1e3:.4g} ms (T = {p.period_s * 1e3:.4g} ms), "
+             f"{p.duration_s:.4g} s = {p.cycles:.4g} cycles; q from: {p.source}",
+             f"{'cell':>10} {'C1':>7} {'chi':>6} {'T1/tR':>7} {'q=dx/u1T1':>11} {'drift um/s':>11} "
+             f"{'step/d0':>9} {'progress mm':>12} {'+-':>8}"]
+    for c in p.cells:
+        lines.append(f"{c['name']:>10} {c['C1']:7.3g} {c['chi']:6.3f} {c['T1_over_tR']:7.3g} {c['q']:11.3e} "
+                     f"{c['drift_m_per_s'] * 1e6:11.4g} {c['step_per_period_over_d0']:9.3g} "
+                     f"{c['progress_m'] * 1e3:12.4g} {c['progress_error_m'] * 1e3:8.2g}")
+    for q in p.pairs:
+        lines.append(f"{q['pair'][0]} vs {q['pair'][1]}: separation {q['separation_m'] * 1e3:.4g} mm after "
+                     f"{p.duration_s:.4g} s; {st.distance_m * 1e6:.4g} um apart after {q['time_to_separate_s']:.4g} s "
+                     f"= {q['cycles_to_separate']:.4g} cycles, channel length ~{q['channel_length_m'] * 1e3:.3g} mm")
+    lines += [f"note: {n}" for n in p.notes]
+    return "\n".join(lines)
+
+
+#: the paper's example (main text, last paragraph): healthy 3.6 mm, sickle 1.3 mm after 250 s
+PAPER_EXAMPLE = {"cells": ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"], "height": "21 um",
+                 "u1": "4.8 mm/s", "A": 4.0, "time": "250 s"}
+PAPER_EXAMPLE_PROGRESS_MM = {"healthy": 3.6, "sickle": 1.3}

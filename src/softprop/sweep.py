@@ -1,0 +1,312 @@
+"""Parameter sweeps: hash-cached points, run in-process or on a Dask cluster.
+
+A sweep is a list of :class:`Point` objects. Each names an importable function and its keyword arguments, and
+carries the *complete, resolved* parameter set of the run it stands for (every default filled in by the config
+dataclasses). The point's cache key is a hash of that set, the function name and :data:`CACHE_SCHEMA`: a rerun
+finds every finished point on disk and recomputes nothing, and changing one parameter recomputes exactly the
+points whose resolved set it changes.
+
+Finished points are written one file each, atomically (write to a temporary name, then rename), by the process
+that collects the results, the moment each finishes: a sweep killed at any time loses only the points that were
+running. A point that raises is recorded as ``status = "failed"`` with its parameters and traceback and does not
+stop the others; failures are not cached, so a rerun tries them again.
+
+Execution:
+
+* ``client=None, workers=1``: in this process, one point after another (no Dask needed);
+* ``client=None, workers=N>1``: a local Dask cluster of N worker processes with one thread each;
+* ``client="tcp://host:port"`` or a ``distributed.Client``: an existing cluster (see docs/cluster.md for SLURM).
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import itertools
+import json
+import os
+import socket
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from softprop.errors import ParameterError
+
+#: bump when a change in the code changes the results of existing points (invalidates every cache entry)
+CACHE_SCHEMA = 1
+
+
+def _canonical(obj: Any) -> Any:
+    """JSON-stable form: tuples as lists, numpy scalars and arrays as Python numbers and lists."""
+    if isinstance(obj, dict):
+        return {str(k): _canonical(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_canonical(v) for v in obj]
+    if hasattr(obj, "tolist"):
+        return obj.tolist()
+    return obj
+
+
+@dataclass(frozen=True)
+class Point:
+    """One run of a sweep.
+
+    Parameters
+    ----------
+    fn : str
+        ``"package.module:function"``; called as ``fn(**kwargs)``, returns a JSON-serialisable dict.
+    kwargs : dict
+        Arguments of the call (JSON-serialisable).
+    resolved : dict, optional
+        The complete parameter set the call resolves to; hashed for the cache key. Defaults to ``kwargs``.
+    label : str
+        Short human-readable description (progress, report).
+    group : str
+        The sweep (figure) the point belongs to.
+    """
+
+    fn: str
+    kwargs: dict
+    resolved: dict | None = None
+    label: str = ""
+    group: str = ""
+
+    @property
+    def key(self) -> str:
+        blob = json.dumps({"fn": self.fn, "params": _canonical(self.resolved if self.resolved is not None
+                                                                else self.kwargs),
+                           "schema": CACHE_SCHEMA}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
+def resolve_function(name: str) -> Callable:
+    mod, _, attr = name.partition(":")
+    if not attr:
+        raise ParameterError("fn", f"must be 'module:function', got {name!r}")
+    return getattr(importlib.import_module(mod), attr)
+
+
+def execute(point: Point, work_root: str | None = None) -> dict:
+    """Run one point; never raises (a failure becomes a record with the traceback).
+
+    A point function that takes a ``work_dir`` argument gets ``<work_root>/<key>`` there for its checkpoints, so
+    a long point resumes after a kill; the directory is removed once the point has finished.
+    """
+    import inspect
+    import shutil
+
+    t0 = time.perf_counter()
+    rec = {"key": point.key, "fn": point.fn, "label": point.label, "group": point.group,
+           "params": _canonical(point.resolved if point.resolved is not None else point.kwargs),
+           "kwargs": _canonical(point.kwargs), "host": socket.gethostname(), "pid": os.getpid()}
+    work = None
+    try:
+        fn = resolve_function(point.fn)
+        kwargs = dict(point.kwargs)
+        if work_root is not None and "work_dir" in inspect.signature(fn).parameters:
+            work = Path(work_root) / point.key
+            kwargs["work_dir"] = str(work)
+        result = fn(**kwargs)
+        rec.update(status="ok", result=_canonical(result))
+        if work is not None:
+            shutil.rmtree(work, ignore_errors=True)
+    except Exception as e:  # a failed point is data for the report, not the end of the sweep
+        rec.update(status="failed", error=f"{type(e).__name__}: {e}", traceback=traceback.format_exc())
+    rec["wall_s"] = time.perf_counter() - t0
+    rec["finished_at"] = time.time()
+    return rec
+
+
+class PointCache:
+    """One JSON file per finished point, ``<dir>/<key>.json``."""
+
+    def __init__(self, directory: str | os.PathLike):
+        self.dir = Path(directory)
+        self.dir.mkdir(parents=True, exist_ok=True)
+
+    def path(self, point: Point) -> Path:
+        return self.dir / f"{point.key}.json"
+
+    def get(self, point: Point) -> dict | None:
+        """The finished record of a point, or None."""
+        p = self.path(point)
+        if not p.exists():
+            return None
+        try:
+            rec = json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None  # a torn file cannot exist (atomic rename), but a hand-edited one can
+        return rec if rec.get("status") == "ok" else None
+
+    def put(self, rec: dict) -> None:
+        if rec.get("status") != "ok":
+            return
+        final = self.dir / f"{rec['key']}.json"
+        tmp = final.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(json.dumps(rec))
+        os.replace(tmp, final)
+
+
+@dataclass
+class SweepResult:
+    """Records in the order of the points, and what was computed now versus found in the cache."""
+
+    records: list[dict]
+    computed: int = 0
+    cached: int = 0
+    wall_s: float = 0.0
+    failed: list[dict] = field(default_factory=list)
+
+    def results(self) -> list[dict | None]:
+        """The points' return values (None for a failed point), in point order."""
+        return [r.get("result") if r.get("status") == "ok" else None for r in self.records]
+
+
+def _client(client, workers: int):
+    """(client, owned): a distributed.Client for an address, an existing client, or a new local cluster."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as e:  # pragma: no cover - dask is a declared dependency
+        raise ParameterError("scheduler", "needs dask.distributed (pip install 'dask[distributed]')") from e
+    if client is None:
+        import logging
+
+        # worker processes with one thread each: the kernels are single-threaded numba / generated C
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR)
+        return Client(cluster), True
+    if isinstance(client, str):
+        if not client.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+            raise ParameterError("scheduler", f"must be an address like tcp://HOST:PORT, got {client!r}")
+        try:
+            return Client(client, timeout="20s"), True
+        except OSError as e:
+            raise ParameterError("scheduler", f"no Dask scheduler reachable at {client} ({e})") from e
+    return client, False
+
+
+def default_workers() -> int:
+    """Worker processes for a local sweep: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - non-Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def run_points(points: Iterable[Point], cache_dir: str | os.PathLike | None = None, client=None,
+               workers: int | None = None, on_done: Callable[[Point, dict, bool], None] | None = None) -> SweepResult:
+    """Run points (deduplicated by key), reusing cached ones.
+
+    Parameters
+    ----------
+    points : iterable of Point
+    cache_dir : path, optional
+        Directory of finished points; ``None`` caches nothing.
+    client : None, str or distributed.Client
+        ``None``: in-process when ``workers == 1``, else a local Dask cluster; a string is a scheduler address.
+    workers : int, optional
+        Local worker processes (default: the usable cores).
+    on_done : callable(point, record, from_cache), optional
+        Called in this process for every point as it finishes (progress, logging).
+    """
+    t0 = time.perf_counter()
+    points = list(points)
+    cache = PointCache(cache_dir) if cache_dir is not None else None
+    work_root = str(Path(cache_dir) / "work") if cache_dir is not None else None
+    by_key: dict[str, dict] = {}
+    todo: list[Point] = []
+    res = SweepResult(records=[])
+    for p in points:
+        if p.key in by_key or any(q.key == p.key for q in todo):
+            continue
+        rec = cache.get(p) if cache else None
+        if rec is not None:
+            by_key[p.key] = rec
+            res.cached += 1
+            if on_done:
+                on_done(p, rec, True)
+        else:
+            todo.append(p)
+
+    def finish(p: Point, rec: dict):
+        by_key[p.key] = rec
+        if cache:
+            cache.put(rec)
+        if rec["status"] == "ok":
+            res.computed += 1
+        if on_done:
+            on_done(p, rec, False)
+
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise ParameterError("workers", f"must be >= 1, got {workers}")
+    if todo and client is None and (workers == 1 or len(todo) == 1):
+        for p in todo:
+            finish(p, execute(p, work_root))
+    elif todo:
+        from distributed import as_completed
+
+        cl, owned = _client(client, min(workers, len(todo)))
+        try:
+            futs = {cl.submit(execute, p, work_root, key=f"point-{p.key}", pure=False): p for p in todo}
+            for fut in as_completed(futs):
+                p = futs[fut]
+                try:
+                    rec = fut.result()
+                except Exception as e:  # a worker died (killed, out of memory): report, keep going
+                    rec = {"key": p.key, "fn": p.fn, "label": p.label, "group": p.group,
+                           "params": _canonical(p.resolved if p.resolved is not None else p.kwargs),
+                           "status": "failed", "error": f"worker lost: {type(e).__name__}: {e}",
+                           "traceback": traceback.format_exc(), "wall_s": None}
+                finish(p, rec)
+        finally:
+            if owned:
+                cluster = getattr(cl, "cluster", None)
+                cl.close()
+                if cluster is not None:
+                    cluster.close()
+    res.records = [by_key[p.key] for p in points]
+    res.failed = [r for r in by_key.values() if r.get("status") != "ok"]
+    res.wall_s = time.perf_counter() - t0
+    return res
+
+
+def grid_points(fn: str | Callable, grid: dict | list, fixed: dict | None = None, group: str = "") -> list[Point]:
+    """Points for every combination of a grid.
+
+    ``grid`` is a dict of lists (Cartesian product) or a list of dicts (explicit points); ``fixed`` is merged into
+    every point.
+    """
+    if callable(fn):
+        name = f"{fn.__module__}:{fn.__qualname__}"
+        if "<" in name:
+            raise ParameterError("fn", "must be an importable module-level function (workers import it by name)")
+    else:
+        name = fn
+    resolver = getattr(resolve_function(name), "resolve", None)
+    if isinstance(grid, dict):
+        keys = list(grid)
+        combos = [dict(zip(keys, vals)) for vals in itertools.product(*(list(grid[k]) for k in keys))]
+    else:
+        combos = [dict(g) for g in grid]
+    out = []
+    for c in combos:
+        kw = {**(fixed or {}), **c}
+        out.append(Point(name, kw, resolved=resolver(**kw) if resolver else None, label=", ".join(f"{k}={v}" for k, v in c.items()), group=group))
+    return out
+
+
+def sweep(fn: str | Callable, grid: dict | list, client=None, cache_dir=None, workers: int | None = None,
+          fixed: dict | None = None, on_done=None) -> SweepResult:
+    """Run ``fn(**point)`` over a grid, cached and optionally on Dask.
+
+    Examples
+    --------
+    >>> from softprop.sweep import sweep
+    >>> r = sweep("softprop.experiments.common:point_flat", {"u1": [5, 10, 20]},
+    ...           fixed={"model": "minimal"}, cache_dir="cache", workers=2)    # doctest: +SKIP
+    >>> [x["dx_over_d0"] for x in r.results()]                                 # doctest: +SKIP
+    """
+    return run_points(grid_points(fn, grid, fixed), cache_dir=cache_dir, client=client, workers=workers,
+                      on_done=on_done)
