@@ -239,7 +239,7 @@ def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = 
     """``softprop run rbc`` parameters that put an RBC at the regime's (C1, chi, A).
 
     The lattice cell keeps the preset's r0 and moduli; the channel width gives chi, u1 gives C1. T1 stays the
-    preset's (quick: 12 t_R) -- q does not depend on T1 in the quasi-static regime (module docstring).
+    preset's (quick: 10 t_R) -- q does not depend on T1 in the quasi-static regime (module docstring).
     """
     from softprop.lbm.run import resolve
 

@@ -1,20 +1,37 @@
-"""Every example config parses and runs (in a one-period quick form)."""
+"""Every example config parses and runs in its quick form: run configs for one period, figure configs through
+``softprop reproduce`` (lattice-Boltzmann figures on a tiny lattice), the sorting study through ``softprop sort``."""
+import json
 from pathlib import Path
 
 import pytest
+from typer.testing import CliRunner
 
-from softprop.config import RunConfig, load_toml
+from softprop.cli import app
+from softprop.config import RunConfig, load_toml, read_toml
 from softprop.simulate import simulate
 
 EXAMPLES = sorted((Path(__file__).parents[2] / "examples").glob("*.toml"))
+RUNS = [p for p in EXAMPLES if "model" in read_toml(p)]
+FIGURES = [p for p in EXAMPLES if "reproduce" in read_toml(p)]
+SORTS = [p for p in EXAMPLES if "sort" in read_toml(p)]
+
+#: a lattice small enough for the default suite (seconds per RBC point); physics presets stay as configured
+TINY_LBM = {"Sx": 16, "ny": 12, "Sz": 16, "subdivisions": 1, "T1": 200, "periods": 2, "samples_per_period": 40,
+            "snapshot_every": 5}
+TINY = {"fig1": TINY_LBM, "fig5": {**TINY_LBM, "factors": [0.5, 1.0]}, "sickle": {**TINY_LBM, "factors": [0.5, 1.0]},
+        "figS1": {**TINY_LBM, "Sx": 40}, "fig2": {"C": [0.49, 0.98]},
+        "fig3": {"C1": {"minimal": [0.25, 0.75], "ring": [0.25, 0.75], "capsule": [0.75, 1.0]}}, "fig4": {"A": [1.0, 3.0]}}
 
 
-def test_there_are_examples():
-    assert len(EXAMPLES) >= 3
+def test_every_example_is_one_kind():
+    assert len(RUNS) >= 3 and len(SORTS) >= 1
+    assert {read_toml(p)["reproduce"]["only"][0] for p in FIGURES} == {"fig1", "fig2", "fig3", "fig4", "fig5", "figS1",
+                                                                       "sickle"}
+    assert len(RUNS) + len(FIGURES) + len(SORTS) == len(EXAMPLES)
 
 
-@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
-def test_example_runs_quick(path):
+@pytest.mark.parametrize("path", RUNS, ids=lambda p: p.stem)
+def test_run_example_quick(path):
     values = load_toml(path)
     model = values.pop("model")
     full = RunConfig.from_flat(model, values)
@@ -22,3 +39,54 @@ def test_example_runs_quick(path):
     quick = dict(values, periods=1, integrator="dopri5", rtol=1e-7)
     s = simulate(RunConfig.from_flat(model, quick))
     assert len(s["dx"]) == 1 and s["steps"] > 0
+
+
+@pytest.fixture(scope="module")
+def shared_cache(tmp_path_factory):
+    return tmp_path_factory.mktemp("cache")
+
+
+@pytest.mark.parametrize("path", FIGURES, ids=lambda p: p.stem)
+def test_figure_example_quick(path, tmp_path, shared_cache):
+    cfg = read_toml(path)
+    (name,) = cfg["reproduce"]["only"]
+    tiny = dict(cfg)
+    tiny[name] = {**cfg.get(name, {}), **TINY[name]}
+    tiny_path = tmp_path / "tiny.toml"
+    tiny_path.write_text(_to_toml(tiny))
+    r = CliRunner().invoke(app, ["reproduce", "--config", str(tiny_path), "--out", str(tmp_path / "out"),
+                                 "--cache", str(shared_cache), "--workers", "1"])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((tmp_path / "out" / "report.json").read_text())
+    entry = rep["figures"][name]
+    assert not entry.get("error") and not entry["failed_points"]
+    assert entry["checks"] and all(c["agrees"] in (True, False, None) for c in entry["checks"])
+    assert (tmp_path / "out" / "figures" / f"{name}.png").stat().st_size > 1000
+    assert (tmp_path / "out" / "data" / f"{name}.h5").exists()
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert f"## {name}" in md and f"figures/{name}.png" in md
+
+
+def _to_toml(d: dict) -> str:
+    def val(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(val(x) for x in v) + "]"
+        return repr(v)
+
+    lines = []
+
+    def table(prefix, t):
+        scalars = {k: v for k, v in t.items() if not isinstance(v, dict)}
+        lines.append(f"[{prefix}]")
+        lines.extend(f"{k} = {val(v)}" for k, v in scalars.items())
+        for k, v in t.items():
+            if isinstance(v, dict):
+                table(f"{prefix}.{k}", v)
+
+    for k, v in d.items():
+        table(k, v)
+    return "\n".join(lines) + "\n"

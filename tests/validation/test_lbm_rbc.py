@@ -73,7 +73,7 @@ def test_fig5_experiment_tiny_with_cache(tmp_path):
     chis = [r["series"][k][0]["chi"] for k in ("0.38", "0.5")]
     assert chis[1] == pytest.approx(0.5, abs=0.03) and chis[0] < chis[1]
     assert r["series"]["0.38"][0]["C1"] == pytest.approx(0.1, rel=1e-9)
-    assert len(list(tmp_path.glob("point_*.json"))) == 2
+    assert len(list(tmp_path.glob("*.json"))) == 2
     again = fig5.run(dict(params))  # from the cache: identical
     assert again["series"] == r["series"]
     fig5.plot(r, tmp_path)

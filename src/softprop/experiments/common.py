@@ -79,6 +79,7 @@ def run_figure(mod, params: dict | None = None, cache_dir=None, client=None, wor
     from softprop.sweep import run_points
 
     params = dict(params or {})
+    cache_dir = cache_dir or params.pop("cache_dir", None)
     pts = mod.points(params)
     sw = run_points(pts, cache_dir=cache_dir, client=client, workers=workers)
     res = mod.assemble(params, sw.results())

@@ -6,7 +6,7 @@ the checks computed from the current run's data.
 
 DEVIATIONS = {
     "fig1": [
-        "The quick preset halves every length (r0 = 4.5, 2w = 24, 162-node mesh, T1 = 12 t_R instead of 87 t_R) at "
+        "The quick preset halves every length (r0 = 4.5, 2w = 24, 162-node mesh, T1 = 10 t_R instead of 87 t_R) at "
         "the paper's C1 and chi; the paper preset (3e6 steps of 770k nodes) is GPU-sized and was not run on this "
         "CPU (docs/lbm.md).",
     ],

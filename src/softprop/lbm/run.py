@@ -3,7 +3,7 @@
 Paper preset (parameter list): r0 = 9, 2w = 47, Sx = Sz = 128, tau = 1, kS = 6.51879e-4, kalpha = 6.51879e-2,
 kB = 2.08293e-4, kV = 6.51879e-2, u1 = 1.6e-3, A = 4 (u2 = -4e-4), T1 = 2e5, 3 periods (chi = 0.38). It needs a
 GPU to finish in reasonable time (3e6 steps of 770k nodes); the ``quick`` preset halves every length
-(r0 = 4.5, 2w = 24, Sx = Sz = 48) at the same C1 and chi and T1 = 12 t_R, and runs on 2 CPU cores in minutes.
+(r0 = 4.5, 2w = 24, Sx = Sz = 48) at the same C1 and chi and T1 = 10 t_R (11600 steps; t_R = 1150.6), and runs on one core in ~6 min.
 """
 from __future__ import annotations
 
@@ -69,7 +69,7 @@ class RbcLbmConfig(_Validated):
 
 PRESETS = {
     "paper": {},
-    "quick": dict(Sx=48, ny=24, Sz=48, r0=4.5, subdivisions=2, T1=14000, snapshot_every=40),
+    "quick": dict(Sx=48, ny=24, Sz=48, r0=4.5, subdivisions=2, T1=11600, snapshot_every=40),
     "chi05": dict(ny=36),
 }
 

@@ -1,0 +1,123 @@
+"""The sweep machinery: cache keys of resolved parameters, kill and resume, failed points, Dask."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from softprop.experiments.common import stokes_point
+from softprop.sweep import Point, grid_points, run_points, sweep
+
+# one explicit-Euler period of the minimal model at the paper's dt: ~0.4 s, deterministic to the last bit
+FIXED = {"model": "minimal", "preset": "quick", "integrator": "euler", "periods": 1, "fast_forward": 0.0}
+U1 = [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0]
+
+SCRIPT = textwrap.dedent("""
+    import json, sys
+    from softprop.sweep import sweep
+    if __name__ == "__main__":
+        r = sweep("softprop.experiments.common:point_flat", {"u1": %r}, fixed=%r, cache_dir=sys.argv[1], workers=1)
+        print(json.dumps({"computed": r.computed, "cached": r.cached}))
+""") % (U1, FIXED)
+
+
+def _results(cache_dir):
+    out = {}
+    for p in grid_points("softprop.experiments.common:point_flat", {"u1": U1}, FIXED):
+        rec = json.loads((cache_dir / f"{p.key}.json").read_text())
+        out[p.kwargs["u1"]] = rec
+    return out
+
+
+def test_key_is_of_the_resolved_parameters():
+    a = stokes_point("minimal", {"u1": 10.0}, "quick", "t")
+    b = stokes_point("minimal", {"u1": 10.0, "eta": 1.0}, "quick", "t")  # eta = 1 is the default
+    c = stokes_point("minimal", {"u1": 10.0, "eta": 2.0}, "quick", "t")
+    assert a.key == b.key != c.key
+    assert Point("m:f", {"x": 1}).key != Point("m:g", {"x": 1}).key
+
+
+def test_kill_resume_recomputes_nothing_finished(tmp_path):
+    script = tmp_path / "sweep_script.py"
+    script.write_text(SCRIPT)
+    cache = tmp_path / "cache"
+    env = dict(os.environ)
+    proc = subprocess.Popen([sys.executable, str(script), str(cache)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env)
+    t0 = time.time()
+    while time.time() - t0 < 120:
+        if cache.exists() and len(list(cache.glob("*.json"))) >= 3:
+            break
+        if proc.poll() is not None:
+            break
+        time.sleep(0.02)
+    killed = proc.poll() is None
+    if killed:
+        proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert killed, "the sweep finished before it could be killed; make the points slower"
+    before = {p.name: json.loads(p.read_text()) for p in cache.glob("*.json")}
+    n_done = len(before)
+    assert 3 <= n_done < len(U1)
+    res = subprocess.run([sys.executable, str(script), str(cache)], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert res.returncode == 0, res.stderr
+    counts = json.loads(res.stdout.strip().splitlines()[-1])
+    assert counts == {"computed": len(U1) - n_done, "cached": n_done}
+    for name, rec in before.items():  # finished points untouched: same process, same finish time
+        again = json.loads((cache / name).read_text())
+        assert (again["pid"], again["finished_at"]) == (rec["pid"], rec["finished_at"])
+    # the final data equal an uninterrupted run
+    fresh = tmp_path / "fresh"
+    res2 = subprocess.run([sys.executable, str(script), str(fresh)], capture_output=True, text=True, env=env,
+                          timeout=300)
+    assert res2.returncode == 0, res2.stderr
+    a, b = _results(cache), _results(fresh)
+    for u1 in U1:
+        ra, rb = a[u1]["result"], b[u1]["result"]
+        assert ra["dx"] == rb["dx"] and ra["dx_over_d0"] == rb["dx_over_d0"] and ra["steps"] == rb["steps"]
+
+
+def test_changed_parameter_recomputes_only_what_it_touches(tmp_path):
+    fixed = {**FIXED, "integrator": "dopri5", "periods": 1}
+    r1 = sweep("softprop.experiments.common:point_flat", {"u1": [8.0, 12.0]}, fixed=fixed, cache_dir=tmp_path,
+               workers=1)
+    assert (r1.computed, r1.cached) == (2, 0)
+    r2 = sweep("softprop.experiments.common:point_flat", {"u1": [8.0, 16.0]}, fixed=fixed, cache_dir=tmp_path,
+               workers=1)
+    assert (r2.computed, r2.cached) == (1, 1)
+    assert r2.results()[0] == r1.results()[0]
+
+
+def _fails_when_negative(x: float) -> dict:
+    if x < 0:
+        raise ValueError(f"x must be >= 0, got {x}")
+    return {"y": 2 * x}
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_failed_point_is_reported_and_does_not_stop_the_sweep(tmp_path, workers):
+    r = sweep("tests.unit.test_sweep:_fails_when_negative", {"x": [1.0, -1.0, 3.0]}, cache_dir=tmp_path,
+              workers=workers)
+    assert [x and x["y"] for x in r.results()] == [2.0, None, 6.0]
+    (f,) = r.failed
+    assert f["params"] == {"x": -1.0} and "x must be >= 0" in f["error"] and "ValueError" in f["traceback"]
+    # failures are not cached: a rerun tries again, the good points come from the cache
+    r2 = sweep("tests.unit.test_sweep:_fails_when_negative", {"x": [1.0, -1.0, 3.0]}, cache_dir=tmp_path, workers=1)
+    assert (r2.computed, r2.cached, len(r2.failed)) == (0, 2, 1)
+
+
+def test_grid_rejects_lambdas_and_bad_workers(tmp_path):
+    from softprop.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="fn"):
+        grid_points(lambda x: x, {"x": [1]})
+    with pytest.raises(ParameterError, match="workers"):
+        run_points([Point("tests.unit.test_sweep:_fails_when_negative", {"x": 1.0})], workers=0)
+    with pytest.raises(ParameterError, match="scheduler"):
+        run_points([Point("tests.unit.test_sweep:_fails_when_negative", {"x": 1.0})] * 1
+                   + [Point("tests.unit.test_sweep:_fails_when_negative", {"x": 2.0})], client="nonsense")
