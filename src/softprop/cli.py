@@ -253,6 +253,9 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
                 module(n)
         if workers is not None and workers < 1:
             raise ParameterError("workers", f"must be >= 1, got {workers}")
+        if not quick and set(names or ORDER) & {"fig1", "fig5", "figS1", "sickle"}:
+            warnings.warn("--full runs the RBC figures at the paper's lattice (3e6 steps of 770k nodes per point, "
+                          "about 40 h each on one CPU core); the GPU path is not wired in yet", stacklevel=1)
         rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
                       progress=sys.stderr.isatty(), overrides=overrides)
     except ParameterError as e:

@@ -80,8 +80,10 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     unique = {p.key: p for p in all_pts}
     counts = {n: len({p.key for p in pts[n]}) for n in names}
     on_done, stop = _progress(counts, len(unique), progress)
-    # longest first: the LBM points dominate, start them before the seconds-long Stokesian ones
-    order = sorted(unique.values(), key=lambda p: 0 if p.fn.endswith(("rbc_point", "suspension_point")) else 1)
+    # longest first (the four-cell run, then the single RBCs, then the seconds-long Stokesian points): with as
+    # many workers as cores the sweep then ends when the longest chain does
+    rank = {"suspension_point": 0, "rbc_point": 1}
+    order = sorted(unique.values(), key=lambda p: rank.get(p.fn.rpartition(":")[2], 2))
     t0 = time.perf_counter()
     try:
         sw = run_points(order, cache_dir=cache, client=scheduler, workers=workers, on_done=on_done)
@@ -122,6 +124,11 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     return report
 
 
+def _cell(text: str) -> str:
+    """A Markdown table cell: pipes escaped (|Delta x| would split the row)."""
+    return str(text).replace("|", "\\|")
+
+
 def _mark(a) -> str:
     return {True: "yes", False: "**no**", None: "?"}[a]
 
@@ -149,7 +156,7 @@ def write_report(report: dict, out: Path) -> Path:
             L += [f"**The figure could not be assembled:** `{e['error']}`", "", "```", e["traceback"], "```", ""]
         if e.get("checks"):
             L += ["| paper's claim | this run | agrees |", "| --- | --- | --- |"]
-            L += [f"| {c['claim']} | {c['observed']} | {_mark(c['agrees'])} |" for c in e["checks"]]
+            L += [f"| {_cell(c['claim'])} | {_cell(c['observed'])} | {_mark(c['agrees'])} |" for c in e["checks"]]
             L += [""]
         res = e.get("result") or {}
         if res.get("table"):

@@ -126,3 +126,21 @@ def test_run_writes_outputs(tmp_path):
     assert tr["snapshots"].shape[1:] == (3, 10)
     assert tr["centre"].shape == (401, 3)
     assert tr["time"][-1] == pytest.approx(30.0)
+
+
+@pytest.mark.parametrize("args, name", [
+    (["reproduce", "--only", "fig3,nofig"], "only"),
+    (["reproduce", "--only", "fig3", "--workers", "0"], "workers"),
+    (["reproduce", "--only", "fig3", "--scheduler", "localhost:1"], "scheduler"),
+    (["sort", "--height", "21um", "--u1", "4.8mm/s", "--time", "250s"], "cells"),
+    (["sort", "--cell", "a:d0=8um,kS=7uN/m", "--height", "21um", "--u1", "4.8mm/s"], "time"),
+    (["sort", "--cell", "a:d0=8um,kS=7uN/m", "--height", "21um", "--u1", "4.8mm/s", "--time", "2m"], "time"),
+])
+def test_reproduce_and_sort_bad_input(args, name, tmp_path):
+    from typer.testing import CliRunner
+
+    from softprop.cli import app
+
+    r = CliRunner().invoke(app, [*args, *(["--out", str(tmp_path)] if args[0] == "reproduce" else [])])
+    assert r.exit_code == 2, r.output
+    assert r.output.count("\n") == 1 and name in r.output

@@ -1,6 +1,7 @@
 """Every example config parses and runs in its quick form: run configs for one period, figure configs through
 ``softprop reproduce`` (lattice-Boltzmann figures on a tiny lattice), the sorting study through ``softprop sort``."""
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -65,6 +66,8 @@ def test_figure_example_quick(path, tmp_path, shared_cache):
     assert (tmp_path / "out" / "data" / f"{name}.h5").exists()
     md = (tmp_path / "out" / "report.md").read_text()
     assert f"## {name}" in md and f"figures/{name}.png" in md
+    rows = [ln for ln in md.splitlines() if ln.startswith("| ")]
+    assert rows and all(len(re.findall(r"(?<!\\)\|", ln)) == 4 for ln in rows)  # 3 columns, pipes escaped
 
 
 def _to_toml(d: dict) -> str:

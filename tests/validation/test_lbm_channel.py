@@ -69,3 +69,17 @@ def test_lattice_shift_is_an_exact_translation():
     a.step(50)
     b.step(50)
     assert np.allclose(a.velocity, b.velocity, rtol=0, atol=1e-15)
+
+
+def test_force_drive_switch_follows_the_viscous_series():
+    """After the forward->backward switch the feed-forward drive's centre-line velocity follows the analytic
+    start-up series of the force jump (linearity), 63% after ~tau_1 = 4 w^2 / (pi^2 nu)."""
+    from softprop.experiments.validation import drive_switch_profile
+
+    r = drive_switch_profile(ny=16, u1=2e-3, A=2.0, T1=1600, kind="force")
+    lat, ser = np.asarray(r["lattice_fraction"]), np.asarray(r["series_fraction"])
+    n = min(lat.size, ser.size)
+    assert np.max(np.abs(lat[:n] - ser[:n])) < 0.02
+    assert r["t63_over_tau1"] == pytest.approx(1.0, abs=0.1)
+    pi = drive_switch_profile(ny=16, u1=2e-3, A=2.0, T1=1600, kind="pi")
+    assert pi["t90_steps"] < r["t90_steps"]  # the controller sharpens the switch

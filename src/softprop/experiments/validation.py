@@ -146,3 +146,55 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     stokes = {"v_over_u": float(v / u), "dy_over_d0": float((sst.x[1].max() - sst.x[1].min()) / p.d0)}
     return {"C": C, "chi": p.d0 / (2 * w), "u": u, "lbm": lbm, "stokes": stokes,
             "volume_change_lbm": float(p.terms[2].volume(st.x) / p.terms[2].V0 - 1)}
+
+
+def drive_switch_profile(ny: int = 47, u1: float = 1.6e-3, A: float = 4.0, T1: int = 20000, kind: str = "force",
+                         Sxz: int = 4) -> dict:
+    """How sharp the driven u~(t) switches are: a bare walled channel through one rectangular period.
+
+    Records the centre-line and mean velocity every step, and after the forward-to-backward switch at t = T1 the
+    times at which the centre-line velocity has covered 63%, 90% and 99% of the jump, in steps and in units of
+    the slowest viscous mode time tau_1 = 4 w^2 / (pi^2 nu); for the feed-forward force the response to the
+    force step is the analytic start-up series (linearity), which is returned alongside.
+    """
+    from softprop.flows.waveforms import RectangularPulse
+    from softprop.lbm.channel import Channel, ChannelConfig, startup_profile
+    from softprop.lbm.coupled import Drive
+
+    ch = Channel(ChannelConfig(Sx=Sxz, ny=ny, Sz=Sxz))
+    cfg = ch.cfg
+    wf = RectangularPulse(u1, A, float(T1))
+    drive = Drive(kind)
+    T = int(round(wf.period))
+    iy = (ny - 1) // 2 if ny % 2 else ny // 2
+    yc = ch.y[iy]
+    uc, um, target = [], [], []
+    for t in range(T):
+        tgt = float(wf(t + 0.5))
+        ch.set_body_force(drive.force(ch, tgt))
+        ch.step(1)
+        uc.append(float(ch.velocity[:, iy, :, 0].mean()))
+        um.append(float(ch.velocity[..., 0].mean()))
+        target.append(tgt)
+    uc, um = np.asarray(uc), np.asarray(um)
+    tau1 = 4 * cfg.w**2 / (np.pi**2 * cfg.nu)
+    # centre-line value the lattice reaches at steady state (the discrete profile at y_c, not exactly u1)
+    u_fwd, u_bwd = uc[T1 - 1], uc[-1]
+    frac = (u_fwd - uc[T1:]) / (u_fwd - u_bwd)
+
+    def reach(level):
+        idx = np.nonzero(frac >= level)[0]
+        return int(idx[0]) + 1 if idx.size else None
+
+    times = {f"t{int(100 * lv)}_steps": reach(lv) for lv in (0.63, 0.90, 0.99)}
+    f_jump = 2 * cfg.eta * (u1 / A + u1) / cfg.w**2
+    t_ser = np.arange(1, T - T1 + 1, dtype=float)
+    series = np.array([startup_profile(np.array([yc]), t, f_jump, cfg.w, cfg.eta)[0] for t in t_ser[:: max(1, T1 // 200)]])
+    ser_frac = series / series[-1] if series.size else series
+    return {"kind": kind, "ny": ny, "w": cfg.w, "nu": cfg.nu, "tau1_steps": tau1, "T1": T1, "A": A,
+            **times, **{k.replace("_steps", "_over_tau1"): (v / tau1 if v else None) for k, v in times.items()},
+            "T1_over_t99": (T1 / times["t99_steps"]) if times["t99_steps"] else None,
+            "mean_over_target_forward": float(um[T1 - 1] / u1),
+            "centre_over_target_forward": float(u_fwd / u1), "centre_over_target_backward": float(u_bwd / (-u1 / A)),
+            "series_t": t_ser[:: max(1, T1 // 200)].tolist(), "series_fraction": ser_frac.tolist(),
+            "lattice_fraction": frac[:: max(1, T1 // 200)].tolist()}
