@@ -39,6 +39,8 @@ DEVIATIONS = {
     "sickle": [
         "The paper does not state the period of its SI example; the planner uses the period-independent drift "
         "v = q u1 / (1 + A), q = Delta x / (u1 T1), valid for T1 >> t_R (docs/sorting.md). The paper's numbers "
-        "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke.",
+        "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke. The quick RBC points are not yet "
+        "quasi-static (the step per stroke still grows with T1 at 10-12 t_R), so q from them is a lower bound "
+        "(docs/lbm.md).",
     ],
 }
