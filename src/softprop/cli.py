@@ -93,15 +93,16 @@ def run_model(model: str, values: dict, out: Optional[Path], as_json: bool) -> d
 
 
 @app.command()
-def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann)")],
+def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann) | rbc_stokes (the RBC, unbounded "
+                 "Stokesian flow)")],
         set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
     from softprop.io.summary import to_json
 
     try:
         values = _gather(config, set_)
-        if model not in ("minimal", "ring", "capsule", "rbc"):
-            raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, rbc, got {model!r}")
+        if model not in ("minimal", "ring", "capsule", "rbc", "rbc_stokes"):
+            raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, rbc, rbc_stokes, got {model!r}")
         if model == "rbc":
             from softprop.lbm.run import resolve, simulate_rbc
 
@@ -175,7 +176,7 @@ def theory(model: Annotated[str, typer.Argument(help="minimal")],
 
 
 @app.command()
-def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 | fig5 | figS1")],
+def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 | fig5 | fig5u | figS1 | sickle")],
            quick: Annotated[bool, typer.Option("--quick/--full", help="quick preset (default) or the paper's mesh")] = True,
            out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-figures")):
     """Run a paper figure's sweep, write its PNG/PDF and data (JSON)."""
@@ -220,7 +221,7 @@ def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = 
 def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick presets (2 cores, < 30 min) or the "
                                                   "paper's parameters (GPU for the RBC parts)")] = True,
               only: Annotated[Optional[str], typer.Option("--only", help="comma-separated subset of "
-                                                          "fig1,fig2,fig3,fig4,fig5,figS1,sickle")] = None,
+                                                          "fig1,fig2,fig3,fig4,fig5,fig5u,figS1,sickle")] = None,
               scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address "
                                                                "tcp://HOST:PORT (default: a local cluster)")] = None,
               workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes "
@@ -284,9 +285,11 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
                                                          "100um")] = None,
          sweep_dir: Annotated[Optional[Path], typer.Option("--sweep", help="interpolate from cached RBC points "
                                                            "in this directory (e.g. a reproduce cache)")] = None,
-         quick: Annotated[bool, typer.Option("--quick/--full", help="lattice preset of the simulations")] = True,
-         lbm: Annotated[Optional[list[str]], typer.Option("--lbm", help="KEY=VALUE override of the simulation's "
-                                                          "lattice parameters (softprop run rbc keys)")] = None,
+         method: Annotated[str, typer.Option("--method", help="stokes (RBC membrane, unbounded flow, at each "
+                                             "cell's T1/t_R) or lbm (walled lattice channel, preset T1)")] = "stokes",
+         quick: Annotated[bool, typer.Option("--quick/--full", help="mesh/lattice preset of the simulations")] = True,
+         sim: Annotated[Optional[list[str]], typer.Option("--sim", help="KEY=VALUE override of the simulation's "
+                                                          "parameters (softprop run rbc_stokes / rbc keys)")] = None,
          cache: Annotated[Path, typer.Option("--cache", help="point cache of the simulations")] = Path("softprop-cache"),
          workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes")] = None,
          config: ConfigOpt = None, json_: JsonOpt = False):
@@ -301,10 +304,13 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
         cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
                "viscosity": viscosity, "distance": distance}
         v.update({k: x for k, x in cli.items() if x is not None})
-        lbm_over = {**v.pop("lbm", {}), **parse_set(lbm or [])}
+        sim_over = {**v.pop("sim", {}), **parse_set(sim or [])}
+        method = v.pop("method", method)
         sweep_dir = sweep_dir or (Path(v.pop("sweep")) if "sweep" in v else None)
         v.pop("sweep", None)
         allowed = {"cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance"}
+        if method not in ("stokes", "lbm"):
+            raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
         bad = set(v) - allowed
         if bad:
             raise ParameterError(sorted(bad)[0], "unknown key in the sorting study; valid: " + ", ".join(sorted(allowed)))
@@ -320,10 +326,10 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
             if not sweep_dir.is_dir():
                 raise ParameterError("sweep", f"must be a directory of cached points, got {sweep_dir}")
             recs = [json.loads(p.read_text()) for p in sorted(sweep_dir.glob("*.json"))]
-            tables = tables_from_records(recs)
+            tables = tables_from_records(recs, method)
             if not tables:
-                raise ParameterError("sweep", f"no finished RBC points in {sweep_dir}")
-        p = plan(study, tables=tables, preset="quick" if quick else "paper", lbm_overrides=lbm_over,
+                raise ParameterError("sweep", f"no finished RBC points of method {method} in {sweep_dir}")
+        p = plan(study, tables=tables, method=method, preset="quick" if quick else "full", overrides=sim_over,
                  cache_dir=cache, workers=workers)
     except ParameterError as e:
         _fail(str(e), 2)

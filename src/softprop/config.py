@@ -209,7 +209,30 @@ class CapsuleConfig(_Validated):
         return capsule(self.a, self.b, self.kS, self.kB, self.kV, int(self.subdivisions))
 
 
-PARTICLE_CONFIGS = {"minimal": MinimalConfig, "ring": RingConfig, "capsule": CapsuleConfig}
+@dataclass(frozen=True)
+class RbcStokesConfig(_Validated):
+    """The RBC membrane of the lattice runs (paper's moduli, lattice units) in the unbounded Stokesian flow."""
+
+    a: float = P(0.0, "length", "bead radius (0: a fifth of the mean mesh edge, as for the capsule)", lo=0,
+                 lo_open=False)
+    r0: float = P(9.0, "length", "large radius of the biconcave shape (d0 = 2 r0)", lo=0)
+    kS: float = P(6.51879e-4, "energy/area", "Skalak strain modulus (shear modulus kS/3)", lo=0)
+    kalpha: float = P(6.51879e-2, "energy/area", "Skalak area-dilation modulus", lo=0)
+    kB: float = P(2.08293e-4, "energy", "Helfrich bending modulus (E_B = 2 kB int H^2)", lo=0, lo_open=False)
+    kV: float = P(6.51879e-2, "energy/volume", "volume modulus", lo=0, lo_open=False)
+    subdivisions: int = P(3, "1", "icosphere subdivisions (3: 642 nodes)", lo=0, lo_open=False, hi=4,
+                          hi_open=False)
+
+    def make_particle(self):
+        from softprop.particles.capsule import edge_for_radius
+        from softprop.particles.rbc import red_blood_cell
+
+        a = self.a or 0.2 * edge_for_radius(self.r0, int(self.subdivisions))
+        return red_blood_cell(self.r0, a, self.kS, self.kalpha, self.kB, self.kV, int(self.subdivisions))
+
+
+PARTICLE_CONFIGS = {"minimal": MinimalConfig, "ring": RingConfig, "capsule": CapsuleConfig,
+                    "rbc_stokes": RbcStokesConfig}
 
 #: paper defaults (parameter list `all_parameters` of the seed paper); the MM's
 #: "d = 3" is read as the half-width w = 3 (docs/decisions.md)
@@ -220,6 +243,9 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
                  dt=2e-4, periods=5, mobility="oseen", integrator="euler"),
     "capsule": dict(eta=1.0, u1=1.5, A=2.0, T1=1250.0, w=20.0, a=0.2, b=1.0, kS=0.2, kB=0.1, kV=3.0,
                     subdivisions=3, dt=0.05, periods=10, mobility="rpy", integrator="euler"),
+    # the lattice RBC run's parameters (eta = 1/6 at tau = 1, 2w = 47) in the unbounded Stokesian flow
+    "rbc_stokes": dict(eta=1.0 / 6.0, u1=1.6e-3, A=4.0, T1=2e5, w=23.5, dt=1.0, periods=3, mobility="rpy",
+                       integrator="dopri5", rtol=1e-6),
 }
 
 _CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfig, "output": OutputConfig}

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from softprop.errors import ParameterError
 
-ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "figS1", "sickle")
+ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle")
 
 
 def module(name: str):
@@ -82,8 +82,8 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     on_done, stop = _progress(counts, len(unique), progress)
     # longest first (the four-cell run, then the single RBCs, then the seconds-long Stokesian points): with as
     # many workers as cores the sweep then ends when the longest chain does
-    rank = {"suspension_point": 0, "rbc_point": 1}
-    order = sorted(unique.values(), key=lambda p: rank.get(p.fn.rpartition(":")[2], 2))
+    rank = {"suspension_point": 0, "rbc_point": 1, "rbc_stokes_point": 2}
+    order = sorted(unique.values(), key=lambda p: rank.get(p.fn.rpartition(":")[2], 3))
     t0 = time.perf_counter()
     try:
         sw = run_points(order, cache_dir=cache, client=scheduler, workers=workers, on_done=on_done)

@@ -201,6 +201,7 @@ class Table:
     C1: tuple[float, ...]
     q: tuple[float, ...]
     T1_over_tR: float
+    method: str = "lbm"
 
     def interpolate(self, C1: float) -> tuple[float, float, bool]:
         """(q, error estimate, extrapolated). Linear in C1; the error is |linear - quadratic| over the 3 nearest
@@ -219,19 +220,22 @@ class Table:
         return lin, float(abs(np.polyval(coef, C1) - lin)), extrap
 
 
-def tables_from_records(records: list[dict]) -> list[Table]:
-    """Group finished RBC points (the sweep cache's records or results) into tables by (chi, A, T1/t_R)."""
+def tables_from_records(records: list[dict], method: str | None = None) -> list[Table]:
+    """Group finished RBC points (the sweep cache's records or results) into tables by (method, chi, A, T1/t_R);
+    ``method`` ('lbm' or 'stokes') keeps only that method's points."""
     groups: dict[tuple, list] = {}
     for rec in records:
         r = rec.get("result", rec)
         if not isinstance(r, dict) or "dx_over_d0" not in r or "chi" not in r or "params" not in r:
             continue
-        key = (round(r["chi"], 4), float(r["params"]["A"]), round(r["T1_over_tR"], 3))
+        if method is not None and r.get("method", "lbm") != method:
+            continue
+        key = (r.get("method", "lbm"), round(r["chi"], 4), float(r["params"]["A"]), round(r["T1_over_tR"], 3))
         groups.setdefault(key, []).append((r["C1"], q_of_record(r)))
     out = []
-    for (chi, A, tt), pts in sorted(groups.items()):
+    for (m, chi, A, tt), pts in sorted(groups.items()):
         pts = sorted(set(pts))
-        out.append(Table(chi, A, tuple(p[0] for p in pts), tuple(p[1] for p in pts), tt))
+        out.append(Table(chi, A, tuple(p[0] for p in pts), tuple(p[1] for p in pts), tt, m))
     return out
 
 
@@ -258,6 +262,55 @@ def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = 
         vals["kB"] = reg.kB_over_kS_r0sq * ref.kS * ref.r0**2
     resolve(vals)  # refuses a lattice velocity beyond the Mach limit and similar
     return vals
+
+
+def stokes_values(reg: Regime, preset: str = "quick", overrides: dict | None = None) -> dict:
+    """``softprop run rbc_stokes`` parameters at the regime's (C1, chi, A) *and* its T1/t_R (unbounded flow: chi
+    enters through the curvature, w = r0 / chi)."""
+    from softprop.config import RunConfig
+    from softprop.experiments.fig5u import PRESETS
+
+    base = {**PRESETS["quick" if preset == "quick" else "full"], **(overrides or {})}
+    cfg = RunConfig.from_flat("rbc_stokes", base)
+    p = cfg.particle
+    t_R = cfg.fluid.eta * p.r0 / p.kS
+    w = p.r0 / reg.chi
+    vals = {**base, "w": w, "u1": reg.C1 * w * w / (2 * p.r0 * t_R), "T1": reg.T1_over_tR * t_R, "A": reg.A}
+    if reg.kB_over_kS_r0sq is not None:
+        vals["kB"] = reg.kB_over_kS_r0sq * p.kS * p.r0**2
+    if overrides and "T1" in overrides:  # an explicit T1 (simulation units) wins over the study's T1/t_R
+        vals["T1"] = overrides["T1"]
+    RunConfig.from_flat("rbc_stokes", vals)
+    return vals
+
+
+def simulation_points(regs: list[Regime], method: str = "stokes", preset: str = "quick",
+                      overrides: dict | None = None, group: str = "sort") -> list:
+    """One sweep point per cell type at its regime: ``stokes`` (unbounded, at its own T1/t_R) or ``lbm``
+    (walled channel, the lattice preset's T1)."""
+    if method == "stokes":
+        from softprop.experiments.fig5u import stokes_point
+
+        return [stokes_point(stokes_values(r, preset, overrides), group, f"{r.name} C1={r.C1:.3g} (Stokes)")
+                for r in regs]
+    if method == "lbm":
+        from softprop.experiments.lbm_point import lbm_point
+
+        return [lbm_point(lattice_values(r, "quick" if preset == "quick" else "paper", overrides), group,
+                          f"{r.name} C1={r.C1:.3g} (LBM)") for r in regs]
+    raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
+
+
+def rows_from_results(regs: list[Regime], results: list[dict | None]) -> list[dict]:
+    """Per-cell q from simulation results (one per regime, in order)."""
+    rows = []
+    for reg, r in zip(regs, results):
+        if r is None:
+            raise ParameterError("cell", f"{reg.name}: the simulation failed (see the sweep's failed points)")
+        rows.append({"q": q_of_record(r), "q_error": math.nan, "extrapolated": False, "table_chi": r["chi"],
+                     "sim_T1_over_tR": r["T1_over_tR"], "sim_dx_over_d0_per_period": [d / r["d0"] for d in r["dx"]],
+                     "sim_wall_s": r.get("wall_s")})
+    return rows
 
 
 @dataclass
@@ -293,8 +346,9 @@ class Plan:
         return self.duration_s / self.period_s
 
 
-def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True, preset: str = "quick",
-         lbm_overrides: dict | None = None, cache_dir=None, client=None, workers: int | None = None) -> Plan:
+def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True, method: str = "stokes",
+         preset: str = "quick", overrides: dict | None = None, cache_dir=None, client=None,
+         workers: int | None = None, results: list | None = None) -> Plan:
     """Drift, progress and pairwise separation of the study's cell types.
 
     Parameters
@@ -302,18 +356,21 @@ def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True,
     tables : list of Table, optional
         Cached RBC points; when given, q is interpolated from the table with the nearest chi at the study's A.
     simulate : bool
-        Without tables: run one RBC point per cell type (``preset`` lattice, ``lbm_overrides`` on top).
+        Without tables: run one point per cell type (``method``: ``stokes``, the RBC membrane in the unbounded
+        flow at the cell's own T1/t_R, or ``lbm``, the walled lattice channel at the preset's T1).
+    results : list, optional
+        Results of :func:`simulation_points` computed elsewhere (e.g. in ``softprop reproduce``).
     """
     regs, T1_s = regimes(study)
     notes = []
-    rows = []
     if tables:
         source = "interpolated from cached RBC points"
+        rows = []
         for reg in regs:
             cand = [t for t in tables if abs(t.A - reg.A) < 1e-9]
             if not cand:
                 raise ParameterError("A", f"no cached RBC points at A = {reg.A:g} (have "
-                                          f"{', '.join(sorted({f'{t.A:g}' for t in tables}))}); run with --simulate")
+                                          f"{', '.join(sorted({f'{t.A:g}' for t in tables}))}); simulate instead")
             t = min(cand, key=lambda t: abs(t.chi - reg.chi))
             q, err, extrap = t.interpolate(reg.C1)
             rows.append({"q": q, "q_error": err, "extrapolated": extrap, "table_chi": t.chi,
@@ -323,24 +380,30 @@ def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True,
             if extrap:
                 notes.append(f"{reg.name}: C1 = {reg.C1:.3g} outside the cached range "
                              f"[{min(t.C1):.3g}, {max(t.C1):.3g}], extrapolated linearly")
-    elif simulate:
-        from softprop.experiments.lbm_point import lbm_point
-        from softprop.sweep import run_points
+            if t.T1_over_tR < 0.5 * reg.T1_over_tR:
+                notes.append(f"{reg.name}: the cached points have T1 = {t.T1_over_tR:.3g} t_R, the study "
+                             f"{reg.T1_over_tR:.3g} t_R; q is T1-independent only once both are quasi-static")
+    elif simulate or results is not None:
+        source = {"stokes": f"simulated (RBC membrane, unbounded Stokesian flow, at each cell's T1/t_R, {preset})",
+                  "lbm": f"simulated (RBC, walled LBM channel, {preset} lattice, preset T1)"}.get(method)
+        if source is None:
+            raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
+        if results is None:
+            from softprop.sweep import run_points
 
-        source = f"simulated (LBM, {preset} preset)"
-        pts = [lbm_point(lattice_values(r, preset, lbm_overrides), "sort", f"{r.name} C1={r.C1:.3g}")
-               for r in regs]
-        sw = run_points(pts, cache_dir=cache_dir, client=client, workers=workers)
-        for reg, rec in zip(regs, sw.records):
-            if rec.get("status") != "ok":
-                raise ParameterError("cell", f"{reg.name}: the simulation failed: {rec.get('error')}")
-            r = rec["result"]
-            rows.append({"q": q_of_record(r), "q_error": math.nan, "extrapolated": False, "table_chi": r["chi"],
-                         "sim_T1_over_tR": r["T1_over_tR"], "sim_dx_over_d0_per_period": r["dx"],
-                         "sim_wall_s": rec.get("wall_s")})
+            sw = run_points(simulation_points(regs, method, preset, overrides), cache_dir=cache_dir,
+                            client=client, workers=workers)
+            for f in sw.failed:
+                notes.append(f"failed point {f['label']}: {f['error']}")
+            results = sw.results()
+        rows = rows_from_results(regs, results)
     else:
-        raise ParameterError("source", "give cached points (--sweep DIR) or allow --simulate")
+        raise ParameterError("source", "give cached points (--sweep DIR) or allow simulation")
+    return _assemble_plan(study, regs, T1_s, rows, source, notes)
 
+
+def _assemble_plan(study: Study, regs: list[Regime], T1_s: float, rows: list[dict], source: str,
+                   notes: list[str]) -> Plan:
     dur = study.time_s if study.time_s is not None else study.cycles * T1_s * (1 + study.A)
     cells = []
     for reg, ct, row in zip(regs, study.cells, rows):

@@ -19,15 +19,18 @@ SORTS = [p for p in EXAMPLES if "sort" in read_toml(p)]
 #: a lattice small enough for the default suite (seconds per RBC point); physics presets stay as configured
 TINY_LBM = {"Sx": 16, "ny": 12, "Sz": 16, "subdivisions": 1, "T1": 200, "periods": 2, "samples_per_period": 40,
             "snapshot_every": 5}
-TINY = {"fig1": TINY_LBM, "fig5": {**TINY_LBM, "factors": [0.5, 1.0]}, "sickle": {**TINY_LBM, "factors": [0.5, 1.0]},
+TINY_STOKES = {"subdivisions": 1, "periods": 1}
+TINY = {"fig1": TINY_LBM, "fig5": {**TINY_LBM, "factors": [0.5, 1.0]},
+        "sickle": {**TINY_LBM, "factors": [0.5, 1.0], "stokes": {**TINY_STOKES, "T1": 5000.0}},
+        "fig5u": {**TINY_STOKES, "C1": [0.06, 0.2], "T1": 23000.0},
         "figS1": {**TINY_LBM, "Sx": 40}, "fig2": {"C": [0.49, 0.98]},
         "fig3": {"C1": {"minimal": [0.25, 0.75], "ring": [0.25, 0.75], "capsule": [0.75, 1.0]}}, "fig4": {"A": [1.0, 3.0]}}
 
 
 def test_every_example_is_one_kind():
     assert len(RUNS) >= 3 and len(SORTS) >= 1
-    assert {read_toml(p)["reproduce"]["only"][0] for p in FIGURES} == {"fig1", "fig2", "fig3", "fig4", "fig5", "figS1",
-                                                                       "sickle"}
+    assert {read_toml(p)["reproduce"]["only"][0] for p in FIGURES} == {"fig1", "fig2", "fig3", "fig4", "fig5", "fig5u",
+                                                                       "figS1", "sickle"}
     assert len(RUNS) + len(FIGURES) + len(SORTS) == len(EXAMPLES)
 
 

@@ -98,6 +98,34 @@ def test_lattice_values_put_the_cell_at_its_regime():
         assert cfg.A == reg.A
 
 
+def test_stokes_values_put_the_cell_at_its_regime_including_T1():
+    from softprop.config import RunConfig
+    from softprop.sorting import stokes_values
+
+    regs, _ = regimes(Study.from_inputs(**PAPER_EXAMPLE))
+    for reg in regs:
+        cfg = RunConfig.from_flat("rbc_stokes", stokes_values(reg, "quick"))
+        p, f = cfg.particle, cfg.flow
+        t_R = cfg.fluid.eta * p.r0 / p.kS
+        assert 2 * f.u1 * p.r0 * t_R / f.w**2 == pytest.approx(reg.C1, rel=1e-12)
+        assert p.r0 / f.w == pytest.approx(reg.chi, rel=1e-12)
+        assert f.T1 / t_R == pytest.approx(reg.T1_over_tR, rel=1e-12) and f.A == reg.A
+
+
+def test_sort_cli_stokes_method_runs(tmp_path):
+    args = ["sort", "--cell", "soft:d0=8um,kS=5uN/m", "--cell", "stiff:d0=8um,kS=20uN/m", "--height", "21um",
+            "--u1", "4.8mm/s", "--cycles", "100", "--T1", "5ms", "--json", "--cache", str(tmp_path), "--workers", "1",
+            "--sim", "subdivisions=1", "--sim", "periods=1"]
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.output)
+    assert out["source"].startswith("simulated (RBC membrane, unbounded")
+    soft, stiff = out["cells"]
+    assert soft["T1_over_tR"] == pytest.approx(5e-3 / (1e-3 * 4e-6 / 5e-6), rel=1e-9)
+    assert soft["sim_T1_over_tR"] == pytest.approx(soft["T1_over_tR"], rel=1e-9)
+    assert soft["C1"] > stiff["C1"] and all(math.isfinite(c["q"]) for c in (soft, stiff))
+
+
 def test_sort_cli_errors_exit_2_one_line():
     r = CliRunner().invoke(app, ["sort", "--cell", "a:d0=8um,kS=7um", "--height", "21um", "--u1", "4.8mm/s",
                                  "--time", "250s"])
@@ -107,8 +135,8 @@ def test_sort_cli_errors_exit_2_one_line():
 
 def test_sort_cli_paper_example_quick_form(tmp_path):
     """The paper's example through the CLI, simulated on a tiny lattice (the physics preset is `--quick`)."""
-    tiny = ["--lbm", "Sx=16", "--lbm", "Sz=16", "--lbm", "subdivisions=1", "--lbm", "T1=200", "--lbm", "periods=2",
-            "--lbm", "samples_per_period=40", "--lbm", "snapshot_every=5"]
+    tiny = ["--method", "lbm", "--sim", "Sx=16", "--sim", "Sz=16", "--sim", "subdivisions=1", "--sim", "T1=200",
+            "--sim", "periods=2", "--sim", "samples_per_period=40", "--sim", "snapshot_every=5"]
     args = ["sort", "--config", "examples/sort_paper_example.toml", "--json", "--cache", str(tmp_path), "--workers",
             "1", *tiny]
     r = CliRunner().invoke(app, args)

@@ -33,6 +33,11 @@ DEVIATIONS = {
         "Delta x is the step of the last period (the paper averages three periods; both are in the data: "
         "dx_over_d0 and dx_over_d0_mean) -- the first period carries the start-up from the biconcave rest shape.",
     ],
+    "fig5u": [
+        "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
+        "Stokesian flow at the paper's T1 = 87 t_R, to separate the effect of the walls from that of the quick "
+        "lattice preset's short T1.",
+    ],
     "figS1": [
         "Quick preset: half the paper's lengths (Sx = 64, 2w = 24, r0 = 4.5) with the initial positions scaled.",
     ],

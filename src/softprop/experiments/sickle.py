@@ -1,8 +1,12 @@
 """The paper's sorting estimate: healthy (kS = 7 uN/m) against sickle-cell (10 uN/m) RBCs, d0 = 8 um,
 u1 = 4.8 mm/s, A = 4, 2w = 21 um, 250 s; the paper finds 3.6 mm and 1.3 mm of net progress.
 
-The drift comes from the planner (softprop.sorting) with q = Delta x / (u1 T1) interpolated in C1 from Fig. 5's
-chi = 0.38 points (the study's chi = 8/21 = 0.381), so it costs no extra simulation.
+Two estimates from the planner (softprop.sorting), q = Delta x / (u1 T1):
+
+* primary: each cell type simulated at its own regime (C1, chi, A and T1/t_R = 87 and 124) as an RBC membrane in
+  the unbounded Stokesian flow (two points, about a minute each on the quick mesh);
+* secondary: q interpolated in C1 from Fig. 5's walled-channel chi = 0.38 LBM points (T1 = 10 t_R in the quick
+  preset), at no extra cost.
 """
 from __future__ import annotations
 
@@ -11,28 +15,48 @@ from pathlib import Path
 
 from softprop.experiments import fig5
 from softprop.experiments.common import check, run_figure, save
-from softprop.sorting import PAPER_EXAMPLE, PAPER_EXAMPLE_PROGRESS_MM, Study, format_table, plan, tables_from_records
+from softprop.sorting import (PAPER_EXAMPLE, PAPER_EXAMPLE_PROGRESS_MM, Study, format_table, plan, regimes,
+                              simulation_points, tables_from_records)
 
 CAPTION = ("Net progress after 250 s of healthy (kS = 7 uN/m) and sickle-cell (10 uN/m) RBCs, d0 = 8 um, "
            "u1 = 4.8 mm/s, A = 4, 2w = 21 um (paper: 3.6 mm and 1.3 mm).")
 
 
-def points(params: dict) -> list:
-    pts = fig5.points({**params, "chi": ["0.38"]})
+def _lbm_points(params: dict) -> list:
+    pts = fig5.points({k: v for k, v in params.items() if k != "stokes"} | {"chi": ["0.38"]})
     return [type(p)(p.fn, p.kwargs, p.resolved, p.label, "sickle") for p in pts]
 
 
+def _stokes_points(params: dict) -> list:
+    regs, _ = regimes(Study.from_inputs(**PAPER_EXAMPLE))
+    return simulation_points(regs, "stokes", "quick" if params.get("quick", True) else "full",
+                             params.get("stokes"), group="sickle")
+
+
+def points(params: dict) -> list:
+    return _stokes_points(params) + _lbm_points(params)
+
+
 def assemble(params: dict, results: list) -> dict:
-    tables = tables_from_records([r for r in results if r is not None])
+    n = len(_stokes_points(params))
+    stokes, lbm = results[:n], results[n:]
+    study = Study.from_inputs(**PAPER_EXAMPLE)
     res = {"figure": "sickle", "caption": CAPTION, "paper_progress_mm": PAPER_EXAMPLE_PROGRESS_MM}
-    if not tables:
-        res["plan"] = None
-        return res
-    p = plan(Study.from_inputs(**PAPER_EXAMPLE), tables=tables)
-    res["plan"] = p.as_dict()
-    res["table"] = format_table(p)
-    res["progress_mm"] = {c["name"]: c["progress_m"] * 1e3 for c in p.cells}
-    res["progress_error_mm"] = {c["name"]: c["progress_error_m"] * 1e3 for c in p.cells}
+    res["plan"] = None
+    if all(r is not None for r in stokes):
+        p = plan(study, results=stokes, method="stokes", preset="quick" if params.get("quick", True) else "full")
+        res["plan"] = p.as_dict()
+        res["table"] = format_table(p)
+        res["progress_mm"] = {c["name"]: c["progress_m"] * 1e3 for c in p.cells}
+        res["progress_error_mm"] = {c["name"]: c["progress_error_m"] * 1e3 for c in p.cells}
+    tables = tables_from_records([r for r in lbm if r is not None], "lbm")
+    if tables:
+        p2 = plan(study, tables=tables)
+        res["plan_lbm_interpolated"] = p2.as_dict()
+        res["table"] = (res.get("table", "") + "\n\nfrom the walled-channel LBM points (quick preset):\n"
+                        + format_table(p2)).strip()
+        res["progress_mm_lbm"] = {c["name"]: c["progress_m"] * 1e3 for c in p2.cells}
+        res["progress_error_mm_lbm"] = {c["name"]: c["progress_error_m"] * 1e3 for c in p2.cells}
     return res
 
 
@@ -41,14 +65,20 @@ def run(params: dict | None = None) -> dict:
 
 
 def checks(res: dict) -> list:
-    if not res.get("plan"):
-        return [check("healthy RBCs progress 3.6 mm, sickle 1.3 mm in 250 s", "no RBC points", None)]
-    got = res["progress_mm"]
     ref = res["paper_progress_mm"]
-    obs = ", ".join(f"{k} {got[k]:.3g} mm (paper {ref[k]:g})" for k in ref)
-    return [check("healthy RBCs (softer) progress further than sickle-cell RBCs", obs, got["healthy"] > got["sickle"]),
-            check("healthy 3.6 mm and sickle 1.3 mm after 250 s (within 30%)", obs,
-                  all(abs(got[k] / ref[k] - 1) < 0.3 for k in ref))]
+    out = []
+    for key, label in (("progress_mm", "unbounded Stokesian RBC at each cell's T1/t_R"),
+                       ("progress_mm_lbm", "walled LBM points, quick preset (T1 = 10 t_R), interpolated")):
+        got = res.get(key)
+        if not got:
+            out.append(check(f"healthy 3.6 mm, sickle 1.3 mm after 250 s ({label})", "no points", None))
+            continue
+        obs = ", ".join(f"{k} {got[k]:.3g} mm (paper {ref[k]:g})" for k in ref)
+        out.append(check(f"healthy RBCs progress further than sickle-cell RBCs ({label})", obs,
+                         got["healthy"] > got["sickle"]))
+        out.append(check(f"healthy 3.6 mm and sickle 1.3 mm after 250 s, within 30% ({label})", obs,
+                         all(abs(got[k] / ref[k] - 1) < 0.3 for k in ref)))
+    return out
 
 
 def plot(res: dict, out_dir) -> list[Path]:
@@ -58,15 +88,23 @@ def plot(res: dict, out_dir) -> list[Path]:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(5, 3.6))
-    if res.get("plan"):
-        names = list(res["paper_progress_mm"])
-        x = range(len(names))
-        ax.bar([i - 0.2 for i in x], [res["progress_mm"][n] for n in names], 0.4,
-               yerr=[res["progress_error_mm"][n] for n in names], label="softprop (interpolated Fig. 5 points)")
-        ax.bar([i + 0.2 for i in x], [res["paper_progress_mm"][n] for n in names], 0.4, label="paper")
-        ax.set_xticks(list(x), names)
-        if min(min(res["progress_mm"].values()), 0.1) > 0:
-            ax.set_yscale("log")
+    names = list(res["paper_progress_mm"])
+    x = list(range(len(names)))
+    bars = [("paper_progress_mm", None, "paper")]
+    if res.get("progress_mm"):
+        bars.append(("progress_mm", "progress_error_mm", "unbounded Stokesian RBC, own T1/t_R"))
+    if res.get("progress_mm_lbm"):
+        bars.append(("progress_mm_lbm", "progress_error_mm_lbm", "walled LBM, quick (T1 = 10 t_R)"))
+    width = 0.8 / len(bars)
+    allv = []
+    for j, (key, err, lab) in enumerate(bars):
+        vals = [res[key][n] for n in names]
+        allv += vals
+        ax.bar([i - 0.4 + (j + 0.5) * width for i in x], vals, width,
+               yerr=[res[err][n] for n in names] if err else None, label=lab)
+    ax.set_xticks(x, names)
+    if allv and min(allv) > 0:
+        ax.set_yscale("log")
     ax.set_ylabel("net progress after 250 s (mm)")
     ax.legend(fontsize=7)
     return save(fig, out_dir, "sickle")

@@ -1,0 +1,119 @@
+"""Extension of Fig. 5: the RBC's net step against C1 in the *unbounded* Stokesian flow at the paper's regime
+(A = 4, T1 = 2e5 = 87 t_R, the lattice run's moduli and curvature 2w = 47), 642 nodes (full) or 162 (quick).
+
+It separates the two things the walled quick LBM runs mix: the walls (absent here) and the short T1 = 10 t_R of
+the quick lattice preset (here the paper's T1/t_R). The Stokesian driver jumps over switches exactly and is cheap
+(about a minute per point on the 162-node mesh), so this sweep runs at the paper's T1.
+"""
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+
+from softprop.experiments.common import check, run_figure, save
+
+CAPTION = ("RBC in the unbounded oscillating Poiseuille flow (Stokesian, RPY; paper's moduli, T1 = 87 t_R, A = 4): "
+           "net step per period Delta x / d0 and q = Delta x / (u1 T1) against C1.")
+
+KEEP = ("C1", "C2", "chi", "d0", "t_R", "T1_over_tR", "dx", "dx_over_d0", "v_over_u", "dy_over_d0", "steps",
+        "wall_s", "fast_forward")
+
+
+def rbc_stokes_point(values: dict) -> dict:
+    """One Stokesian RBC run (``softprop run rbc_stokes`` parameters); summary plus the flow parameters."""
+    from softprop.config import RunConfig
+    from softprop.simulate import simulate
+
+    cfg = RunConfig.from_flat("rbc_stokes", values)
+    s = simulate(cfg)
+    row = {k: s[k] for k in KEEP}
+    row["params"] = {"u1": cfg.flow.u1, "T1": cfg.flow.T1, "A": cfg.flow.A, "w": cfg.flow.w,
+                     "subdivisions": cfg.particle.subdivisions}
+    row["method"] = "stokes"
+    return row
+
+
+def _resolve(values: dict) -> dict:
+    from softprop.config import RunConfig
+
+    return {"model": "rbc_stokes", **dataclasses.asdict(RunConfig.from_flat("rbc_stokes", values))}
+
+
+rbc_stokes_point.resolve = _resolve
+
+#: numerics per preset: the 162-node mesh with two periods (quick), the paper's 642 nodes with three (full)
+PRESETS = {"quick": {"subdivisions": 2, "periods": 2}, "full": {"subdivisions": 3, "periods": 3}}
+C1_GRID = [0.03, 0.06, 0.12, 0.2, 0.3]
+
+
+def stokes_point(values: dict, group: str, label: str):
+    from softprop.sweep import Point
+
+    return Point("softprop.experiments.fig5u:rbc_stokes_point", {"values": values}, resolved=_resolve(values),
+                 label=label, group=group)
+
+
+def _values(params: dict, C1: float) -> dict:
+    from softprop.config import RunConfig
+
+    preset = "quick" if params.get("quick", True) else "full"
+    extra = {k: v for k, v in params.items() if k not in ("quick", "cache_dir", "C1")}
+    base = {**PRESETS[preset], **extra}
+    cfg = RunConfig.from_flat("rbc_stokes", base)
+    p = cfg.particle
+    t_R = cfg.fluid.eta * p.r0 / p.kS
+    return {**base, "u1": C1 * cfg.flow.w**2 / (2 * p.r0 * t_R)}
+
+
+def points(params: dict) -> list:
+    return [stokes_point(_values(params, C1), "fig5u", f"RBC unbounded C1={C1:g}")
+            for C1 in params.get("C1") or C1_GRID]
+
+
+def assemble(params: dict, results: list) -> dict:
+    pts = []
+    for r in results:
+        if r is not None:
+            p = r["params"]
+            pts.append({**r, "q": r["dx_over_d0"] * r["d0"] / (abs(p["u1"]) * p["T1"])})
+    return {"figure": "fig5u", "caption": CAPTION, "points": pts}
+
+
+def run(params: dict | None = None) -> dict:
+    return run_figure(sys.modules[__name__], params)
+
+
+def checks(res: dict) -> list:
+    pts = res["points"]
+    if len(pts) < 2:
+        return [check("Delta x > 0 for the RBC (Figs. 1, 3 of the paper: RBC and MM progress forward)",
+                      "too few points", None)]
+    obs = ", ".join(f"{p['C1']:.3g}: {p['dx_over_d0']:+.3g}" for p in pts)
+    v = [p["v_over_u"] for p in pts]
+    return [check("RBC in unbounded flow: Delta x > 0, growing with C1 (the paper's mechanism)", obs,
+                  all(p["dx_over_d0"] > 0 for p in pts) and pts[-1]["dx_over_d0"] > pts[0]["dx_over_d0"]),
+            check("v1/u1 > |v2/u2| (narrower and faster in the fast forward section)",
+                  ", ".join(f"{a:.4f} vs {b:.4f}" for a, b in v), all(a > b for a, b in v)),
+            check("negative Delta x at small C1 (paper's Fig. 5, walled channel)", obs,
+                  pts[0]["dx_over_d0"] < 0)]
+
+
+def plot(res: dict, out_dir) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    pts = res["points"]
+    C = [p["C1"] for p in pts]
+    ax[0].plot(C, [p["dx_over_d0"] for p in pts], "o-", color="tab:red")
+    ax[0].axhline(0, color="gray", lw=0.5)
+    ax[0].set_xlabel(r"$C_1$")
+    ax[0].set_ylabel(r"$\Delta x / d_0$ (last period)")
+    ax[0].set_title(f"unbounded, T1 = {pts[0]['T1_over_tR']:.3g} t_R" if pts else "", fontsize=9)
+    ax[1].loglog(C, [max(p["q"], 1e-12) for p in pts], "s-", color="tab:red")
+    ax[1].set_xlabel(r"$C_1$")
+    ax[1].set_ylabel(r"$q = \Delta x / (u_1 T_1)$")
+    return save(fig, out_dir, "fig5u")
