@@ -44,7 +44,7 @@ rbc_stokes_point.resolve = _resolve
 
 #: numerics per preset: the 162-node mesh with two periods (quick), the paper's 642 nodes with three (full)
 PRESETS = {"quick": {"subdivisions": 2, "periods": 2}, "full": {"subdivisions": 3, "periods": 3}}
-C1_GRID = [0.03, 0.06, 0.12, 0.2, 0.3]
+C1_GRID = {"quick": [0.03, 0.06, 0.12, 0.3], "full": [0.015, 0.03, 0.06, 0.12, 0.2, 0.3, 0.5]}
 
 
 def stokes_point(values: dict, group: str, label: str):
@@ -68,7 +68,7 @@ def _values(params: dict, C1: float) -> dict:
 
 def points(params: dict) -> list:
     return [stokes_point(_values(params, C1), "fig5u", f"RBC unbounded C1={C1:g}")
-            for C1 in params.get("C1") or C1_GRID]
+            for C1 in params.get("C1") or C1_GRID["quick" if params.get("quick", True) else "full"]]
 
 
 def assemble(params: dict, results: list) -> dict:
