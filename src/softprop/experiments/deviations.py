@@ -44,8 +44,8 @@ DEVIATIONS = {
     "sickle": [
         "The paper does not state the period of its SI example; the planner uses the period-independent drift "
         "v = q u1 / (1 + A), q = Delta x / (u1 T1), valid for T1 >> t_R (docs/sorting.md). The paper's numbers "
-        "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke. The quick RBC points are not yet "
-        "quasi-static (the step per stroke still grows with T1 at 10-12 t_R), so q from them is a lower bound "
-        "(docs/lbm.md).",
+        "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke. The primary estimate simulates each cell "
+        "at its own regime (T1 = 87 and 124 t_R) as an RBC membrane in the unbounded Stokesian flow (no walls); the "
+        "walled quick LBM points (T1 = 10 t_R) are not quasi-static and underestimate q (docs/sorting.md).",
     ],
 }
