@@ -22,7 +22,7 @@ def module(name: str):
     return importlib.import_module(f"softprop.experiments.{name}")
 
 
-def _progress(groups: dict[str, int], total: int, enabled: bool):
+def _progress(groups: dict[str, int], total: int, enabled: bool, point_groups: dict[str, list[str]]):
     """A per-figure and overall progress display; a line per point on stderr when not on a terminal."""
     if enabled:
         from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -49,9 +49,6 @@ def _progress(groups: dict[str, int], total: int, enabled: bool):
     return on_done, lambda: None
 
 
-point_groups: dict[str, list[str]] = {}
-
-
 def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str | None = None,
               out: Path = Path("softprop-reproduce"), workers: int | None = None, cache_dir: Path | None = None,
               progress: bool = False, overrides: dict | None = None) -> dict:
@@ -70,7 +67,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     cache = Path(cache_dir) if cache_dir is not None else out / "cache"
     params = {n: {"quick": quick, **((overrides or {}).get(n, {}))} for n in names}
     pts = {n: mods[n].points(params[n]) for n in names}
-    point_groups.clear()
+    point_groups: dict[str, list[str]] = {}  # a point shared by figures advances each figure's bar
     for n in names:
         for p in pts[n]:
             point_groups.setdefault(p.key, [])
@@ -79,7 +76,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     all_pts = [p for n in names for p in pts[n]]
     unique = {p.key: p for p in all_pts}
     counts = {n: len({p.key for p in pts[n]}) for n in names}
-    on_done, stop = _progress(counts, len(unique), progress)
+    on_done, stop = _progress(counts, len(unique), progress, point_groups)
     # longest first (the four-cell run, then the single RBCs, then the seconds-long Stokesian points): with as
     # many workers as cores the sweep then ends when the longest chain does
     rank = {"suspension_point": 0, "rbc_point": 1, "rbc_stokes_point": 2}

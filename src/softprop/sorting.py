@@ -164,17 +164,21 @@ class Regime:
 def regimes(study: Study) -> tuple[list[Regime], float]:
     """Every cell type's (C1, chi, A, T1/t_R), computed in the study's simulation units; and T1 in seconds."""
     u = study.units()
-    eta = u.to_sim(f"{study.viscosity_pas} Pa*s", "viscosity")
-    w = 0.5 * u.to_sim(f"{study.height_m} m", "length")
-    u1 = u.to_sim(f"{study.u1_mps} m/s", "velocity")
+
+    def sim(si: float, dimension: str) -> float:  # the study's values are already SI floats
+        return si / u.scale(dimension)
+
+    eta = sim(study.viscosity_pas, "viscosity")
+    w = 0.5 * sim(study.height_m, "length")
+    u1 = sim(study.u1_mps, "velocity")
     out = []
     T1 = None
     for c in study.cells:
-        r0 = 0.5 * u.to_sim(f"{c.d0_m} m", "length")
-        kS = u.to_sim(f"{c.kS_Npm} N/m", "surface_modulus")
+        r0 = 0.5 * sim(c.d0_m, "length")
+        kS = sim(c.kS_Npm, "surface_modulus")
         t_R = eta * r0 / kS
         if T1 is None:
-            T1 = (u.to_sim(f"{study.T1_s} s", "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R)
+            T1 = sim(study.T1_s, "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R
         C1 = 2 * u1 * r0 * t_R / w**2
         kB = c.kB_J / (c.kS_Npm * (0.5 * c.d0_m) ** 2) if c.kB_J is not None else None
         out.append(Regime(c.name, C1, C1 / study.A, 2 * r0 / (2 * w), study.A, T1 / t_R,

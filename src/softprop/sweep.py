@@ -28,6 +28,7 @@ import socket
 import time
 import traceback
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
@@ -72,7 +73,7 @@ class Point:
     label: str = ""
     group: str = ""
 
-    @property
+    @cached_property
     def key(self) -> str:
         blob = json.dumps({"fn": self.fn, "params": _canonical(self.resolved if self.resolved is not None
                                                                 else self.kwargs),
@@ -217,8 +218,9 @@ def run_points(points: Iterable[Point], cache_dir: str | os.PathLike | None = No
     by_key: dict[str, dict] = {}
     todo: list[Point] = []
     res = SweepResult(records=[])
+    queued: set[str] = set()
     for p in points:
-        if p.key in by_key or any(q.key == p.key for q in todo):
+        if p.key in by_key or p.key in queued:
             continue
         rec = cache.get(p) if cache else None
         if rec is not None:
@@ -228,6 +230,7 @@ def run_points(points: Iterable[Point], cache_dir: str | os.PathLike | None = No
                 on_done(p, rec, True)
         else:
             todo.append(p)
+            queued.add(p.key)
 
     def finish(p: Point, rec: dict):
         by_key[p.key] = rec

@@ -38,7 +38,7 @@ def points(params: dict) -> list:
 
 
 def assemble(params: dict, results: list) -> dict:
-    n = len(_stokes_points(params))
+    n = len(PAPER_EXAMPLE["cells"])  # points() puts one Stokesian point per cell type first
     stokes, lbm = results[:n], results[n:]
     study = Study.from_inputs(**PAPER_EXAMPLE)
     res = {"figure": "sickle", "caption": CAPTION, "paper_progress_mm": PAPER_EXAMPLE_PROGRESS_MM}
