@@ -285,8 +285,9 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
                                                          "100um")] = None,
          sweep_dir: Annotated[Optional[Path], typer.Option("--sweep", help="interpolate from cached RBC points "
                                                            "in this directory (e.g. a reproduce cache)")] = None,
-         method: Annotated[str, typer.Option("--method", help="stokes (RBC membrane, unbounded flow, at each "
-                                             "cell's T1/t_R) or lbm (walled lattice channel, preset T1)")] = "stokes",
+         method: Annotated[Optional[str], typer.Option("--method", help="stokes (default: RBC membrane, unbounded "
+                                                       "flow, at each cell's T1/t_R) or lbm (walled lattice "
+                                                       "channel, preset T1)")] = None,
          quick: Annotated[bool, typer.Option("--quick/--full", help="mesh/lattice preset of the simulations")] = True,
          sim: Annotated[Optional[list[str]], typer.Option("--sim", help="KEY=VALUE override of the simulation's "
                                                           "parameters (softprop run rbc_stokes / rbc keys)")] = None,
@@ -305,7 +306,8 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
                "viscosity": viscosity, "distance": distance}
         v.update({k: x for k, x in cli.items() if x is not None})
         sim_over = {**v.pop("sim", {}), **parse_set(sim or [])}
-        method = v.pop("method", method)
+        method = method or v.pop("method", "stokes")  # the command line wins over the config file
+        v.pop("method", None)
         sweep_dir = sweep_dir or (Path(v.pop("sweep")) if "sweep" in v else None)
         v.pop("sweep", None)
         allowed = {"cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance"}
