@@ -6,9 +6,7 @@ after writing the last good state.
 """
 from __future__ import annotations
 
-import json
 import sys
-import time
 import warnings
 from pathlib import Path
 from typing import Annotated, Optional
@@ -16,6 +14,7 @@ from typing import Annotated, Optional
 import typer
 
 from softprop.errors import ParameterError, SimulationError
+from softprop.progress import LazyProgress
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
                   help="Soft particles in zero-mean oscillating channel flows (Stokesian bead models).")
@@ -24,6 +23,43 @@ SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="KEY=VALUE pa
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of parameters")]
 OutOpt = Annotated[Optional[Path], typer.Option("--out", help="output directory (trajectory, summary, plot)")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="print one JSON object on stdout")]
+RestartOpt = Annotated[bool, typer.Option("--restart", help="discard the checkpoint in --out (also one of "
+                                          "another configuration) and start afresh")]
+
+
+def check_out_dir(path: Path, name: str = "--out") -> Path:
+    """Create ``path`` if needed and check that files can be written in it, before any computing."""
+    from softprop.io.atomic import temp_name
+
+    if path.exists() and not path.is_dir():
+        raise ParameterError(name, f"must be a directory, got the file {path}")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = temp_name(path / "probe")
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise ParameterError(name, f"cannot write in {path} ({e.strerror or e})") from None
+    return path
+
+
+def check_scheduler(address: str) -> str:
+    """A Dask scheduler address ``tcp://HOST:PORT`` (or tls://, ucx://) with a host and a numeric port."""
+    from urllib.parse import urlsplit
+
+    scheme, _, rest = address.partition("://")
+    if scheme not in ("tcp", "tls", "ucx") or not rest:
+        raise ParameterError("scheduler", f"must be an address like tcp://HOST:PORT, got {address!r}")
+    try:
+        parts = urlsplit(address)
+        port = parts.port
+    except ValueError:
+        port = None
+        parts = None
+    if parts is None or not parts.hostname or port is None:
+        raise ParameterError("scheduler", f"must be an address like tcp://HOST:PORT (a host and a port in "
+                                          f"[1, 65535]), got {address!r}")
+    return address
 
 
 def _fail(msg: str, code: int) -> None:
@@ -31,62 +67,24 @@ def _fail(msg: str, code: int) -> None:
     raise typer.Exit(code)
 
 
-def _format_warning(message, category, filename, lineno, file=None, line=None):
-    return f"softprop: warning: {message}\n"
-
-
-warnings.formatwarning = _format_warning
-
-
-class _LazyProgress:
-    """A rich progress bar that appears only once a run has taken > 2 s, on a TTY."""
-
-    def __init__(self, label: str, enabled: bool):
-        self.label = label
-        self.enabled = enabled
-        self.t0 = time.perf_counter()
-        self.bar = None
-        self.task = None
-
-    def __call__(self, frac: float):
-        if not self.enabled:
-            return
-        if self.bar is None:
-            if time.perf_counter() - self.t0 < 2.0:
-                return
-            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
-            self.bar = Progress(TextColumn(self.label), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
-                                TimeRemainingColumn(), transient=True)
-            self.bar.start()
-            self.task = self.bar.add_task(self.label, total=1.0)
-        self.bar.update(self.task, completed=frac)
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.stop()
-
-
-def _gather(config: Optional[Path], sets: Optional[list[str]]) -> dict:
+def _gather(config: Optional[Path], sets: Optional[list[str]], model: str | None = None) -> dict:
     from softprop.config import load_toml, parse_set
 
     values = {}
     if config is not None:
-        values.update(load_toml(config))
+        values.update(load_toml(config, model))
     values.update(parse_set(sets or []))
     return values
 
 
-def run_model(model: str, values: dict, out: Optional[Path], as_json: bool) -> dict:
+def run_model(model: str, values: dict, out: Optional[Path], as_json: bool, restart: bool = False) -> dict:
     from softprop.config import RunConfig
     from softprop.simulate import simulate
 
-    values = dict(values)
-    values.pop("model", None)
     cfg = RunConfig.from_flat(model, values)
-    prog = _LazyProgress(f"{model}", enabled=(not as_json) and sys.stderr.isatty())
+    prog = LazyProgress(f"{model}", enabled=(not as_json) and sys.stderr.isatty())
     try:
-        summary = simulate(cfg, out_dir=out, progress=prog)
+        summary = simulate(cfg, out_dir=out, progress=prog, restart=restart)
     finally:
         prog.close()
     return summary
@@ -95,25 +93,29 @@ def run_model(model: str, values: dict, out: Optional[Path], as_json: bool) -> d
 @app.command()
 def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann) | rbc_stokes (the RBC, unbounded "
                  "Stokesian flow)")],
-        set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False):
+        set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False,
+        restart: RestartOpt = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
     from softprop.io.summary import to_json
 
     try:
-        values = _gather(config, set_)
         if model not in ("minimal", "ring", "capsule", "rbc", "rbc_stokes"):
             raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, rbc, rbc_stokes, got {model!r}")
+        values = _gather(config, set_, model)
+        if out is not None:
+            check_out_dir(out)
         if model == "rbc":
             from softprop.lbm.run import resolve, simulate_rbc
 
-            values.pop("model", None)
-            prog = _LazyProgress("rbc (lbm)", enabled=(not json_) and sys.stderr.isatty())
+            if values.pop("model", "rbc") != "rbc":
+                raise ParameterError("model", "is 'rbc' for this run")
+            prog = LazyProgress("rbc (lbm)", enabled=(not json_) and sys.stderr.isatty())
             try:
-                summary = simulate_rbc(resolve(values), out_dir=out, progress=prog)
+                summary = simulate_rbc(resolve(values), out_dir=out, progress=prog, restart=restart)
             finally:
                 prog.close()
         else:
-            summary = run_model(model, values, out, json_)
+            summary = run_model(model, values, out, json_, restart)
     except ParameterError as e:
         _fail(str(e), 2)
     except SimulationError as e:
@@ -146,23 +148,20 @@ def _print_summary(s: dict) -> None:
 def theory(model: Annotated[str, typer.Argument(help="minimal")],
            set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = False):
     """Closed forms of the minimal model: quasi-static (default), expansion, and the paper's printed form."""
-    from softprop.config import coerce
+    from softprop.config import RunConfig
     from softprop.io.summary import to_json
     from softprop.theory.minimal import MMParams, all_forms
 
     try:
         if model != "minimal":
             raise ParameterError("MODEL", f"theory exists for: minimal, got {model!r}")
-        values = _gather(config, set_)
-        keys = {"eta", "a", "b", "k", "w", "u1", "A", "T1", "u2"}
-        ignored = {"dt", "periods", "mobility", "integrator", "model", "rtol", "fast_forward"}
-        kw = {}
-        for k, v in values.items():
-            if k in ignored:
-                continue
-            if k not in keys:
-                raise ParameterError(k, "unknown parameter for theory minimal; valid keys: " + ", ".join(sorted(keys)))
-            kw[k] = coerce(k, v, "float")
+        values = _gather(config, set_, "minimal")
+        # every key is validated as for `softprop run minimal` (dt, mobility, u2 against u1 and A, ...); the
+        # closed forms use the physical ones
+        cfg = RunConfig.from_flat("minimal", values)
+        kw = {k: v for k, v in cfg.flat().items() if k in ("eta", "a", "b", "k", "w", "u1", "A", "T1")}
+        if cfg.flow.allow_net_flow:
+            kw["u2"] = cfg.flow.U2
         res = all_forms(MMParams(**kw))
     except ParameterError as e:
         _fail(str(e), 2)
@@ -183,13 +182,15 @@ def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 |
     from softprop import experiments
     from softprop.io.summary import to_json
 
+    from softprop.io.atomic import write_text
+
     try:
         mod = experiments.get(name)
+        check_out_dir(out)  # before the sweep, not after it
         res = mod.run({"quick": quick})
         for c in res.get("checks", []):
             typer.echo(f"  [{ {True: '+', False: 'x', None: '?'}[c['agrees']] }] {c['claim']}: {c['observed']}")
-        out.mkdir(parents=True, exist_ok=True)
-        (out / f"{name}.json").write_text(to_json(res))
+        write_text(out / f"{name}.json", to_json(res))
         paths = mod.plot(res, out)
     except ParameterError as e:
         _fail(str(e), 2)
@@ -206,6 +207,7 @@ def demo(out: Annotated[Path, typer.Option("--out", help="output directory")] = 
     from softprop.experiments import demo as demo_mod
 
     try:
+        check_out_dir(out)
         prog = sys.stderr.isatty()
         res = demo_mod.run({"quick": quick, "progress": prog}, out_dir=out)
         demo_mod.plot(res, out)
@@ -230,30 +232,24 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
               cache: Annotated[Optional[Path], typer.Option("--cache", help="point cache (default OUT/cache)")] = None,
               config: ConfigOpt = None):
     """Reproduce the paper: every figure's sweep (cached, on Dask), PNG/PDF figures, data and a report."""
-    from softprop.reproduce import ORDER, reproduce as run_all
+    from softprop.reproduce import ORDER, parse_only, read_config, reproduce as run_all
 
     try:
         overrides = {}
+        names = parse_only(only)
         if config is not None:
             from softprop.config import read_toml
 
-            values = read_toml(config)
-            unknown = set(values) - set(ORDER) - {"reproduce"}
-            if unknown:
-                raise ParameterError("config", f"tables must be figure names {', '.join(ORDER)} or [reproduce]; "
-                                               f"got {', '.join(sorted(unknown))}")
-            top = values.pop("reproduce", {})
-            overrides = values
-            quick = bool(top.get("quick", quick))
-            only = only or (",".join(top["only"]) if "only" in top else None)
-        names = [n.strip() for n in only.split(",")] if only else None
-        if names is not None:
-            from softprop.reproduce import module
-
-            for n in names:
-                module(n)
+            file_quick, file_only, overrides = read_config(read_toml(config))
+            quick = quick if file_quick is None else file_quick
+            names = names or file_only
         if workers is not None and workers < 1:
             raise ParameterError("workers", f"must be >= 1, got {workers}")
+        if scheduler is not None:
+            check_scheduler(scheduler)
+        check_out_dir(out)
+        if cache is not None:
+            check_out_dir(cache, "--cache")
         if not quick and set(names or ORDER) & {"fig1", "fig5", "figS1", "sickle"}:
             warnings.warn("--full runs the RBC figures at the paper's lattice (3e6 steps of 770k nodes per point, "
                           "about 40 h each on one CPU core); the GPU path is not wired in yet", stacklevel=1)
@@ -301,15 +297,23 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
 
     try:
         v = read_toml(config) if config is not None else {}
-        v = dict(v.get("sort", v))
+        v = v.get("sort", v)
+        if not isinstance(v, dict):
+            raise ParameterError("sort", "must be a table of the sorting study's keys")
+        v = dict(v)
         cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
                "viscosity": viscosity, "distance": distance}
         v.update({k: x for k, x in cli.items() if x is not None})
-        sim_over = {**v.pop("sim", {}), **parse_set(sim or [])}
+        file_sim = v.pop("sim", {})
+        if not isinstance(file_sim, dict):
+            raise ParameterError("sim", f"must be a table of simulation parameters ([sort.sim]), got {file_sim!r}")
+        sim_over = {**file_sim, **parse_set(sim or [])}
         method = method or v.pop("method", "stokes")  # the command line wins over the config file
         v.pop("method", None)
-        sweep_dir = sweep_dir or (Path(v.pop("sweep")) if "sweep" in v else None)
-        v.pop("sweep", None)
+        file_sweep = v.pop("sweep", None)
+        if file_sweep is not None and not isinstance(file_sweep, str):
+            raise ParameterError("sweep", f"must be a directory name, got {file_sweep!r}")
+        sweep_dir = sweep_dir or (Path(file_sweep) if file_sweep else None)
         allowed = {"cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance"}
         if method not in ("stokes", "lbm"):
             raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
@@ -327,8 +331,9 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
         if sweep_dir is not None:
             if not sweep_dir.is_dir():
                 raise ParameterError("sweep", f"must be a directory of cached points, got {sweep_dir}")
-            recs = [json.loads(p.read_text()) for p in sorted(sweep_dir.glob("*.json"))]
-            tables = tables_from_records(recs, method)
+            from softprop.sweep import PointCache
+
+            tables = tables_from_records(PointCache(sweep_dir).records(), method)
             if not tables:
                 raise ParameterError("sweep", f"no finished RBC points of method {method} in {sweep_dir}")
         p = plan(study, tables=tables, method=method, preset="quick" if quick else "full", overrides=sim_over,
@@ -343,7 +348,13 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
         typer.echo(format_table(p))
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"softprop: warning: {message}", file=sys.stderr if file is None else file)
+
+
 def main():  # pragma: no cover - console entry point
+    # the command-line program (not the library) prints warnings as one line each
+    warnings.showwarning = _show_warning
     try:
         app()
     except KeyboardInterrupt:

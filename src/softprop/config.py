@@ -20,6 +20,11 @@ from typing import Any
 from softprop.errors import ParameterError
 
 
+#: the samples of a run are kept in memory: at most this many per period, and MAX_SAMPLES in all
+MAX_SAMPLES_PER_PERIOD = 100_000
+MAX_SAMPLES = 20_000_000
+
+
 class SoftpropWarning(UserWarning):
     """A run is valid but outside the regime where the paper's reasoning holds."""
 
@@ -40,6 +45,19 @@ def _range_text(m) -> str:
     return f"in {lb}{lo}, {hi}{rb}"
 
 
+def _finite(v) -> bool:
+    """A finite float, or an int a float can hold (beyond 1e308 an int is out of every range)."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
+def _short(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
 def _validate(obj) -> None:
     for f in fields(obj):
         m = f.metadata
@@ -51,18 +69,22 @@ def _validate(obj) -> None:
         if m["choices"] is not None:
             ch = m["choices"]() if callable(m["choices"]) else m["choices"]
             if v not in ch:
-                raise ParameterError(f.name, f"must be {_range_text(m)}, got {v!r}")
+                raise ParameterError(f.name, f"must be {_range_text(m)}, got {_short(v)}")
             continue
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ParameterError(f.name, f"must be a finite number {_range_text(m)}, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
+            raise ParameterError(f.name, f"must be a finite number {_range_text(m)}, got {_short(v)}")
+        if str(f.type) == "int" and not isinstance(v, int):
+            raise ParameterError(f.name, f"must be a whole number {_range_text(m)}, got {_short(v)}")
         lo, hi = m["lo"], m["hi"]
         bad = (lo is not None and (v <= lo if m["lo_open"] else v < lo)) or \
               (hi is not None and (v >= hi if m["hi_open"] else v > hi))
         if bad:
-            raise ParameterError(f.name, f"must be {_range_text(m)}, got {v!r}")
+            raise ParameterError(f.name, f"must be {_range_text(m)}, got {_short(v)}")
 
 
-class _Validated:
+class Validated:
+    """Base of the frozen config dataclasses: fields made with :func:`P` are checked on construction."""
+
     def __post_init__(self):
         _validate(self)
 
@@ -78,12 +100,12 @@ def _integrators():
 
 
 @dataclass(frozen=True)
-class FluidConfig(_Validated):
+class FluidConfig(Validated):
     eta: float = P(1.0, "viscosity", "dynamic viscosity of the suspending liquid", lo=0)
 
 
 @dataclass(frozen=True)
-class FlowConfig(_Validated):
+class FlowConfig(Validated):
     u1: float = P(40.0, "length/time", "forward centre-line velocity; its sign sets the direction")
     A: float = P(2.0, "1", "oscillation asymmetry T2/T1 = -u1/u2", lo=0)
     T1: float = P(0.6, "time", "duration of the forward section", lo=0)
@@ -134,10 +156,16 @@ class FlowConfig(_Validated):
 
 
 @dataclass(frozen=True)
-class MinimalConfig(_Validated):
+class MinimalConfig(Validated):
     a: float = P(0.1, "length", "bead radius", lo=0)
     b: float = P(2.0, "length", "rest length of the short springs (d0 = 2b)", lo=0)
     k: float = P(60.0, "force/length", "spring constant", lo=0)
+
+    def __post_init__(self):
+        super().__post_init__()
+        if not 2 * self.a < self.b:
+            raise ParameterError("a", f"must be below b/2 = {self.b / 2:.4g} (beads of radius a would overlap at "
+                                      f"the rest length b), got {self.a!r}")
 
     def make_particle(self):
         from softprop.particles.minimal import minimal_model
@@ -146,17 +174,19 @@ class MinimalConfig(_Validated):
 
 
 @dataclass(frozen=True)
-class RingConfig(_Validated):
+class RingConfig(Validated):
     a: float = P(0.1, "length", "bead radius", lo=0)
     r0: float = P(3.0, "length", "radius of the initial circle (d0 = 2 r0)", lo=0)
     k: float = P(10.0, "force/length", "bond spring constant", lo=0)
     kappa: float = P(50.0, "energy", "bending rigidity", lo=0)
-    N: int = P(10, "1", "number of beads", lo=3, lo_open=False)
+    N: int = P(10, "1", "number of beads", lo=3, lo_open=False, hi=10_000, hi_open=False)
 
     def __post_init__(self):
         super().__post_init__()
-        if int(self.N) != self.N:
-            raise ParameterError("N", f"must be an integer in [3, inf), got {self.N!r}")
+        spacing = 2 * self.r0 * math.sin(math.pi / self.N)
+        if not 2 * self.a < spacing:
+            raise ParameterError("a", f"must be below half the bead spacing 2 r0 sin(pi/N) = {spacing:.4g} (beads "
+                                      f"of radius a would overlap), got {self.a!r}")
 
     def make_particle(self):
         from softprop.particles.ring import ring_polymer
@@ -165,7 +195,7 @@ class RingConfig(_Validated):
 
 
 @dataclass(frozen=True)
-class NumericsConfig(_Validated):
+class NumericsConfig(Validated):
     dt: float = P(2e-5, "time", "time step (fixed-step schemes; first trial step for adaptive ones)", lo=0)
     integrator: str = P("euler", "-", "time-integration scheme", choices=_integrators)
     mobility: str = P("oseen", "-", "hydrodynamic mobility tensor", choices=_mobilities)
@@ -183,13 +213,14 @@ class NumericsConfig(_Validated):
 
 
 @dataclass(frozen=True)
-class OutputConfig(_Validated):
-    samples_per_period: int = P(400, "1", "centre samples recorded per period", lo=2, lo_open=False)
+class OutputConfig(Validated):
+    samples_per_period: int = P(400, "1", "centre samples recorded per period", lo=2, lo_open=False,
+                                hi=MAX_SAMPLES_PER_PERIOD, hi_open=False)
     snapshot_every: int = P(10, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
 
 
 @dataclass(frozen=True)
-class CapsuleConfig(_Validated):
+class CapsuleConfig(Validated):
     a: float = P(0.2, "length", "bead radius", lo=0)
     b: float = P(1.0, "length", "mean initial edge length of the icosphere (b = 1: r0 = 6.634)", lo=0)
     kS: float = P(0.2, "energy/area", "Neo-Hookean shear modulus kappa_S", lo=0)
@@ -200,8 +231,9 @@ class CapsuleConfig(_Validated):
 
     def __post_init__(self):
         super().__post_init__()
-        if int(self.subdivisions) != self.subdivisions:
-            raise ParameterError("subdivisions", f"must be an integer in [0, 5], got {self.subdivisions!r}")
+        if not self.a < self.b:
+            raise ParameterError("a", f"must be below the mean edge length b = {self.b!r} (the bead radius would "
+                                      f"exceed the spring length), got {self.a!r}")
 
     def make_particle(self):
         from softprop.particles.capsule import capsule
@@ -210,7 +242,7 @@ class CapsuleConfig(_Validated):
 
 
 @dataclass(frozen=True)
-class RbcStokesConfig(_Validated):
+class RbcStokesConfig(Validated):
     """The RBC membrane of the lattice runs (paper's moduli, lattice units) in the unbounded Stokesian flow."""
 
     a: float = P(0.0, "length", "bead radius (0: a fifth of the mean mesh edge, as for the capsule)", lo=0,
@@ -252,32 +284,55 @@ _CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfi
 
 
 def coerce(name: str, value: Any, typ) -> Any:
-    """Convert a CLI/TOML value to the field's type, with a one-line error."""
-    t = str(typ)
-    if isinstance(value, str):
-        v = value.strip()
-        if t == "bool":
-            if v.lower() in ("1", "true", "yes", "on"):
-                return True
-            if v.lower() in ("0", "false", "no", "off"):
-                return False
-            raise ParameterError(name, f"must be true or false, got {value!r}")
-        if t == "str":
-            return v
-        try:
-            if t == "int":
-                fv = float(v)
-                if fv != int(fv):
-                    raise ValueError
-                return int(fv)
-            return float(v)
-        except ValueError:
-            raise ParameterError(name, f"must be a number, got {value!r}") from None
-    if t == "str" and not isinstance(value, str):
+    """Convert a CLI/TOML value to the field's type (``int``, ``float``, ``bool``, ``str``, optional ``| None``),
+    with a one-line error naming the parameter.
+
+    Strict: a bool is only true/false (also as text: true/false, yes/no, on/off, 1/0), an int only a whole finite
+    number (``3``, ``3.0``, ``"3e2"``), a float a finite number - an int given for a float field becomes a float,
+    so that ``u1 = 40`` and ``u1 = 40.0`` are the same configuration (and hash alike).
+    """
+    t = str(typ).replace(" ", "")
+    optional = t.endswith("|None") or t.startswith("None|")
+    base = t.replace("|None", "").replace("None|", "")
+    if value is None and optional:
+        return None
+    if base == "bool":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.strip().lower() in ("1", "true", "yes", "on"):
+            return True
+        if isinstance(value, str) and value.strip().lower() in ("0", "false", "no", "off"):
+            return False
+        raise ParameterError(name, f"must be true or false, got {value!r}")
+    if base == "str":
+        if isinstance(value, str):
+            return value.strip()
         raise ParameterError(name, f"must be a name, got {value!r}")
-    if t == "int" and isinstance(value, float) and value == int(value):
-        return int(value)
-    return value
+    if base not in ("int", "float"):
+        return value
+    kind = "a whole number" if base == "int" else "a finite number"
+    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
+        raise ParameterError(name, f"must be {kind}, got {value!r}")
+    v = value
+    if isinstance(value, str):
+        text = value.strip()
+        try:
+            v = int(text) if base == "int" and text.lstrip("+-").isdigit() and len(text) < 30 else float(text)
+        except ValueError:
+            raise ParameterError(name, f"must be {kind}, got {value!r}") from None
+    if base == "int":
+        if isinstance(v, float):
+            if not math.isfinite(v) or v != int(v):
+                raise ParameterError(name, f"must be a whole number, got {value!r}")
+            v = int(v)
+        return v
+    try:
+        v = float(v)
+    except OverflowError:
+        raise ParameterError(name, f"must be a finite number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(name, f"must be a finite number, got {value!r}")
+    return v
 
 
 @dataclass(frozen=True)
@@ -304,6 +359,10 @@ class RunConfig:
             raise ParameterError("MODEL", f"must be one of {', '.join(PARTICLE_CONFIGS)}, got {model!r}")
         merged = dict(MODEL_DEFAULTS[model])
         for k, v in (values or {}).items():
+            if k == "model":
+                if v != model:
+                    raise ParameterError("model", f"is {model!r} for this run, got {v!r}")
+                continue
             merged[k] = v
         concerns = dict(_CONCERNS, particle=PARTICLE_CONFIGS[model])
         owner = {}
@@ -313,11 +372,15 @@ class RunConfig:
         kwargs: dict[str, dict] = {c: {} for c in concerns}
         for k, v in merged.items():
             if k not in owner:
-                raise ParameterError(k, f"unknown parameter for model {model!r}; valid keys: "
+                raise ParameterError(k or "''", f"unknown parameter for model {model!r}; valid keys: "
                                      + ", ".join(sorted(owner)))
             cname, typ = owner[k]
             kwargs[cname][k] = coerce(k, v, typ)
         built = {c: concerns[c](**kw) for c, kw in kwargs.items()}
+        n = built["numerics"].periods * built["output"].samples_per_period
+        if n > MAX_SAMPLES:
+            raise ParameterError("samples_per_period", f"times periods must be at most {MAX_SAMPLES:.3g} (the "
+                                 f"samples are kept in memory), got {n:.3g}")
         return cls(model=model, **built)
 
     def flat(self) -> dict[str, Any]:
@@ -349,29 +412,70 @@ class RunConfig:
 
 
 def read_toml(path) -> dict[str, Any]:
-    """Read a TOML file as nested dicts (one-line errors for a missing or malformed file)."""
+    """Read a TOML file as nested dicts (one-line errors for a missing, unreadable or malformed file)."""
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise ParameterError("--config", f"file not found: {path}") from None
+    except IsADirectoryError:
+        raise ParameterError("--config", f"must be a TOML file, got the directory {path}") from None
+    except OSError as e:
+        raise ParameterError("--config", f"cannot read {path} ({e.strerror})") from None
+    except UnicodeDecodeError:
+        raise ParameterError("--config", f"{path} is not UTF-8 text") from None
     except tomllib.TOMLDecodeError as e:
         raise ParameterError("--config", f"not valid TOML ({e})") from None
 
 
-def load_toml(path) -> dict[str, Any]:
-    """Read a TOML file into a flat {key: value} dict (tables are flattened)."""
+def table_keys(model: str) -> dict[str, set[str]]:
+    """The tables a run config file of ``model`` may hold, and the keys each may hold."""
+    if model == "rbc":
+        from softprop.lbm.run import RbcLbmConfig
+
+        return {"rbc": {f.name for f in fields(RbcLbmConfig)} | {"preset"}}
+    tables = {name: {f.name for f in fields(c)} for name, c in _CONCERNS.items()}
+    tables["particle"] = {f.name for f in fields(PARTICLE_CONFIGS[model])}
+    return tables
+
+
+def load_toml(path, model: str | None = None) -> dict[str, Any]:
+    """Read a run config file into a flat {key: value} dict.
+
+    Top-level keys and the tables ``[fluid] [flow] [particle] [numerics] [output]`` (``[rbc]`` for the lattice
+    model) are read; with ``model`` given, a table of another name, a key in the wrong table, a key given twice
+    or a ``model = ...`` naming another model is refused (one line naming the key).
+    """
     data = read_toml(path)
+    file_model = data.get("model")
+    if model is not None and file_model is not None and file_model != model:
+        raise ParameterError("model", f"the config file is for model {file_model!r}, the command runs {model!r}")
+    tables = table_keys(model) if model is not None and model in (*PARTICLE_CONFIGS, "rbc") else None
     flat: dict[str, Any] = {}
 
-    def walk(d):
-        for k, v in d.items():
-            if isinstance(v, dict):
-                walk(v)
-            else:
-                flat[k] = v
+    def put(k, v, where):
+        if k in flat:
+            raise ParameterError(k, f"is given twice in {path} (last in {where})")
+        flat[k] = v
 
-    walk(data)
+    for k, v in data.items():
+        if k == "model":
+            if model is None:
+                flat["model"] = v
+            continue
+        if isinstance(v, dict):
+            if tables is not None and k not in tables:
+                raise ParameterError(k, f"is not a table of a {model} config; valid tables: " + ", ".join(tables))
+            for kk, vv in v.items():
+                if isinstance(vv, dict):
+                    raise ParameterError(f"{k}.{kk}", "nested tables are not part of a run config")
+                if tables is not None and kk not in tables[k]:
+                    owner = [t for t, keys in tables.items() if kk in keys]
+                    hint = f" (it belongs in [{owner[0]}])" if owner else ""
+                    raise ParameterError(kk, f"is not a key of [{k}]{hint}")
+                put(kk, vv, f"[{k}]")
+        else:
+            put(k, v, "the top level")
     return flat
 
 

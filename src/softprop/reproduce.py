@@ -8,6 +8,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from softprop.errors import ParameterError
 
@@ -20,6 +21,101 @@ def module(name: str):
     if name not in ORDER:
         raise ParameterError("only", f"must be a comma-separated subset of {','.join(ORDER)}, got {name!r}")
     return importlib.import_module(f"softprop.experiments.{name}")
+
+
+def check_figure_params(name: str, params: Any) -> dict:
+    """Validate one figure's table of a reproduce config; a one-line ParameterError naming ``[name] key``.
+
+    ``quick`` must be a boolean. A figure module with a ``PARAMS`` declaration (kinds ``float``, ``float_list``,
+    ``table_of_float_lists``) accepts exactly those keys; the lattice and RBC figures pass their other keys on
+    to the model's own validated config (``softprop run rbc`` / ``rbc_stokes`` keys).
+    """
+    if not isinstance(params, dict):
+        raise ParameterError(name, f"must be a table [{name}] of the figure's parameters, got {params!r}")
+    decl = getattr(module(name), "PARAMS", None)
+    out = dict(params)
+    for k, v in params.items():
+        where = f"[{name}] {k}"
+        if k == "quick":
+            if not isinstance(v, bool):
+                raise ParameterError(where, f"must be true or false, got {v!r}")
+            continue
+        if decl is None:
+            continue
+        if k not in decl:
+            raise ParameterError(where, "unknown key; valid: " + ", ".join(sorted(decl)))
+        out[k] = _check_kind(where, v, decl[k])
+    return out
+
+
+def _number(where: str, v) -> float:
+    import math
+
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise ParameterError(where, f"must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _check_kind(where: str, v, kind: str):
+    if kind == "float":
+        return _number(where, v)
+    if kind == "float_list":
+        if not isinstance(v, list) or not v:
+            raise ParameterError(where, f"must be a non-empty list of numbers, got {v!r}")
+        return [_number(where, x) for x in v]
+    if kind == "table_of_float_lists":
+        if not isinstance(v, dict):
+            raise ParameterError(where, f"must be a table of lists of numbers, got {v!r}")
+        return {kk: _check_kind(f"{where}.{kk}", vv, "float_list") for kk, vv in v.items()}
+    raise AssertionError(kind)  # pragma: no cover - a declaration error in a figure module
+
+
+def read_config(values: dict) -> tuple[bool | None, list[str] | None, dict]:
+    """(quick, only, per-figure overrides) of a reproduce TOML, every table and key validated."""
+    unknown = set(values) - set(ORDER) - {"reproduce"}
+    if unknown:
+        raise ParameterError(sorted(unknown)[0], f"tables must be figure names {', '.join(ORDER)} or [reproduce]")
+    top = values.get("reproduce", {})
+    if not isinstance(top, dict):
+        raise ParameterError("reproduce", f"must be a table [reproduce], got {top!r}")
+    bad = set(top) - {"quick", "only"}
+    if bad:
+        raise ParameterError(f"[reproduce] {sorted(bad)[0]}", "unknown key; valid: only, quick")
+    quick = top.get("quick")
+    if quick is not None and not isinstance(quick, bool):
+        raise ParameterError("[reproduce] quick", f"must be true or false, got {quick!r}")
+    only = top.get("only")
+    if only is not None:
+        if not isinstance(only, list) or not only or not all(isinstance(n, str) for n in only):
+            raise ParameterError("[reproduce] only", f"must be a non-empty list of figure names, got {only!r}")
+        for n in only:
+            module(n)
+    overrides = {n: check_figure_params(n, v) for n, v in values.items() if n != "reproduce"}
+    for n, params in overrides.items():  # the model-level keys: build the points (cheap), computing nothing
+        figure_points(n, {"quick": True if quick is None else quick, **params})
+    return quick, only, overrides
+
+
+def figure_points(name: str, params: dict) -> list:
+    """The sweep points of one figure; a parameter the figure's model refuses is named as ``[name] key``."""
+    try:
+        return module(name).points(params)
+    except ParameterError as e:
+        raise ParameterError(f"[{name}] {e.name}", str(e).partition(": ")[2]) from None
+    except (TypeError, ValueError, KeyError) as e:
+        raise ParameterError(f"[{name}]", f"invalid parameters ({type(e).__name__}: {e})") from None
+
+
+def parse_only(text: str | None) -> list[str] | None:
+    """The figure names of ``--only A,B`` (None: all); an empty or unknown name is refused."""
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",")]
+    if not any(names) or not all(names):
+        raise ParameterError("only", f"must be a comma-separated subset of {','.join(ORDER)}, got {text!r}")
+    for n in names:
+        module(n)
+    return names
 
 
 def _progress(groups: dict[str, int], total: int, enabled: bool, point_groups: dict[str, list[str]]):
@@ -57,6 +153,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     ``overrides`` maps a figure name to extra parameters of its ``points``/``assemble`` (tests use it for tiny
     grids). Returns the report's data (per figure: result, checks, failed points).
     """
+    from softprop.io.atomic import write_text
     from softprop.io.hdf5 import write_nested
     from softprop.io.summary import to_json
     from softprop.sweep import run_points
@@ -65,8 +162,8 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     mods = {n: module(n) for n in names}
     out = Path(out)
     cache = Path(cache_dir) if cache_dir is not None else out / "cache"
-    params = {n: {"quick": quick, **((overrides or {}).get(n, {}))} for n in names}
-    pts = {n: mods[n].points(params[n]) for n in names}
+    params = {n: {"quick": quick, **check_figure_params(n, (overrides or {}).get(n, {}))} for n in names}
+    pts = {n: figure_points(n, params[n]) for n in names}
     point_groups: dict[str, list[str]] = {}  # a point shared by figures advances each figure's bar
     for n in names:
         for p in pts[n]:
@@ -102,7 +199,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
             entry["checks"] = mods[n].checks(res)
             res["checks"] = entry["checks"]
             res["failed_points"] = entry["failed_points"]
-            (data_dir / f"{n}.json").write_text(to_json(res))
+            write_text(data_dir / f"{n}.json", to_json(res))
             write_nested(data_dir / f"{n}.h5", res)
             entry["paths"] = [str(p) for p in mods[n].plot(res, figs_dir)]
             entry["caption"] = res.get("caption", "")
@@ -116,8 +213,8 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     report["wall_s"] = time.perf_counter() - t0
     write_report(report, out)
     summary = {n: {k: v for k, v in e.items() if k != "result"} for n, e in report["figures"].items()}
-    (out / "report.json").write_text(to_json({**{k: v for k, v in report.items() if k != "figures"},
-                                              "figures": summary}))
+    write_text(out / "report.json", to_json({**{k: v for k, v in report.items() if k != "figures"},
+                                            "figures": summary}))
     return report
 
 
@@ -133,6 +230,7 @@ def _mark(a) -> str:
 def write_report(report: dict, out: Path) -> Path:
     """report.md: per figure the image, the paper's caption, checks of the paper's claims, deviations, failures."""
     from softprop.experiments.deviations import DEVIATIONS
+    from softprop.io.atomic import write_text
 
     L = ["# softprop: reproduction of Schmidt, Förtsch, Laumann, Zimmermann, *Oscillating, non-progressing flows "
          "induce directed cell motion*", "",
@@ -165,5 +263,5 @@ def write_report(report: dict, out: Path) -> Path:
                   json.dumps(f["params"], indent=1)[:4000], "", f.get("traceback") or "", "```", "</details>", ""]
         L += [f"Points' compute time: {e.get('point_wall_s', 0):.0f} s.", ""]
     path = out / "report.md"
-    path.write_text("\n".join(L))
+    write_text(path, "\n".join(L))
     return path

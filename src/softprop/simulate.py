@@ -9,11 +9,8 @@ the summary (JSON) and a plot of x_c(t).
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import os
-import time
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +19,9 @@ from softprop.analysis.observables import capillary_number, net_steps_minima, ne
 from softprop.config import RunConfig
 from softprop.hydro.mobility import Mobility
 from softprop.hydro.stokesian import DriverOptions, RunState, StokesianSystem, run
+from softprop.io import checkpoint as ckpt_io
+
+ENGINE = "stokesian"
 
 
 def build_system(cfg: RunConfig) -> StokesianSystem:
@@ -40,24 +40,36 @@ def driver_options(cfg: RunConfig) -> DriverOptions:
 
 
 def params_hash(cfg: RunConfig) -> str:
-    """Hash of the resolved parameter set without ``periods`` (identifies a checkpoint).
+    """Hash of the complete resolved parameter set (identifies a run's checkpoint).
 
-    ``periods`` is left out so that a longer run of the same system resumes from
-    a shorter one's checkpoint.
+    Every parameter counts, ``periods`` included: a rerun with any other value into the same folder is refused
+    instead of silently continuing (or overwriting) another run.
     """
-    flat = {k: v for k, v in cfg.flat().items() if k != "periods"}
-    blob = json.dumps(flat, sort_keys=True, default=str).encode()
-    return hashlib.sha256(blob).hexdigest()[:16]
+    return ckpt_io.config_hash(cfg.flat())
 
 
-def _atomic_savez(path: Path, **arrays) -> None:
-    tmp = path.with_suffix(".tmp.npz")
-    np.savez(tmp, **arrays)
-    os.replace(tmp, path)
+def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=None, resume: bool = True,
+             restart: bool = False) -> dict:
+    """Run ``cfg`` and return its summary dict (see module docstring).
 
+    Parameters
+    ----------
+    cfg : RunConfig
+    out_dir : path, optional
+        Output folder; with it the run checkpoints after every period and resumes from the folder's checkpoint.
+    progress : callable(float), optional
+    resume : bool
+        Resume from a checkpoint of the same configuration in ``out_dir`` (default).
+    restart : bool
+        Discard any checkpoint in ``out_dir`` (also one of another configuration) and start afresh.
 
-def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=None, resume: bool = True) -> dict:
-    """Run ``cfg`` and return its summary dict (see module docstring)."""
+    Raises
+    ------
+    ParameterError
+        ``out_dir`` holds the checkpoint of another configuration (and ``restart`` is false).
+    SimulationError
+        The run blew up (the last good state is written; see the message).
+    """
     system = build_system(cfg)
     particle = system.particle
     t_R = particle.relaxation_time(cfg.fluid.eta)
@@ -70,47 +82,52 @@ def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         ckpt = out / "checkpoint.npz"
-        if resume and ckpt.exists():
-            with np.load(ckpt, allow_pickle=False) as d:
-                if str(d["params_hash"]) == h and int(d["period"]) <= cfg.numerics.periods:
-                    state = RunState.from_arrays(dict(d))
+
+        def fits(a):
+            st = RunState.from_arrays(a)
+            if st.x.shape != (3, particle.n_beads) or not 0 <= st.period <= cfg.numerics.periods:
+                raise ValueError(f"state of shape {st.x.shape} at period {st.period}")
+
+        arrays = ckpt_io.load(ckpt, config_hash=h, engine=ENGINE, restart=restart or not resume, validate=fits)
+        if arrays is not None:
+            state = RunState.from_arrays(arrays)
 
     def on_period(s: RunState):
         if ckpt is not None:
-            _atomic_savez(ckpt, params_hash=np.array(h), **s.to_arrays())
+            ckpt_io.save(ckpt, s.to_arrays(), config_hash=h, engine=ENGINE)
 
     def on_blowup(s: RunState):
-        path = (out / "last_good_state.npz") if out is not None else Path("softprop-last-good-state.npz")
-        _atomic_savez(path, params_hash=np.array(h), **s.to_arrays())
-        return str(path)
+        name = "last_good_state.npz" if out is not None else "softprop-last-good-state.npz"
+        return ckpt_io.save_last_good(out, name, s.to_arrays(), config_hash=h, engine=ENGINE)
 
-    t0 = time.perf_counter()
     state = run(system, cfg.numerics.periods, opts, state=state, on_period=on_period, on_blowup=on_blowup,
                 progress=progress)
-    wall = time.perf_counter() - t0
-    summary = summarise(cfg, system, state, wall)
+    summary = summarise(cfg, system, state, state.wall_s)
     if out is not None:
-        from softprop.io.hdf5 import write_trajectory
-        from softprop.io.summary import write_summary
-
-        write_trajectory(out / "trajectory.h5", state, cfg.flat(), summary)
-        write_summary(out / "summary.json", summary)
-        if system.particle.faces is not None:
-            from softprop.io.vtk import write_membrane_series, write_membrane_vtu
-
-            arr = state.to_arrays()
-            write_membrane_vtu(out / "final.vtu", system.particle, state.x)
-            write_membrane_series(out / "membrane.xdmf", system.particle, arr["snap_t"], arr["snap_x"])
-        try:
-            from softprop.experiments.plots import plot_centre
-
-            plot_centre(state.to_arrays(), summary, out / "xc.png")
-        except ImportError:  # pragma: no cover - matplotlib is a dependency
-            pass
+        write_outputs(out, cfg, system, state, summary)
     return summary
 
 
+def write_outputs(out: Path, cfg: RunConfig, system: StokesianSystem, state: RunState, summary: dict) -> None:
+    """Trajectory (HDF5), summary (JSON), membrane files and the x_c(t) plot, each written atomically."""
+    from softprop.io.hdf5 import write_trajectory
+    from softprop.io.summary import write_summary
+
+    write_trajectory(out / "trajectory.h5", state, cfg.flat(), summary)
+    write_summary(out / "summary.json", summary)
+    if system.particle.faces is not None:
+        from softprop.io.vtk import write_membrane_series, write_membrane_vtu
+
+        arr = state.to_arrays()
+        write_membrane_vtu(out / "final.vtu", system.particle, state.x)
+        write_membrane_series(out / "membrane.pvd", system.particle, arr["snap_t"], arr["snap_x"])
+    from softprop.io.plots import plot_centre
+
+    plot_centre(state.to_arrays(), summary, out / "xc.png")
+
+
 def summarise(cfg: RunConfig, system: StokesianSystem, state: RunState, wall_s: float) -> dict:
+    """The summary dict of a finished run (``wall_s``: the run's wall time over every process)."""
     particle = system.particle
     t_R = particle.relaxation_time(cfg.fluid.eta)
     d0 = particle.d0
@@ -144,7 +161,7 @@ def summarise(cfg: RunConfig, system: StokesianSystem, state: RunState, wall_s: 
         "dy_over_d0": [float(r[7] / d0) for r in last],
         "steps": int(state.steps),
         "rejected_steps": int(state.rejected),
-        "rhs_evaluations": int(system.n_eval),
+        "rhs_evaluations": int(state.n_eval),
         "fast_forward": {
             "tol": cfg.numerics.fast_forward,
             "skipped_time_fraction": state.skipped_time / T_total,

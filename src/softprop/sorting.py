@@ -72,8 +72,8 @@ class CellType:
         d0_m = _si(d0, "length", f"cell {name}: d0")
         kS_Npm = _si(kS, "surface_modulus", f"cell {name}: kS")
         kB_J = _si(kB, "energy", f"cell {name}: kB") if kB is not None else None
-        for label, v in ((f"cell {name}: d0", d0_m), (f"cell {name}: kS", kS_Npm)):
-            if not v > 0:
+        for label, v in ((f"cell {name}: d0", d0_m), (f"cell {name}: kS", kS_Npm), (f"cell {name}: kB", kB_J)):
+            if v is not None and not (v > 0 and math.isfinite(v)):
                 raise ParameterError(label, f"must be in (0, inf), got {v}")
         return cls(name, d0_m, kS_Npm, kB_J)
 
@@ -109,14 +109,14 @@ class Study:
             raise ParameterError("cell", f"names must be distinct, got {', '.join(names)}")
         for n, v in (("height", self.height_m), ("u1", self.u1_mps), ("viscosity", self.viscosity_pas),
                      ("distance", self.distance_m)):
-            if not v > 0:
+            if not (v > 0 and math.isfinite(v)):
                 raise ParameterError(n, f"must be in (0, inf), got {v}")
-        if not self.A >= 1:
+        if not (self.A >= 1 and math.isfinite(self.A)):
             raise ParameterError("A", f"must be in [1, inf) (T2 = A T1, u2 = -u1/A), got {self.A}")
         if (self.time_s is None) == (self.cycles is None):
             raise ParameterError("time", "give exactly one of --time (e.g. 250s) and --cycles (e.g. 1000)")
         for n, v in (("time", self.time_s), ("cycles", self.cycles), ("T1", self.T1_s)):
-            if v is not None and not v > 0:
+            if v is not None and not (v > 0 and math.isfinite(v)):
                 raise ParameterError(n, f"must be in (0, inf), got {v}")
         for c in self.cells:
             if c.d0_m >= self.height_m:
@@ -127,6 +127,10 @@ class Study:
     def from_inputs(cls, cells: list[str] | list[CellType], height, u1, A=4.0, viscosity="1 mPa*s", time=None,
                     cycles=None, T1=None, distance="100 um") -> "Study":
         """From strings or pint quantities (``height="21 um"``, ``u1="4.8 mm/s"``, ``time="250 s"``)."""
+        if isinstance(cells, (str, CellType)) or not isinstance(cells, (list, tuple)) or \
+                not all(isinstance(c, (str, CellType)) for c in cells):
+            raise ParameterError("cells", "must be a list of NAME:d0=8um,kS=7uN/m[,kB=2e-19J] strings, "
+                                          f"got {cells!r}")
         cts = tuple(c if isinstance(c, CellType) else CellType.parse(c) for c in cells)
         return cls(cells=cts, height_m=_si(height, "length", "height"), u1_mps=_si(u1, "velocity", "u1"),
                    A=_float(A, "A"), viscosity_pas=_si(viscosity, "viscosity", "viscosity"),
@@ -141,9 +145,14 @@ class Study:
 
 def _float(v, name: str) -> float:
     try:
-        return float(quantity(v, name).to("dimensionless").magnitude) if isinstance(v, str) else float(v)
+        x = float(quantity(v, name).to("dimensionless").magnitude) if isinstance(v, str) else float(v)
+    except ParameterError:
+        raise
     except Exception:
         raise ParameterError(name, f"must be a dimensionless number, got {v!r}") from None
+    if isinstance(v, bool) or not math.isfinite(x):
+        raise ParameterError(name, f"must be a finite number, got {v!r}")
+    return x
 
 
 @dataclass(frozen=True)
@@ -234,8 +243,12 @@ def tables_from_records(records: list[dict], method: str | None = None) -> list[
             continue
         if method is not None and r.get("method", "lbm") != method:
             continue
-        key = (r.get("method", "lbm"), round(r["chi"], 4), float(r["params"]["A"]), round(r["T1_over_tR"], 3))
-        groups.setdefault(key, []).append((r["C1"], q_of_record(r)))
+        try:
+            key = (r.get("method", "lbm"), round(r["chi"], 4), float(r["params"]["A"]), round(r["T1_over_tR"], 3))
+            row = (float(r["C1"]), float(q_of_record(r)))
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            continue  # not an RBC point of this kind (a foreign or hand-made record)
+        groups.setdefault(key, []).append(row)
     out = []
     for (m, chi, A, tt), pts in sorted(groups.items()):
         pts = sorted(set(pts))

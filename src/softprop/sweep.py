@@ -35,7 +35,7 @@ from typing import Any, Callable, Iterable
 from softprop.errors import ParameterError
 
 #: bump when a change in the code changes the results of existing points (invalidates every cache entry)
-CACHE_SCHEMA = 1
+CACHE_SCHEMA = 2
 
 
 def _canonical(obj: Any) -> Any:
@@ -119,34 +119,82 @@ def execute(point: Point, work_root: str | None = None) -> dict:
     return rec
 
 
+class CacheWarning(UserWarning):
+    """A cache record was unusable (torn, foreign, stale or filed under another key) and is recomputed."""
+
+
+def check_record(rec: Any, key: str | None = None) -> str | None:
+    """Why ``rec`` is not a usable finished record (of the point ``key``), or None if it is.
+
+    A usable record is a JSON object with ``status = "ok"``, a ``result`` object, the cache ``schema`` of this
+    code (:data:`CACHE_SCHEMA`) and its own ``key``, equal to the key of the point it is read for (a record
+    copied under another point's name is not that point's result).
+    """
+    if not isinstance(rec, dict):
+        return f"not a record (a JSON {type(rec).__name__})"
+    if rec.get("schema") != CACHE_SCHEMA:
+        return f"cache schema {rec.get('schema')!r}, this code writes {CACHE_SCHEMA}"
+    if key is not None and rec.get("key") != key:
+        return f"holds the record of point {rec.get('key')!r}, not {key!r}"
+    if rec.get("status") != "ok":
+        return f"status {rec.get('status')!r}, not a finished point"
+    if not isinstance(rec.get("result"), dict):
+        return "has no result"
+    return None
+
+
+def read_record(path: Path, key: str | None = None) -> dict | None:
+    """The usable record in ``path`` or None (a one-line :class:`CacheWarning` says why, naming the file)."""
+    import warnings
+
+    try:
+        rec = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
+        why = f"unreadable ({type(e).__name__})"
+    else:
+        why = check_record(rec, path.stem if key is None else key)
+        if why is None:
+            return rec
+    warnings.warn(f"cache record {path}: {why}; recomputed", CacheWarning, stacklevel=3)
+    return None
+
+
 class PointCache:
-    """One JSON file per finished point, ``<dir>/<key>.json``."""
+    """One JSON file per finished point, ``<dir>/<key>.json``, each carrying its key, schema and result."""
 
     def __init__(self, directory: str | os.PathLike):
         self.dir = Path(directory)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        if self.dir.exists() and not self.dir.is_dir():
+            raise ParameterError("cache", f"must be a directory, got the file {self.dir}")
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ParameterError("cache", f"cannot create the directory {self.dir} ({e.strerror})") from None
 
     def path(self, point: Point) -> Path:
         return self.dir / f"{point.key}.json"
 
     def get(self, point: Point) -> dict | None:
-        """The finished record of a point, or None."""
-        p = self.path(point)
-        if not p.exists():
-            return None
-        try:
-            rec = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError):
-            return None  # a torn file cannot exist (atomic rename), but a hand-edited one can
-        return rec if rec.get("status") == "ok" else None
+        """The finished record of a point, or None (a bad record is reported and recomputed)."""
+        return read_record(self.path(point), point.key)
+
+    def records(self) -> list[dict]:
+        """Every usable record in the cache (bad ones reported and skipped), in file-name order."""
+        out = []
+        for p in sorted(self.dir.glob("*.json")):
+            rec = read_record(p)
+            if rec is not None:
+                out.append(rec)
+        return out
 
     def put(self, rec: dict) -> None:
         if rec.get("status") != "ok":
             return
-        final = self.dir / f"{rec['key']}.json"
-        tmp = final.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(rec))
-        os.replace(tmp, final)
+        from softprop.io.atomic import write_text
+
+        write_text(self.dir / f"{rec['key']}.json", json.dumps({**rec, "schema": CACHE_SCHEMA}))
 
 
 @dataclass

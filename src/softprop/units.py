@@ -13,6 +13,8 @@ Example
 """
 from __future__ import annotations
 
+import math
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -41,11 +43,31 @@ DIMENSIONS = {
 }
 
 
+#: a power in a quantity string: the exponent must be a small literal number, and powers do not chain
+_POWER = re.compile(r"(\*\*|\^)")
+_EXPONENT = re.compile(r"\s*\(?\s*[-+]?\d{1,2}(\.\d{1,3})?\s*\)?")
+MAX_QUANTITY_CHARS = 200
+
+
+def _check_text(text: str, name: str) -> None:
+    """Refuse strings whose arithmetic pint would evaluate for ever (``2**2**2**2**2**2 um``)."""
+    if len(text) > MAX_QUANTITY_CHARS:
+        raise ParameterError(name, f"is longer than {MAX_QUANTITY_CHARS} characters")
+    for m in _POWER.finditer(text):
+        e = _EXPONENT.match(text, m.end())
+        if e is None or _POWER.match(text, e.end()) or text[e.end():e.end() + 1].isdigit():
+            raise ParameterError(name, f"powers in a quantity must be small numbers (m**2, s^-1), got {text!r}")
+
+
 def quantity(value, name: str = "value"):
     """Parse a string or pass a pint quantity through; a one-line error otherwise."""
     Q = ureg().Quantity
     if isinstance(value, Q):
         return value
+    if isinstance(value, bool) or not isinstance(value, (str, int, float)):
+        raise ParameterError(name, f"is not a physical quantity: {value!r}")
+    if isinstance(value, str):
+        _check_text(value, name)
     try:
         return Q(value)
     except Exception:
@@ -85,10 +107,13 @@ class UnitSystem:
         if si_unit is None:
             self.scale(dimension)
         try:
-            si = q.to(si_unit).magnitude
+            si = float(q.to(si_unit).magnitude)
         except Exception:
             raise ParameterError(name, f"must have dimension of {dimension} ({si_unit}), got {q.units:~}") from None
-        return float(si / self.scale(dimension))
+        out = si / self.scale(dimension)
+        if not math.isfinite(out):
+            raise ParameterError(name, f"must be a finite quantity, got {value!r}")
+        return out
 
     def to_si(self, number: float, dimension: str):
         """Convert a number in simulation units to a pint quantity in SI."""

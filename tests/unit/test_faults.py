@@ -46,7 +46,7 @@ def test_killed_run_resumes_and_matches(tmp_path):
             try:
                 with np.load(ckpt) as d:
                     period = int(d["period"])
-            except Exception:
+            except (OSError, ValueError, KeyError, EOFError):  # caught mid-rename or mid-write
                 period = 0
             if period >= 1:
                 break
@@ -61,5 +61,5 @@ def test_killed_run_resumes_and_matches(tmp_path):
     assert len(r["dx"]) == 4
     assert np.allclose(r["dx"], full["dx"], rtol=1e-12, atol=1e-12)
     assert r["steps"] == full["steps"]
-    # the resumed process did not redo the finished periods: it evaluated fewer right-hand sides
-    assert r["rhs_evaluations"] <= 0.75 * full["rhs_evaluations"] + 10
+    # the counters cover the whole run (both processes), exactly as uninterrupted
+    assert r["rhs_evaluations"] == full["rhs_evaluations"]

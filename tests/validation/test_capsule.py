@@ -33,11 +33,20 @@ def test_capsule_outputs_for_paraview(tmp_path):
     assert m.points.shape == (42, 3)
     assert m.point_data["force"].shape == (42, 3)
     assert m.cell_data["strain_energy_density"][0].shape == (80,)
-    assert (tmp_path / "membrane.xdmf").exists()
-    with meshio.xdmf.TimeSeriesReader(str(tmp_path / "membrane.xdmf")) as r:
-        points, cells = r.read_points_cells()
-        t, pd, cd = r.read_data(r.num_steps - 1)
-        assert pd["position"].shape == (42, 3) and "strain_energy_density" in cd
+    import xml.etree.ElementTree as ET
+
+    from softprop.io.hdf5 import read_trajectory
+
+    sets = ET.parse(tmp_path / "membrane.pvd").getroot().findall("./Collection/DataSet")
+    traj = read_trajectory(tmp_path / "trajectory.h5")
+    assert len(sets) == traj["snapshots"].shape[0] >= 2
+    times = [float(d.get("timestep")) for d in sets]
+    assert times == sorted(times) and times[-1] == pytest.approx(traj["snapshot_time"][-1])
+    # every snapshot carries its own geometry (a moving, deforming membrane), not the first one's
+    last = meshio.read(tmp_path / sets[-1].get("file"))
+    assert np.allclose(last.points, traj["snapshots"][-1].T)
+    assert not np.allclose(last.points, meshio.read(tmp_path / sets[0].get("file")).points)
+    assert last.point_data["displacement"].shape == (42, 3) and "strain_energy_density" in last.cell_data
 
 
 def test_capsule_blowup_names_step_and_cause(tmp_path):

@@ -33,9 +33,11 @@ def test_rbc_cli_json_and_checkpoint(tmp_path):
     assert (tmp_path / "checkpoint_lbm.npz").exists() and (tmp_path / "trajectory.h5").exists()
 
 
-def test_mach_limit_stops_with_last_good_state(tmp_path):
-    cfg = resolve(dict(TINY, u1=0.3))
-    with pytest.raises(SimulationError, match="Mach") as ei:
+def test_runaway_membrane_stops_with_last_good_state(tmp_path):
+    # a lattice velocity beyond Mach 0.1 is refused at input (test_bad_rbc_input); a membrane far too stiff for
+    # the explicit coupling still runs away at run time, and the run stops with its last good state
+    cfg = resolve(dict(TINY, kS=50.0, kalpha=50.0, kV=50.0))
+    with pytest.raises(SimulationError, match="membrane node moved|Mach") as ei:
         simulate_rbc(cfg, out_dir=tmp_path)
     assert ei.value.state_path is not None
     with np.load(ei.value.state_path) as d:
@@ -43,7 +45,8 @@ def test_mach_limit_stops_with_last_good_state(tmp_path):
 
 
 @pytest.mark.parametrize("kv,name", [({"tau": 0.5}, "tau"), ({"r0": 9.0, "ny": 16}, "r0"), ({"preset": "x"}, "preset"),
-                                     ({"zz": 1}, "zz"), ({"kernel": "gauss"}, "kernel"), ({"A": 2.5, "T1": 3}, "A")])
+                                     ({"zz": 1}, "zz"), ({"kernel": "gauss"}, "kernel"), ({"A": 2.5, "T1": 3}, "A"),
+                                     ({"u1": 0.3}, "u1"), ({"u1": -0.06}, "u1")])
 def test_bad_rbc_input(kv, name):
     with pytest.raises(ParameterError, match=f"^{name}:"):
         resolve({**TINY, **kv})

@@ -104,14 +104,18 @@ def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:
 STYLE = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
 
 
+def subplots(*args, figsize=None, **kw):
+    """(figure, axes) on matplotlib's object API: no pyplot state, no display, the caller's backend untouched."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*args, **kw)
+
+
 def series_axes(res: dict, xkey: str):
     """A new figure with every model's simulated Delta x / d0 against ``xkey`` (the series of a sweep)."""
-    import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = subplots(figsize=(5.5, 4))
     for model, pts in res["series"].items():
         c, ls, m = STYLE.get(model, ("gray", "-", "x"))
         ax.plot([p[xkey] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker=m, color=c,
@@ -123,14 +127,14 @@ def series_axes(res: dict, xkey: str):
 
 def save(fig, out_dir, name: str):
     """Write NAME.png and NAME.pdf into out_dir; returns the paths."""
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    from softprop.io.atomic import savefig
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
     paths = [out / f"{name}.png", out / f"{name}.pdf"]
     for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
+        savefig(fig, p, dpi=130)
     return paths

@@ -8,9 +8,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from softprop.config import RunConfig
+from softprop.io.atomic import write_text
 from softprop.io.summary import to_json
 from softprop.simulate import simulate
 from softprop.theory.minimal import MMParams, all_forms
+
+
+def _folder(model: str, quick: bool) -> str:
+    """Each mode in its own folder: a quick demo and a full one are different runs (and checkpoints)."""
+    return f"{model}-quick" if quick else model
 
 
 def run(params: dict | None = None, out_dir=None) -> dict:
@@ -31,11 +37,11 @@ def run(params: dict | None = None, out_dir=None) -> dict:
         cfg = RunConfig.from_flat(model, over)
         prog = None
         if params.get("progress"):
-            from softprop.cli import _LazyProgress
+            from softprop.progress import LazyProgress
 
-            prog = _LazyProgress(model, True)
+            prog = LazyProgress(model, True)
         try:
-            s = simulate(cfg, out_dir=(out / model) if out is not None else None, progress=prog)
+            s = simulate(cfg, out_dir=(out / _folder(model, quick)) if out is not None else None, progress=prog)
         finally:
             if prog is not None:
                 prog.close()
@@ -46,7 +52,7 @@ def run(params: dict | None = None, out_dir=None) -> dict:
     res["minimal_free_draining"] = {k: free[k] for k in ("dx", "dx_over_d0", "v_over_u", "dy")}
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        (out / "demo.json").write_text(to_json(res))
+        write_text(out / "demo.json", to_json(res))
     return res
 
 
@@ -65,19 +71,17 @@ def report(res: dict) -> str:
 
 
 def plot(res: dict, out_dir) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from softprop.experiments.common import subplots
+    from softprop.io.atomic import savefig
 
 
     from softprop.io.hdf5 import read_trajectory
 
     out = Path(out_dir)
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, axes = subplots(1, 2, figsize=(10, 3.8))
     for ax, model in zip(axes, ("minimal", "ring")):
         s = res["models"][model]
-        tr = read_trajectory(out / model / "trajectory.h5")
+        tr = read_trajectory(out / _folder(model, res["quick"]) / "trajectory.h5")
         T = s["params"]["T1"] + s["params"]["T2"]
         ax.plot(tr["time"] / T, tr["centre"][:, 0] / s["d0"], "k-", lw=0.8)
         ax.plot(tr["minima_t"] / T, tr["minima_x"] / s["d0"], "o", color="tab:blue", ms=4)
@@ -85,6 +89,5 @@ def plot(res: dict, out_dir) -> None:
         ax.set_ylabel("x_c / d0")
         ax.set_title(f"{model}: dx/d0 = {s['dx_over_d0']:.4g}, C1 = {s['C1']:.3g}", fontsize=9)
     fig.tight_layout()
-    fig.savefig(out / "demo.png", dpi=120)
-    plt.close(fig)
+    savefig(fig, out / "demo.png", dpi=120)
 

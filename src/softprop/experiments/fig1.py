@@ -52,13 +52,10 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from softprop.experiments.common import subplots
 
     s = res["summary"]
-    fig, ax = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig, ax = subplots(1, 3, figsize=(12, 3.6))
     ax[0].plot(res["t_over_T"], res["xc_over_d0"], "k-", lw=0.8)
     ax[0].plot(res["minima_t_over_T"], res["minima_over_d0"], "o", color="tab:blue", ms=4)
     ax[0].set_xlabel("t / T")

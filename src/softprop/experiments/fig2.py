@@ -17,6 +17,9 @@ from softprop.flows.waveforms import Steady
 from softprop.hydro.mobility import Mobility
 from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run as drive
 
+#: figure-level parameters of [fig2] (kind per key; see softprop.reproduce.check_figure_params)
+PARAMS = {"C": "float_list"}
+
 CAPTION = ("Shape-dependent entrainment of capsules in stationary Poiseuille flow. a) Delta y(t) after the onset "
            "of the flow at t = 0 for C' = 0.98 and C'' = 0.49. b) Stationary shapes. c) Plateau Delta y and "
            "v/u~ against C: increasing Delta y gives decreasing v/u~.")
@@ -101,14 +104,13 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from softprop.io.atomic import savefig
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fig = plt.figure(figsize=(11, 3.6))
+    fig = Figure(figsize=(11, 3.6))
     ax_a = fig.add_subplot(1, 3, 1)
     ax_b = fig.add_subplot(1, 3, 2)
     ax_c = fig.add_subplot(1, 3, 3)
@@ -137,6 +139,5 @@ def plot(res: dict, out_dir) -> list[Path]:
     fig.tight_layout()
     paths = [out / "fig2.png", out / "fig2.pdf"]
     for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
+        savefig(fig, p, dpi=130)
     return paths

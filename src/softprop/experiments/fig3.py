@@ -13,6 +13,9 @@ import numpy as np
 from softprop.experiments.common import check, run_figure, save, series_axes, stokes_point, u1_for_C1
 from softprop.theory.minimal import MMParams, all_forms
 
+#: figure-level parameters of [fig3] (kind per key; see softprop.reproduce.check_figure_params)
+PARAMS = {"A": "float", "C1": "table_of_float_lists"}
+
 CAPTION = ("Propulsion step Delta x as a function of the capillary number of the forward flow section, C1, "
            "for different particles in unbounded flows (A = 2), in units of the initial diameters d0.")
 

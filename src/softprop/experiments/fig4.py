@@ -9,6 +9,9 @@ import numpy as np
 from softprop.experiments.common import check, run_figure, save, series_axes, stokes_point, u1_for_C1
 from softprop.theory.minimal import MMParams, all_forms
 
+#: figure-level parameters of [fig4] (kind per key; see softprop.reproduce.check_figure_params)
+PARAMS = {"A": "float_list", "capsule_C1": "float"}
+
 CAPTION = ("Propulsion step Delta x in units of the initial particle diameter d0 as a function of the asymmetry "
            "of the oscillating flow, A, for the same particles as in Fig. 3.")
 

@@ -81,12 +81,9 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
+    from softprop.experiments.common import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5.5, 4))
+    fig, ax = subplots(figsize=(5.5, 4))
     for label, ls in (("0.38", "-"), ("0.5", "--")):
         pts = res["series"].get(label, [])
         ax.plot([p["C1"] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker="o",

@@ -100,12 +100,9 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
+    from softprop.experiments.common import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, ax = subplots(1, 2, figsize=(10, 3.8))
     pts = res["points"]
     C = [p["C1"] for p in pts]
     ax[0].plot(C, [p["dx_over_d0"] for p in pts], "o-", color="tab:red")

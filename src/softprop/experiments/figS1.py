@@ -100,12 +100,9 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
+    from softprop.experiments.common import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, ax = subplots(1, 2, figsize=(10, 3.6))
     x = np.asarray(res["x_over_d0"])
     m = np.asarray(res["maxima_over_d0"])
     for i in range(x.shape[1]):

@@ -82,12 +82,9 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    import matplotlib
+    from softprop.experiments.common import subplots
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(5, 3.6))
+    fig, ax = subplots(figsize=(5, 3.6))
     names = list(res["paper_progress_mm"])
     x = list(range(len(names)))
     bars = [("paper_progress_mm", None, "paper")]

@@ -122,6 +122,14 @@ class RunState:
     sections: list = field(default_factory=list)
     next_sample: int = 0
     wall_s: float = 0.0
+    #: the minima detector's last centre-velocity sample (t, v_cx, x_c); empty before the first step
+    minima_prev: list = field(default_factory=list)
+    #: the adaptive step-size controller's next trial step (nan: none yet)
+    h_adapt: float = math.nan
+    #: right-hand-side evaluations (Stokesian) over every process that worked on this run
+    n_eval: int = 0
+    #: the PI drive's integral of the velocity error (lattice runs)
+    drive_integral: float = 0.0
 
     def to_arrays(self) -> dict:
         return {
@@ -135,15 +143,21 @@ class RunState:
             "strobe_x": np.asarray(self.strobe_x, float),
             "sections": np.asarray(self.sections, float).reshape(-1, 8),
             "next_sample": self.next_sample, "wall_s": self.wall_s,
+            "minima_prev": np.asarray(self.minima_prev, float).reshape(-1), "h_adapt": self.h_adapt,
+            "n_eval": self.n_eval, "drive_integral": self.drive_integral,
         }
 
     @classmethod
     def from_arrays(cls, d: dict) -> "RunState":
         s = cls(t=float(d["t"]), x=np.ascontiguousarray(d["x"], float))
-        for k in ("period", "steps", "rejected", "next_sample"):
+        for k in ("period", "steps", "rejected", "next_sample", "n_eval"):
             setattr(s, k, int(d[k]))
-        for k in ("skipped_time", "skipped_steps", "wall_s"):
+        for k in ("skipped_time", "skipped_steps", "wall_s", "h_adapt", "drive_integral"):
             setattr(s, k, float(d[k]))
+        mp = np.asarray(d["minima_prev"], float).reshape(-1)
+        if mp.size not in (0, 3):
+            raise ValueError(f"minima_prev has {mp.size} values, expected 0 or 3")
+        s.minima_prev = [float(v) for v in mp]
         s.sample_t = list(np.asarray(d["sample_t"]))
         s.sample_c = [np.asarray(r) for r in np.asarray(d["sample_c"])]
         s.sample_dy = list(np.asarray(d["sample_dy"]))
@@ -175,7 +189,7 @@ class DriverOptions:
     check_every: int = 50
 
 
-def _interp_record(state, opts, T, t0, x0, t1, x1):
+def record_samples(state, opts, T, t0, x0, t1, x1):
     """Record centre samples (and snapshots) on the uniform grid inside (t0, t1]."""
     dts = T / opts.samples_per_period
     while True:
@@ -235,14 +249,16 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
     if state is None:
         state = RunState(t=0.0, x=particle.instance())
         state.strobe_x.append(float(state.x[0].mean()))
-        _interp_record(state, opts, T, 0.0, state.x, 0.0, state.x)
+        record_samples(state, opts, T, 0.0, state.x, 0.0, state.x)
     wall0 = time.perf_counter()
     wall_last = wall0
     x = state.x
     x_last_good, t_last_good = x, state.t
-    # previous centre velocity sample, for minima detection: (t, vcx, xc)
-    prev = None
-    h_adapt = None
+    # previous centre velocity sample, for minima detection: (t, vcx, xc); part of the state so that a
+    # resumed run finds a minimum at the first switch exactly as an uninterrupted one does
+    prev = tuple(state.minima_prev) if state.minima_prev else None
+    h_adapt = state.h_adapt if math.isfinite(state.h_adapt) else None
+    system.n_eval = state.n_eval
     for p in range(state.period, periods):
         for sec in sections:
             ts, te = p * T + sec.t0, p * T + sec.t1
@@ -291,7 +307,7 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                 prev = (t, vcx, xc_now)
                 if not spread <= opts.blowup_factor * d0:
                     _blowup(state, x, t, on_blowup, f"non-finite or exploding bead positions at t = {t + h_try:.6g}")
-                _interp_record(state, opts, T, t, x, t + h_try, x_new)
+                record_samples(state, opts, T, t, x, t + h_try, x_new)
                 t += h_try
                 x = x_new
                 state.steps += 1
@@ -321,10 +337,10 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
                     if deforming:
                         ff_hist = []
                     elif len(ff_hist) >= 3:
-                        jump = _ff_jump(ff_hist[-3:], te - t, 0.25 * t_R, opts.fast_forward * d0)
+                        jump = steady_jump(ff_hist[-3:], te - t, 0.25 * t_R, opts.fast_forward * d0)
                         if jump is not None:
                             x_jump = np.ascontiguousarray(x + jump[:, None])
-                            _interp_record(state, opts, T, t, x, te, x_jump)
+                            record_samples(state, opts, T, t, x, te, x_jump)
                             state.skipped_time += te - t
                             state.skipped_steps += (te - t) / h_try
                             x, t = x_jump, te
@@ -342,6 +358,9 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
             # last sample of a section is its end, so a minimum at the switch is found exactly
             prev = (te, v_end, float(x[0].mean()))
             close_section(state, p, sec, ts, te, x, x_sec0, v_end)
+        state.minima_prev = list(prev)
+        state.h_adapt = math.nan if h_adapt is None else h_adapt
+        state.n_eval = system.n_eval
         wall0 = close_period(state, p, x, wall0, on_period)
     if progress is not None:
         progress(1.0)
@@ -365,7 +384,7 @@ def close_period(state, p, x, wall0, on_period) -> float:
     return time.perf_counter()
 
 
-def _ff_jump(v3, T_skip, dt_s, tol_len):
+def steady_jump(v3, T_skip, dt_s, tol_len):
     """Displacement over the skipped time T_skip, or None if not yet steady enough.
 
     v3: centre velocities (3,) at three times spaced dt_s. With differences d1 = v1 - v0, d2 = v2 - v1 and

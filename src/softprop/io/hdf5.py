@@ -6,22 +6,19 @@ string attribute ``summary``.
 from __future__ import annotations
 
 import json
-import os
-from pathlib import Path
 
 import h5py
 import numpy as np
 
 from softprop.hydro.stokesian import SECTION_COLUMNS
+from softprop.io.atomic import atomic_path
 
 
 def write_trajectory(path, state, params: dict, summary: dict | None = None) -> None:
     from softprop.io.summary import to_json
 
-    path = Path(path)
-    tmp = path.with_suffix(".tmp.h5")
     a = state.to_arrays()
-    with h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         for k, v in params.items():
             f.attrs[k] = "none" if v is None else v
         if summary is not None:
@@ -37,7 +34,6 @@ def write_trajectory(path, state, params: dict, summary: dict | None = None) -> 
         f["stroboscopic_x"] = a["strobe_x"]
         f["sections"] = a["sections"]
         f["sections"].attrs["columns"] = ",".join(SECTION_COLUMNS)
-    os.replace(tmp, path)
 
 
 def read_trajectory(path) -> dict:
@@ -54,9 +50,6 @@ def read_trajectory(path) -> dict:
 def write_nested(path, data: dict) -> None:
     """Write nested figure data to HDF5: dicts become groups, lists of dicts numbered subgroups, numeric lists
     datasets, strings and scalars attributes (written atomically)."""
-    path = Path(path)
-    tmp = path.with_suffix(".tmp.h5")
-
     def put(g, key, v):
         key = str(key).replace("/", "_")
         if isinstance(v, dict):
@@ -81,7 +74,6 @@ def write_nested(path, data: dict) -> None:
         else:
             g.attrs[key] = str(v)
 
-    with h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         for k, v in data.items():
             put(f, k, v)
-    os.replace(tmp, path)

@@ -3,10 +3,10 @@ from __future__ import annotations
 
 import json
 import math
-import os
-from pathlib import Path
 
 import numpy as np
+
+from softprop.io.atomic import write_text
 
 
 def _clean(o):
@@ -27,7 +27,5 @@ def to_json(summary: dict) -> str:
 
 
 def write_summary(path, summary: dict) -> None:
-    path = Path(path)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(to_json(summary))
-    os.replace(tmp, path)
+    """Write the summary JSON atomically."""
+    write_text(path, to_json(summary) + "\n")

@@ -1,21 +1,27 @@
-"""Membrane snapshots for ParaView (meshio): VTU files and an XDMF time series.
+"""Membrane snapshots for ParaView (meshio): one VTU per snapshot and a ``.pvd`` collection of them.
 
-Point data: ``force`` (total internal force per node, (N, 3)), ``velocity`` if given; cell data:
-``strain_energy_density`` (per undeformed area of each face).
+Point data: ``force`` (total internal force per node, (N, 3)), ``displacement`` from the first snapshot in the
+series, ``velocity`` if given; cell data: ``strain_energy_density`` (per undeformed area of each face). Each
+snapshot carries its own node positions, so ParaView shows the moving, deforming membrane. Every file is
+written atomically.
 """
 from __future__ import annotations
 
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from softprop.io.atomic import atomic_path, write_text
+
 
 def _fields(particle, x):
-    F = particle.forces(np.ascontiguousarray(x))
+    x = np.ascontiguousarray(x)
+    F = particle.forces(x)
     dens = np.zeros(particle.faces.shape[0])
     for t in particle.terms:
         if t.name == "strain":
-            dens = t.energy_density(np.ascontiguousarray(x))
+            dens = t.energy_density(x)
     return F, dens
 
 
@@ -27,25 +33,28 @@ def write_membrane_vtu(path, particle, x, extra_point_data: dict | None = None) 
     pd = {"force": np.ascontiguousarray(F.T)}
     for k, v in (extra_point_data or {}).items():
         pd[k] = np.ascontiguousarray(np.asarray(v).T if np.ndim(v) == 2 else v)
-    mesh = meshio.Mesh(np.ascontiguousarray(x.T), [("triangle", particle.faces)], point_data=pd,
+    mesh = meshio.Mesh(np.ascontiguousarray(np.asarray(x).T), [("triangle", particle.faces)], point_data=pd,
                        cell_data={"strain_energy_density": [dens]})
-    mesh.write(str(path))
+    with atomic_path(path) as tmp:
+        mesh.write(str(tmp), file_format="vtu")
 
 
-def write_membrane_series(path, particle, times, snapshots) -> None:
-    """An XDMF (+HDF5) time series of membrane snapshots, snapshots (S, 3, N)."""
-    import meshio
+def write_membrane_series(path, particle, times, snapshots) -> list[Path]:
+    """A ParaView time series: ``<path>`` (.pvd) listing ``<stem>/snap_NNNNN.vtu``, snapshots (S, 3, N).
 
-    import contextlib
-
-    path = Path(path).resolve()
-    # meshio writes the heavy-data .h5 file into the working directory: write from the target directory
-    with contextlib.chdir(path.parent), meshio.xdmf.TimeSeriesWriter(path.name) as w:
-        w.write_points_cells(np.ascontiguousarray(snapshots[0].T), [("triangle", particle.faces)])
-        for t, x in zip(times, snapshots):
-            F, dens = _fields(particle, x)
-            # the mesh topology is fixed; the moving node positions go in as point data
-            w.write_data(float(t), point_data={"position": np.ascontiguousarray(x.T),
-                                               "displacement": np.ascontiguousarray((x - snapshots[0]).T),
-                                               "force": np.ascontiguousarray(F.T)},
-                         cell_data={"strain_energy_density": [dens]})
+    Returns the VTU paths written.
+    """
+    path = Path(path)
+    folder = path.with_suffix("")
+    folder.mkdir(parents=True, exist_ok=True)
+    snapshots = np.asarray(snapshots)
+    written, rows = [], []
+    for i, (t, x) in enumerate(zip(times, snapshots)):
+        p = folder / f"snap_{i:05d}.vtu"
+        write_membrane_vtu(p, particle, x, {"displacement": x - snapshots[0]})
+        written.append(p)
+        rows.append(f'    <DataSet timestep="{float(t)!r}" group="" part="0" '
+                    f'file={quoteattr(f"{folder.name}/{p.name}")}/>')
+    write_text(path, '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
+               + "\n".join(rows) + "\n  </Collection>\n</VTKFile>\n")
+    return written

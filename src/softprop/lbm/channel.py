@@ -26,9 +26,31 @@ from softprop.errors import ParameterError, SimulationError
 
 
 def codegen_cache_dir() -> Path:
+    """The compiled-kernel cache: ``$SOFTPROP_CODEGEN_CACHE`` or ``<tmp>/softprop-codegen-<uid>``.
+
+    Its shared objects are loaded into this process, so the directory must be this user's alone: it is created
+    with mode 0700, and one that belongs to another user, or that others can write to, is refused (another
+    user of a shared machine could otherwise plant code there).
+    """
     d = os.environ.get("SOFTPROP_CODEGEN_CACHE")
     p = Path(d) if d else Path(tempfile.gettempdir()) / f"softprop-codegen-{os.getuid()}"
-    p.mkdir(parents=True, exist_ok=True)
+    try:
+        p.mkdir(mode=0o700, parents=True, exist_ok=True)
+        st = p.lstat()
+    except OSError as e:
+        raise ParameterError("SOFTPROP_CODEGEN_CACHE", f"cannot create the kernel cache {p} ({e.strerror})") from None
+    import stat
+
+    if not stat.S_ISDIR(st.st_mode):
+        raise ParameterError("SOFTPROP_CODEGEN_CACHE", f"the kernel cache {p} is not a directory (a link?)")
+    if st.st_uid != os.getuid():
+        raise ParameterError("SOFTPROP_CODEGEN_CACHE", f"the kernel cache {p} belongs to another user (uid "
+                                                      f"{st.st_uid}); set SOFTPROP_CODEGEN_CACHE to a directory "
+                                                      "of your own")
+    if st.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
+        raise ParameterError("SOFTPROP_CODEGEN_CACHE", f"the kernel cache {p} is writable by others (mode "
+                                                      f"{stat.S_IMODE(st.st_mode):o}); chmod 700 it or choose "
+                                                      "another directory")
     return p
 
 

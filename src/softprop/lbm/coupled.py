@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from softprop.errors import ParameterError, SimulationError
-from softprop.hydro.stokesian import DriverOptions, RunState, _interp_record, close_period, close_section
+from softprop.hydro.stokesian import (DriverOptions, RunState, close_period, close_section, record_samples,
+                                      steady_jump)
 from softprop.lbm.channel import Channel
 from softprop.lbm.ibm import ImmersedBoundary
 
@@ -41,7 +42,8 @@ class Drive:
     def __post_init__(self):
         if self.kind not in ("force", "pi"):
             raise ParameterError("drive", f"must be 'force' or 'pi', got {self.kind!r}")
-        self._integral = 0.0
+        #: running sum of the mean-velocity error (PI); saved in the run state so that a resume is exact
+        self.integral = 0.0
 
     def force(self, channel: Channel, target_centre: float) -> float:
         cfg = channel.cfg
@@ -50,8 +52,8 @@ class Drive:
             return base
         err = (2.0 / 3.0) * target_centre - float(channel.velocity[..., 0].mean())
         Ti = self.ki_steps or 4 * cfg.w**2 / (math.pi**2 * cfg.nu)
-        self._integral += err
-        return base + 2.0 * cfg.eta / cfg.w**2 * 1.5 * (self.kp * err + self._integral / Ti)
+        self.integral += err
+        return base + 2.0 * cfg.eta / cfg.w**2 * 1.5 * (self.kp * err + self.integral / Ti)
 
 
 def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, opts: DriverOptions,
@@ -73,15 +75,15 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
     if state is None:
         state = RunState(t=0.0, x=particle.instance(origin))
         state.strobe_x.append(float(state.x[0].mean()))
-        _interp_record(state, opts, T, 0.0, state.x, 0.0, state.x)
+        record_samples(state, opts, T, 0.0, state.x, 0.0, state.x)
     X = state.x
     F = np.zeros_like(X)
     U = np.zeros_like(X)
-    prev = None
+    prev = tuple(state.minima_prev) if state.minima_prev else None
+    drive.integral = state.drive_integral
     last_good = (X.copy(), state.t)
     cfg = channel.cfg
     t_relax = max(particle.relaxation_time(cfg.eta), 5 * 4 * cfg.w**2 / (math.pi**2 * cfg.nu))
-    from softprop.hydro.stokesian import _ff_jump
     wall0 = time.perf_counter()
     tick = wall0
     for p in range(state.period, periods):
@@ -112,7 +114,7 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                 xc = float(X[0].mean())
                 prev = (float(n), vcx, xc)
                 X_new = X + U
-                _interp_record(state, opts, T, float(n), X, float(n + 1), X_new)
+                record_samples(state, opts, T, float(n), X, float(n + 1), X_new)
                 X = np.ascontiguousarray(X_new)
                 state.steps += 1
                 n += 1
@@ -124,7 +126,7 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                         ff_hist = []
                     else:
                         ff_hist.append(vnow)
-                        if len(ff_hist) >= 3 and _ff_jump(ff_hist[-3:], te - n, 0.25 * t_relax,
+                        if len(ff_hist) >= 3 and steady_jump(ff_hist[-3:], te - n, 0.25 * t_relax,
                                                           opts.fast_forward * d0) is not None and vnow[0] != 0:
                             shift = int(math.floor(abs(vnow[0]) * (te - n))) * (1 if vnow[0] > 0 else -1)
                             m = int(round(shift / vnow[0])) if shift else 0
@@ -132,7 +134,7 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                                 channel.shift_x(shift)
                                 X_new = X.copy()
                                 X_new[0] += shift
-                                _interp_record(state, opts, T, float(n), X, float(n + m), X_new)
+                                record_samples(state, opts, T, float(n), X, float(n + m), X_new)
                                 X = np.ascontiguousarray(X_new)
                                 state.skipped_time += m
                                 state.skipped_steps += m
@@ -148,6 +150,8 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                     tick = time.perf_counter()
                     progress(state.t / (periods * T))
             close_section(state, p, sec, ts, te, X, x_sec0, float(U[0].mean()))
+        state.minima_prev = list(prev) if prev is not None else []
+        state.drive_integral = drive.integral
         wall0 = close_period(state, p, X, wall0, on_period)
     return state
 

@@ -8,23 +8,24 @@ GPU to finish in reasonable time (3e6 steps of 770k nodes); the ``quick`` preset
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import math
-import os
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 
 from softprop.analysis.observables import capillary_number, net_steps_minima, net_steps_stroboscopic
-from softprop.config import P, _Validated
+from softprop.config import P, Validated
 from softprop.errors import ParameterError
+from softprop.io import checkpoint as ckpt_io
+
+ENGINE = "lbm"
+#: lattice speed of sound (D3Q19) and the largest Mach number a run accepts
+CS = 1.0 / math.sqrt(3.0)
+MACH_MAX = 0.1
 
 
 @dataclass(frozen=True)
-class RbcLbmConfig(_Validated):
+class RbcLbmConfig(Validated):
     Sx: int = P(128, "dx", "periodic box length along the flow", lo=8, lo_open=False)
     ny: int = P(47, "dx", "fluid nodes across the channel (2w)", lo=4, lo_open=False)
     Sz: int = P(128, "dx", "periodic box width", lo=8, lo_open=False)
@@ -43,7 +44,8 @@ class RbcLbmConfig(_Validated):
     kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
     drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
     backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
-    samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False)
+    samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False, hi=100_000,
+                                hi_open=False)
     snapshot_every: int = P(40, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
     fast_forward: float = P(0.0, "1", "phase fast-forward error budget per section in d0 (0 = off)", lo=0,
                             lo_open=False, hi=1)
@@ -52,6 +54,10 @@ class RbcLbmConfig(_Validated):
         super().__post_init__()
         if self.u1 == 0:
             raise ParameterError("u1", "must be non-zero")
+        # the runtime stop is Mach > 0.1 anywhere; the centre-line velocity u1 alone must stay below it
+        if abs(self.u1) >= MACH_MAX * CS:
+            raise ParameterError("u1", f"must be below Mach {MACH_MAX} in magnitude, |u1| < {MACH_MAX * CS:.4g} "
+                                       f"(lattice units), got {self.u1!r}")
         if self.r0 * 2 >= self.ny:
             raise ParameterError("r0", f"must be below ny/2 = {self.ny / 2} (the cell must fit the channel)")
         T2 = self.A * self.T1
@@ -79,19 +85,24 @@ def resolve(values: dict) -> RbcLbmConfig:
 
     values = dict(values)
     preset = values.pop("preset", "paper")
-    if preset not in PRESETS:
+    if not isinstance(preset, str) or preset not in PRESETS:
         raise ParameterError("preset", f"must be one of {', '.join(PRESETS)}, got {preset!r}")
     merged = {**PRESETS[preset], **values}
     types = {f.name: f.type for f in dataclasses.fields(RbcLbmConfig)}
     kw = {}
     for k, v in merged.items():
         if k not in types:
-            raise ParameterError(k, "unknown parameter for model 'rbc'; valid keys: preset, " + ", ".join(sorted(types)))
+            raise ParameterError(k or "''", "unknown parameter for model 'rbc'; valid keys: preset, " + ", ".join(sorted(types)))
         kw[k] = coerce(k, v, types[k])
     return RbcLbmConfig(**kw)
 
 
-def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None) -> dict:
+def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False) -> dict:
+    """Run one RBC in the walled channel; the summary dict (``softprop run rbc --json``).
+
+    With ``out_dir`` the run checkpoints after every period (fluid PDFs, velocity field, cell, detector and
+    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint.
+    """
     from softprop.flows.waveforms import RectangularPulse
     from softprop.hydro.stokesian import DriverOptions, RunState
     from softprop.lbm.channel import Channel, ChannelConfig
@@ -114,34 +125,38 @@ def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None) -> dict:
     ib = ImmersedBoundary(cfg.ny, cfg.kernel)
     out = Path(out_dir) if out_dir is not None else None
     flat = dataclasses.asdict(cfg)
-    h = hashlib.sha256(json.dumps({k: v for k, v in flat.items() if k != "periods"}, sort_keys=True).encode()).hexdigest()[:16]
+    h = ckpt_io.config_hash(flat)
+    src, vel = ch.dh.cpu_arrays["src"], ch.dh.cpu_arrays["u"]
     state = None
+    ck = None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         ck = out / "checkpoint_lbm.npz"
-        if ck.exists():
-            with np.load(ck) as d:
-                if str(d["params_hash"]) == h and int(d["period"]) <= cfg.periods:
-                    state = RunState.from_arrays(dict(d))
-                    ch.dh.cpu_arrays["src"][...] = d["pdfs"]
-                    ch.time = int(state.t)
+
+        def fits(a):
+            st = RunState.from_arrays(a)
+            if a["pdfs"].shape != src.shape or a["velocity"].shape != vel.shape or st.x.shape != (3, particle.n_beads):
+                raise ValueError(f"lattice {a['pdfs'].shape} / cell {st.x.shape} do not match this run")
+
+        arrays = ckpt_io.load(ck, config_hash=h, engine=ENGINE, restart=restart, validate=fits)
+        if arrays is not None:
+            state = RunState.from_arrays(arrays)
+            src[...] = arrays["pdfs"]
+            # the PI drive reads the previous step's velocity field: part of the state
+            vel[...] = arrays["velocity"]
+            ch.time = int(state.t)
 
     def on_period(s):
-        if out is not None:
-            tmp = out / "checkpoint_lbm.tmp.npz"
-            np.savez(tmp, params_hash=np.array(h), pdfs=ch.dh.cpu_arrays["src"], **s.to_arrays())
-            os.replace(tmp, out / "checkpoint_lbm.npz")
+        if ck is not None:
+            ckpt_io.save(ck, {"pdfs": src, "velocity": vel, **s.to_arrays()}, config_hash=h, engine=ENGINE)
 
     def on_blowup(s):
-        path = (out or Path(".")) / "last_good_state_lbm.npz"
-        np.savez(path, **s.to_arrays())
-        return str(path)
+        return ckpt_io.save_last_good(out, "last_good_state_lbm.npz", s.to_arrays(), config_hash=h, engine=ENGINE)
 
-    t0 = time.perf_counter()
     v0 = particle.terms[2].V0
     st = run_lbm(particle, ch, wf, cfg.periods, Drive(cfg.drive), opts, ib, origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz),
                  state=state, on_period=on_period, on_blowup=on_blowup, progress=progress)
-    wall = time.perf_counter() - t0
+    wall = st.wall_s
     arr = st.to_arrays()
     d0 = particle.d0
     w = 0.5 * cfg.ny

@@ -37,6 +37,10 @@ from scipy.optimize import brentq
 from softprop.errors import ParameterError
 
 
+#: largest capillary number of the closed forms: eps0(C) = (C / (6 sqrt 3))^(2/3) < 1
+C_MAX = 6.0 * math.sqrt(3.0)
+
+
 @dataclass(frozen=True)
 class MMParams:
     """Minimal-model parameters (simulation units).
@@ -59,8 +63,21 @@ class MMParams:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and math.isfinite(v)):
                 raise ParameterError(name, f"must be in (0, inf), got {v!r}")
-        if self.u1 == 0:
-            raise ParameterError("u1", "must be non-zero")
+        if not (isinstance(self.u1, (int, float)) and math.isfinite(self.u1) and self.u1 != 0):
+            raise ParameterError("u1", f"must be a finite non-zero velocity, got {self.u1!r}")
+        if self.u2 is not None and not (isinstance(self.u2, (int, float)) and math.isfinite(self.u2)):
+            raise ParameterError("u2", f"must be a finite velocity, got {self.u2!r}")
+        # the order-1 expansion h^2 = b^2 (1 - eps0(C)) needs eps0(C) < 1, i.e. C < 6 sqrt(3): beyond it the
+        # small-deformation picture (and the printed forms built on it) has no meaning
+        u_max = C_MAX * self.w**2 / (2 * self.b * self.t_R)
+        if not self.C1 < C_MAX:
+            raise ParameterError("u1", f"gives C1 = {self.C1:.4g}; the closed forms need C < 6 sqrt(3) = "
+                                       f"{C_MAX:.4g}, i.e. |u1| < {u_max:.6g}")
+        if not self.C2 < C_MAX:
+            name = "A" if self.u2 is None else "u2"
+            rng = (f"A > |u1| / {u_max:.6g} = {abs(self.u1) / u_max:.4g}" if self.u2 is None
+                   else f"|u2| < {u_max:.6g}")
+            raise ParameterError(name, f"gives C2 = {self.C2:.4g}; the closed forms need C < {C_MAX:.4g}, i.e. {rng}")
 
     @property
     def zeta(self) -> float:

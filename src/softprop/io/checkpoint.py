@@ -1,0 +1,187 @@
+"""One checkpoint format for every engine: versioned, tied to its run's configuration, checksummed.
+
+A checkpoint is an ``.npz`` archive of named arrays plus a ``__meta__`` entry (JSON) holding the format name,
+:data:`CHECKPOINT_VERSION`, the engine (``stokesian``, ``lbm``), the run's configuration hash and a SHA-256 of
+every array (name, dtype, shape and bytes). :func:`save` writes it through a unique temporary file (fsync, then
+rename) and keeps the previous good checkpoint beside it as ``<name>.prev.npz``, so a kill at any moment -
+during the write or between the two renames - leaves at least one complete checkpoint.
+
+:func:`load` reads the newest good one: a file that is truncated, zero-length, not an archive, of another
+format version, or whose checksum does not match (a hand edit) is reported in one line naming the file and
+skipped, and the previous one is tried, then a fresh start. A good checkpoint of *another* configuration is
+not corruption: it raises :class:`CheckpointMismatch` (the caller refuses the run unless asked to restart).
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import warnings
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from softprop.errors import ParameterError
+from softprop.io.atomic import atomic_path
+
+FORMAT = "softprop-checkpoint"
+#: bump when the set or meaning of the checkpointed arrays changes (older files then start afresh)
+CHECKPOINT_VERSION = 2
+
+
+class CheckpointWarning(UserWarning):
+    """A checkpoint file was unusable and was skipped (the run fell back to an older one or started afresh)."""
+
+
+class CheckpointMismatch(ParameterError):
+    """The output folder holds a checkpoint of a different run configuration."""
+
+    def __init__(self, path: Path, found: str, expected: str):
+        super().__init__("--out", f"{path} is the checkpoint of another run (config hash {found}, this run "
+                                  f"{expected}); use another --out or --restart to discard it")
+
+
+def _normalise(v: Any) -> Any:
+    if isinstance(v, dict):
+        return {str(k): _normalise(x) for k, x in sorted(v.items(), key=lambda kv: str(kv[0]))}
+    if isinstance(v, (list, tuple)):
+        return [_normalise(x) for x in v]
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float):
+        # one spelling per value: 40 and 40.0 are the same parameter value; non-finite as strings
+        if math.isfinite(v) and v == int(v) and abs(v) < 2**53:
+            return int(v)
+        return v if math.isfinite(v) else repr(v)
+    return v
+
+
+def config_hash(params: dict) -> str:
+    """SHA-256 (16 hex digits) of a parameter mapping in a normal form (sorted keys, 40 == 40.0)."""
+    blob = json.dumps(_normalise(params), sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:16]
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for k in sorted(arrays):
+        a = np.ascontiguousarray(arrays[k])
+        h.update(k.encode())
+        h.update(a.dtype.str.encode())
+        h.update(repr(a.shape).encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def prev_path(path: str | os.PathLike) -> Path:
+    path = Path(path)
+    return path.with_name(path.stem + ".prev" + path.suffix)
+
+
+def save(path: str | os.PathLike, arrays: dict[str, Any], *, config_hash: str, engine: str) -> None:
+    """Write a checkpoint atomically; the one it replaces is kept as ``<name>.prev.npz``."""
+    path = Path(path)
+    arrs = {k: np.asarray(v) for k, v in arrays.items()}
+    meta = {"format": FORMAT, "version": CHECKPOINT_VERSION, "engine": engine, "config_hash": config_hash,
+            "checksum": _checksum(arrs)}
+    with atomic_path(path, fsync=True) as tmp:
+        with open(tmp, "wb") as fh:
+            np.savez(fh, __meta__=np.array(json.dumps(meta)), **arrs)
+        if path.exists():
+            os.replace(path, prev_path(path))
+
+
+def read(path: str | os.PathLike, *, engine: str) -> tuple[dict[str, np.ndarray], dict]:
+    """(arrays, meta) of one checkpoint file; ValueError with the reason if it is not a good one."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as d:
+            files = set(d.files)
+            if "__meta__" not in files:
+                raise ValueError("not a softprop checkpoint of this version (no metadata)")
+            meta = json.loads(str(d["__meta__"]))
+            arrays = {k: d[k] for k in files - {"__meta__"}}
+    except (zipfile.BadZipFile, EOFError, OSError, KeyError, json.JSONDecodeError, TypeError) as e:
+        raise ValueError(f"unreadable ({type(e).__name__}: {e})") from None
+    except ValueError as e:
+        raise ValueError(str(e) if "checkpoint" in str(e) else f"unreadable ({e})") from None
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise ValueError("not a softprop checkpoint")
+    if meta.get("version") != CHECKPOINT_VERSION:
+        raise ValueError(f"format version {meta.get('version')!r}, this softprop writes {CHECKPOINT_VERSION}")
+    if meta.get("engine") != engine:
+        raise ValueError(f"a checkpoint of the {meta.get('engine')!r} engine, not {engine!r}")
+    if meta.get("checksum") != _checksum(arrays):
+        raise ValueError("checksum mismatch (the file was modified or damaged)")
+    return arrays, meta
+
+
+def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: bool = False,
+         validate=None) -> dict[str, np.ndarray] | None:
+    """The arrays of the newest good checkpoint at ``path`` (or its ``.prev``), or None to start afresh.
+
+    Parameters
+    ----------
+    path : path
+        The checkpoint file.
+    config_hash : str
+        Hash of the run's configuration (:func:`config_hash`).
+    engine : str
+        The engine that wrote it.
+    restart : bool
+        Discard existing checkpoints (both files) instead of resuming or refusing.
+    validate : callable(arrays), optional
+        Raises ValueError (or KeyError) if the arrays do not fit this run (shapes); then the file counts as bad.
+
+    Raises
+    ------
+    CheckpointMismatch
+        A good checkpoint of another configuration is in the way (and ``restart`` is false).
+    """
+    path = Path(path)
+    candidates = [path, prev_path(path)]
+    if restart:
+        for p in candidates:
+            p.unlink(missing_ok=True)
+        return None
+    for p in candidates:
+        if not p.exists():
+            continue
+        try:
+            arrays, meta = read(p, engine=engine)
+        except ValueError as e:
+            warnings.warn(f"checkpoint {p}: {e}; ignored", CheckpointWarning, stacklevel=2)
+            continue
+        if meta["config_hash"] != config_hash:
+            raise CheckpointMismatch(p, meta["config_hash"], config_hash)
+        if validate is not None:
+            try:
+                validate(arrays)
+            except (ValueError, KeyError, TypeError, IndexError) as e:
+                warnings.warn(f"checkpoint {p}: does not fit this run ({e}); ignored", CheckpointWarning,
+                              stacklevel=2)
+                continue
+        return arrays
+    return None
+
+
+def save_last_good(out: str | os.PathLike | None, name: str, arrays: dict[str, Any], *, config_hash: str,
+                   engine: str) -> str | None:
+    """Write the last good state of a blown-up run; the path written, or None if no place was writable.
+
+    It goes to ``out``, else the working directory, else the system temp dir: a blow-up must still report
+    (exit 3) when the working directory is read-only.
+    """
+    import tempfile
+
+    dirs = ([Path(out)] if out is not None else []) + [Path("."), Path(tempfile.gettempdir())]
+    for d in dirs:
+        try:
+            save(d / name, arrays, config_hash=config_hash, engine=engine)
+            return os.path.abspath(d / name)
+        except OSError:
+            continue
+    return None

@@ -1,0 +1,138 @@
+"""Property-based fuzzing of every config and CLI entry point: the outcome is a result, or exit 2 with one
+line naming a parameter (exit 3 for a numerical stop) - never a traceback."""
+import math
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from softprop.cli import app
+from softprop.config import PARTICLE_CONFIGS, RunConfig
+from softprop.errors import ParameterError
+
+runner = CliRunner()
+FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+numbers = st.one_of(st.integers(-10**400, 10**400), st.floats(allow_nan=True, allow_infinity=True),
+                    st.sampled_from([0, 1, -1, 0.5, 1e-300, 1e300, 2**63, 3.0]))
+values = st.one_of(numbers, st.booleans(), st.none(), st.text(max_size=12),
+                   st.lists(st.integers(-5, 5), max_size=3), st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+texts = st.one_of(st.text(max_size=15), st.from_regex(r"[-+]?[0-9.eE]{1,8}", fullmatch=True),
+                  st.sampled_from(["inf", "nan", "-inf", "1e400", "true", "no", "", "  3  ", "2**2**2", "rpy"]))
+
+
+def keys_of(model):
+    return RunConfig.valid_keys(model) + ["model", "nope", ""]
+
+
+@FUZZ
+@given(model=st.sampled_from(sorted(PARTICLE_CONFIGS)), data=st.data())
+def test_run_config_any_value_for_any_key(model, data):
+    k = data.draw(st.sampled_from(keys_of(model)))
+    v = data.draw(st.one_of(values, texts))
+    try:
+        cfg = RunConfig.from_flat(model, {k: v})
+    except ParameterError as e:
+        assert e.name and "\n" not in str(e)
+        return
+    for x in cfg.flat().values():  # whatever was accepted is finite and of its declared kind
+        assert not (isinstance(x, float) and not math.isfinite(x))
+
+
+@FUZZ
+@given(data=st.data())
+def test_lattice_config_any_value_for_any_key(data):
+    from softprop.lbm.run import RbcLbmConfig, resolve
+    import dataclasses
+
+    k = data.draw(st.sampled_from([f.name for f in dataclasses.fields(RbcLbmConfig)] + ["preset", "nope"]))
+    v = data.draw(st.one_of(values, texts))
+    try:
+        resolve({"preset": "quick", k: v})
+    except ParameterError as e:
+        assert e.name and "\n" not in str(e)
+
+
+def _assert_clean(r):
+    assert r.exit_code in (0, 2, 3), (r.exit_code, r.output)
+    assert r.exception is None or isinstance(r.exception, SystemExit), repr(r.exception)
+    assert "Traceback" not in r.output
+    if r.exit_code in (2, 3):
+        last = r.output.strip().splitlines()[-1]
+        assert last.startswith("softprop: error: ")
+
+
+@FUZZ
+@given(data=st.data())
+def test_cli_run_any_set(data):
+    k = data.draw(st.sampled_from(keys_of("minimal")))
+    v = data.draw(texts)
+    # a bounded run whatever the values: 1 period, at most 3000 steps (exit 3 beyond)
+    args = ["run", "minimal", "--set", "periods=1", "--set", "dt=1e-3", "--set", "max_steps=3000",
+            "--set", f"{k}={v}", "--json"]
+    _assert_clean(runner.invoke(app, args))
+
+
+@FUZZ
+@given(data=st.data())
+def test_cli_theory_any_set(data):
+    k = data.draw(st.sampled_from(keys_of("minimal")))
+    _assert_clean(runner.invoke(app, ["theory", "minimal", "--set", f"{k}={data.draw(texts)}", "--json"]))
+
+
+toml_scalars = st.one_of(st.integers(-10**6, 10**6), st.floats(allow_nan=True, allow_infinity=True),
+                         st.booleans(), st.text(alphabet="abcxyz019 .", max_size=6))
+
+
+def _toml_value(v):
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else ("inf" if v == math.inf else "-inf" if v == -math.inf else repr(v))
+    if isinstance(v, int):
+        return str(v)
+    return '"' + v + '"'
+
+
+@FUZZ
+@given(tables=st.dictionaries(st.sampled_from(["", "fluid", "flow", "particle", "numerics", "output", "other"]),
+                              st.dictionaries(st.sampled_from(keys_of("minimal")[:12] + ["model", "zzz"]),
+                                              toml_scalars, max_size=3), max_size=3))
+def test_cli_run_any_toml(tmp_path_factory, tables):
+    lines = []
+    for t, kv in sorted(tables.items()):  # top-level keys first
+        if t:
+            lines.append(f"[{t}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in kv.items()]
+    p = tmp_path_factory.mktemp("toml") / "c.toml"
+    p.write_text("\n".join(lines) + "\n")
+    args = ["run", "minimal", "--config", str(p), "--set", "periods=1", "--set", "dt=1e-3", "--set",
+            "max_steps=3000", "--json"]
+    _assert_clean(runner.invoke(app, args))
+
+
+si = st.one_of(st.text(alphabet="0123456789.e+-*/^() umsNJPa", max_size=20),
+               st.sampled_from(["2**2**2**2**2**2 um", "1e400 um", "-3 um", "8 um", "7 uN/m", "inf s", "nan m",
+                                "4.8 mm/s", "1 m**2/m", "2^-1 s", "(((((1)))))m"]))
+
+
+@FUZZ
+@given(d0=si, kS=si, height=si, u1=si, time=si)
+def test_sorting_inputs_any_si_string(d0, kS, height, u1, time):
+    from softprop.sorting import Study, regimes
+
+    try:
+        study = Study.from_inputs([f"a:d0={d0},kS={kS}"], height=height, u1=u1, time=time)
+    except ParameterError as e:
+        assert e.name and "\n" not in str(e)
+        return
+    regs, T1 = regimes(study)
+    assert all(math.isfinite(r.C1) and r.C1 > 0 for r in regs) and T1 > 0
+
+
+@pytest.mark.slow
+@settings(max_examples=2000, deadline=None)
+@given(model=st.sampled_from(sorted(PARTICLE_CONFIGS)), data=st.data())
+def test_run_config_campaign(model, data):
+    test_run_config_any_value_for_any_key.hypothesis.inner_test(model, data)

@@ -1,0 +1,98 @@
+"""A killed run resumes to exactly the uninterrupted run: every output, bit for bit (issue: nothing lost)."""
+import json
+
+import numpy as np
+import pytest
+
+from tests.reliability.killing import assert_same_outputs, cli, run_with_kills, strip_timing
+
+MINIMAL = ["run", "minimal", "--set", "periods=6"]
+RING_ADAPTIVE = ["run", "ring", "--set", "integrator=dopri5", "--set", "rtol=1e-10", "--set", "periods=6"]
+LBM_TINY = ["run", "rbc"] + sum((["--set", f"{k}={v}"] for k, v in dict(
+    preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=100, periods=4, A=2.0, u1=4e-3,
+    drive="pi").items()), [])
+CKPT = {"rbc": "checkpoint_lbm.npz"}
+
+
+def reference(args, out):
+    p = cli([*args, "--out", str(out), "--json"])
+    assert p.returncode == 0, p.stderr
+    ref = json.loads(p.stdout)
+    return ref, ref["wall_s"] / len(ref["dx"])
+
+
+def killed(args, out, kills, seed, period_s):
+    return run_with_kills(args, out, kills=kills, seed=seed, period_s=period_s,
+                          checkpoint=CKPT.get(args[1], "checkpoint.npz"))
+
+
+@pytest.mark.parametrize("args,kills", [(MINIMAL, 3), (RING_ADAPTIVE, 3), (LBM_TINY, 3)],
+                         ids=["minimal-euler", "ring-dopri5", "lbm-pi-drive"])
+def test_killed_runs_resume_bit_for_bit(tmp_path, args, kills):
+    ref, period_s = reference(args, tmp_path / "ref")
+    got, applied = killed(args, tmp_path / "killed", kills, len(args), period_s)
+    assert len(applied) >= 2, f"only {len(applied)} kill(s) landed before the run finished"
+    assert strip_timing(got) == strip_timing(ref)
+    assert_same_outputs(tmp_path / "ref", tmp_path / "killed")
+
+
+def test_minima_after_resume_are_the_uninterrupted_ones(tmp_path):
+    """The reported case: minimal model, 6 periods, stopped after period 4 and rerun."""
+    from softprop.config import RunConfig
+    from softprop.simulate import simulate
+
+    full = simulate(RunConfig.from_flat("minimal", dict(periods=6)))
+    out = tmp_path / "run"
+
+    class Stop(Exception):
+        pass
+
+    import softprop.simulate as sim
+
+    real_save = sim.ckpt_io.save
+
+    def save_then_stop(path, arrays, **kw):
+        real_save(path, arrays, **kw)
+        if int(arrays["period"]) == 4:
+            raise Stop
+
+    sim.ckpt_io.save = save_then_stop
+    try:
+        with pytest.raises(Stop):
+            simulate(RunConfig.from_flat("minimal", dict(periods=6)), out_dir=out)
+    finally:
+        sim.ckpt_io.save = real_save
+    resumed = simulate(RunConfig.from_flat("minimal", dict(periods=6)), out_dir=out)
+    assert resumed["dx_minima"] == full["dx_minima"]
+    assert resumed["minima_t"] == full["minima_t"]
+    assert resumed["dx_minima_over_d0"] == full["dx_minima_over_d0"]
+    assert len(full["dx_minima"]) == 5 and np.ptp(np.asarray(full["dx_minima"][1:]) / full["d0"]) < 1e-6
+    # counters cover the whole run, not the last process only
+    assert resumed["rhs_evaluations"] == full["rhs_evaluations"]
+    assert resumed["steps"] == full["steps"]
+
+
+def test_other_config_into_same_folder_is_refused_and_restart_starts_afresh(tmp_path):
+    out = tmp_path / "run"
+    assert cli([*MINIMAL, "--set", "periods=2", "--out", str(out), "--json"]).returncode == 0
+    longer = cli([*MINIMAL, "--set", "periods=3", "--out", str(out), "--json"])
+    assert longer.returncode == 2 and "Traceback" not in longer.stderr
+    assert len(longer.stderr.strip().splitlines()) == 1 and "--out" in longer.stderr and "--restart" in longer.stderr
+    fresh = cli([*MINIMAL, "--set", "periods=3", "--out", str(out), "--json", "--restart"])
+    assert fresh.returncode == 0, fresh.stderr
+    direct = cli([*MINIMAL, "--set", "periods=3", "--json"])
+    assert strip_timing(json.loads(fresh.stdout)) == strip_timing(json.loads(direct.stdout))
+    # the same value spelled as int or float is the same configuration
+    again = cli([*MINIMAL, "--set", "periods=3", "--set", "u1=40", "--set", "T1=0.6", "--out", str(out), "--json"])
+    assert again.returncode == 0, again.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("args", [MINIMAL, RING_ADAPTIVE, LBM_TINY], ids=["minimal", "ring-dopri5", "lbm"])
+@pytest.mark.parametrize("seed", range(5))
+def test_kill_campaign(tmp_path, args, seed):
+    """The long campaign: many kills at seeded random moments, every output compared."""
+    ref, period_s = reference(args, tmp_path / "ref")
+    got, applied = killed(args, tmp_path / "killed", 6, 1000 + seed, period_s)
+    assert strip_timing(got) == strip_timing(ref)
+    assert_same_outputs(tmp_path / "ref", tmp_path / "killed")
