@@ -22,6 +22,17 @@ texts = st.one_of(st.text(max_size=15), st.from_regex(r"[-+]?[0-9.eE]{1,8}", ful
                   st.sampled_from(["inf", "nan", "-inf", "1e400", "true", "no", "", "  3  ", "2**2**2", "rpy"]))
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _in_a_scratch_folder(tmp_path_factory):
+    """A run that stops (exit 3) without --out writes its last good state into the working directory."""
+    import os
+
+    old = os.getcwd()
+    os.chdir(tmp_path_factory.mktemp("cwd"))
+    yield
+    os.chdir(old)
+
+
 def keys_of(model):
     return RunConfig.valid_keys(model) + ["model", "nope", ""]
 
