@@ -34,9 +34,10 @@ def run_with_kills(args: list[str], out: Path, kills: int, seed: int, period_s: 
     """Start ``softprop ARGS --out OUT --json`` and SIGKILL it ``kills`` times, then let it finish.
 
     The first kill falls at a random moment of start-up or the first period (0.2 s to 3 periods after the
-    start); each later one at a random moment within a period after the process has written a checkpoint of
-    its own (so every kill lands in the middle of real work, writes included). Returns the final summary and
-    the delays of the kills that landed.
+    start); each later one at a random moment of a period: the process is watched write two checkpoints of its
+    own, and killed a random fraction of the time between them after the second (so every such kill lands in
+    the middle of real work, writes included, whatever the machine's speed). Returns the final summary and the
+    delays of the kills that landed.
     """
     rng = random.Random(seed)
     full = [sys.executable, "-m", "softprop", *args, "--out", str(out), "--json"]
@@ -47,9 +48,12 @@ def run_with_kills(args: list[str], out: Path, kills: int, seed: int, period_s: 
         if i == 0:
             delay = rng.uniform(0.2, 3 * period_s)
         else:
-            m0 = _mtime(ck)
-            wait_for(lambda: _mtime(ck) != m0 or p.poll() is not None, 300)
-            delay = rng.uniform(0.0, period_s)
+            stamps = []
+            for _ in range(2):
+                m0 = _mtime(ck)
+                wait_for(lambda: _mtime(ck) != m0 or p.poll() is not None, 300)
+                stamps.append(time.monotonic())
+            delay = rng.uniform(0.0, 0.9) * (stamps[1] - stamps[0])
         try:
             p.wait(timeout=delay)
             break  # finished before the kill: the run is complete

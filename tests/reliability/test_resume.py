@@ -9,7 +9,7 @@ from tests.reliability.killing import assert_same_outputs, cli, run_with_kills, 
 MINIMAL = ["run", "minimal", "--set", "periods=6"]
 RING_ADAPTIVE = ["run", "ring", "--set", "integrator=dopri5", "--set", "rtol=1e-10", "--set", "periods=6"]
 LBM_TINY = ["run", "rbc"] + sum((["--set", f"{k}={v}"] for k, v in dict(
-    preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=100, periods=4, A=2.0, u1=4e-3,
+    preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=100, periods=6, A=2.0, u1=4e-3,
     drive="pi").items()), [])
 CKPT = {"rbc": "checkpoint_lbm.npz"}
 
@@ -32,6 +32,7 @@ def test_killed_runs_resume_bit_for_bit(tmp_path, args, kills):
     ref, period_s = reference(args, tmp_path / "ref")
     got, applied = killed(args, tmp_path / "killed", kills, len(args), period_s)
     assert len(applied) >= 2, f"only {len(applied)} kill(s) landed before the run finished"
+    assert len(got["dx"]) == len(ref["dx"])
     assert strip_timing(got) == strip_timing(ref)
     assert_same_outputs(tmp_path / "ref", tmp_path / "killed")
 
