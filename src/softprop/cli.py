@@ -180,9 +180,8 @@ def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 |
            out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-figures")):
     """Run a paper figure's sweep, write its PNG/PDF and data (JSON)."""
     from softprop import experiments
-    from softprop.io.summary import to_json
-
     from softprop.io.atomic import write_text
+    from softprop.io.summary import to_json
 
     try:
         mod = experiments.get(name)

@@ -303,35 +303,35 @@ def coerce(name: str, value: Any, typ) -> Any:
             return True
         if isinstance(value, str) and value.strip().lower() in ("0", "false", "no", "off"):
             return False
-        raise ParameterError(name, f"must be true or false, got {value!r}")
+        raise ParameterError(name, f"must be true or false, got {_short(value)}")
     if base == "str":
         if isinstance(value, str):
             return value.strip()
-        raise ParameterError(name, f"must be a name, got {value!r}")
+        raise ParameterError(name, f"must be a name, got {_short(value)}")
     if base not in ("int", "float"):
         return value
     kind = "a whole number" if base == "int" else "a finite number"
     if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ParameterError(name, f"must be {kind}, got {value!r}")
+        raise ParameterError(name, f"must be {kind}, got {_short(value)}")
     v = value
     if isinstance(value, str):
         text = value.strip()
         try:
             v = int(text) if base == "int" and text.lstrip("+-").isdigit() and len(text) < 30 else float(text)
         except ValueError:
-            raise ParameterError(name, f"must be {kind}, got {value!r}") from None
+            raise ParameterError(name, f"must be {kind}, got {_short(value)}") from None
     if base == "int":
         if isinstance(v, float):
             if not math.isfinite(v) or v != int(v):
-                raise ParameterError(name, f"must be a whole number, got {value!r}")
+                raise ParameterError(name, f"must be a whole number, got {_short(value)}")
             v = int(v)
         return v
     try:
         v = float(v)
     except OverflowError:
-        raise ParameterError(name, f"must be a finite number, got {value!r}") from None
+        raise ParameterError(name, f"must be a finite number, got {_short(value)}") from None
     if not math.isfinite(v):
-        raise ParameterError(name, f"must be a finite number, got {value!r}")
+        raise ParameterError(name, f"must be a finite number, got {_short(value)}")
     return v
 
 

@@ -4,6 +4,7 @@ deviations."""
 from __future__ import annotations
 
 import json
+import math
 import platform
 import sys
 import time
@@ -11,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from softprop.errors import ParameterError
+from softprop.io.atomic import write_text
 
 ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle")
 
@@ -49,8 +51,6 @@ def check_figure_params(name: str, params: Any) -> dict:
 
 
 def _number(where: str, v) -> float:
-    import math
-
     if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
         raise ParameterError(where, f"must be a finite number, got {v!r}")
     return float(v)
@@ -153,7 +153,6 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     ``overrides`` maps a figure name to extra parameters of its ``points``/``assemble`` (tests use it for tiny
     grids). Returns the report's data (per figure: result, checks, failed points).
     """
-    from softprop.io.atomic import write_text
     from softprop.io.hdf5 import write_nested
     from softprop.io.summary import to_json
     from softprop.sweep import run_points
@@ -230,7 +229,6 @@ def _mark(a) -> str:
 def write_report(report: dict, out: Path) -> Path:
     """report.md: per figure the image, the paper's caption, checks of the paper's claims, deviations, failures."""
     from softprop.experiments.deviations import DEVIATIONS
-    from softprop.io.atomic import write_text
 
     L = ["# softprop: reproduction of Schmidt, Förtsch, Laumann, Zimmermann, *Oscillating, non-progressing flows "
          "induce directed cell motion*", "",

@@ -83,14 +83,13 @@ def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=
         out.mkdir(parents=True, exist_ok=True)
         ckpt = out / "checkpoint.npz"
 
-        def fits(a):
+        def parse(a) -> RunState:
             st = RunState.from_arrays(a)
             if st.x.shape != (3, particle.n_beads) or not 0 <= st.period <= cfg.numerics.periods:
                 raise ValueError(f"state of shape {st.x.shape} at period {st.period}")
+            return st
 
-        arrays = ckpt_io.load(ckpt, config_hash=h, engine=ENGINE, restart=restart or not resume, validate=fits)
-        if arrays is not None:
-            state = RunState.from_arrays(arrays)
+        state = ckpt_io.load(ckpt, config_hash=h, engine=ENGINE, restart=restart or not resume, parse=parse)
 
     def on_period(s: RunState):
         if ckpt is not None:

@@ -19,7 +19,6 @@ Execution:
 """
 from __future__ import annotations
 
-import hashlib
 import importlib
 import itertools
 import json
@@ -33,6 +32,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from softprop.errors import ParameterError
+from softprop.hashing import digest
 
 #: bump when a change in the code changes the results of existing points (invalidates every cache entry)
 CACHE_SCHEMA = 2
@@ -75,10 +75,8 @@ class Point:
 
     @cached_property
     def key(self) -> str:
-        blob = json.dumps({"fn": self.fn, "params": _canonical(self.resolved if self.resolved is not None
-                                                                else self.kwargs),
-                           "schema": CACHE_SCHEMA}, sort_keys=True)
-        return hashlib.sha256(blob.encode()).hexdigest()[:24]
+        params = self.resolved if self.resolved is not None else self.kwargs
+        return digest({"fn": self.fn, "params": params, "schema": CACHE_SCHEMA}, 24)
 
 
 def resolve_function(name: str) -> Callable:
@@ -143,8 +141,9 @@ def check_record(rec: Any, key: str | None = None) -> str | None:
     return None
 
 
-def read_record(path: Path, key: str | None = None) -> dict | None:
-    """The usable record in ``path`` or None (a one-line :class:`CacheWarning` says why, naming the file)."""
+def read_record(path: Path, key: str | None = None, action: str = "recomputed") -> dict | None:
+    """The usable record in ``path`` or None (a one-line :class:`CacheWarning` says why, naming the file and what
+    becomes of the point: ``action``)."""
     import warnings
 
     try:
@@ -157,7 +156,7 @@ def read_record(path: Path, key: str | None = None) -> dict | None:
         why = check_record(rec, path.stem if key is None else key)
         if why is None:
             return rec
-    warnings.warn(f"cache record {path}: {why}; recomputed", CacheWarning, stacklevel=3)
+    warnings.warn(f"cache record {path}: {why}; {action}", CacheWarning, stacklevel=3)
     return None
 
 
@@ -184,7 +183,7 @@ class PointCache:
         """Every usable record in the cache (bad ones reported and skipped), in file-name order."""
         out = []
         for p in sorted(self.dir.glob("*.json")):
-            rec = read_record(p)
+            rec = read_record(p, action="skipped")
             if rec is not None:
                 out.append(rec)
         return out

@@ -11,8 +11,13 @@ runner = CliRunner()
 
 
 def invoke(args, **kw):
-    r = runner.invoke(app, args, **kw)
-    return r
+    return runner.invoke(app, args, **kw)
+
+
+def invoke_with_config(tmp_path, text, command):
+    cfg = tmp_path / "config.toml"
+    cfg.write_text(text)
+    return invoke([*command, "--config", str(cfg)])
 
 
 def assert_refused(r, name):
@@ -72,9 +77,7 @@ def test_bad_values_are_named(args, name):
     ("[flow]\nu1 = 10\n[numerics]\nu1 = 20\n", "u1"),
 ])
 def test_bad_run_config_files(tmp_path, text, name):
-    cfg = tmp_path / "c.toml"
-    cfg.write_text(text)
-    assert_refused(invoke(["run", "minimal", "--config", str(cfg)]), name)
+    assert_refused(invoke_with_config(tmp_path, text, ["run", "minimal"]), name)
 
 
 def test_unreadable_config_files(tmp_path):
@@ -108,9 +111,7 @@ def test_bad_reproduce_configs_are_refused_before_computing(tmp_path, text, name
     ("[sort]\ncells = ['a:d0=8um,kS=7uN/m']\nheight = '21um'\nu1 = '4.8mm/s'\ntime = '250s'\nsweep = 5\n", "sweep"),
 ])
 def test_bad_sort_configs(tmp_path, text, name):
-    cfg = tmp_path / "s.toml"
-    cfg.write_text(text)
-    assert_refused(invoke(["sort", "--config", str(cfg)]), name)
+    assert_refused(invoke_with_config(tmp_path, text, ["sort"]), name)
 
 
 @pytest.mark.parametrize("command", [["run", "minimal", "--set", "periods=1"], ["figure", "fig3"], ["demo", "--quick"],

@@ -358,10 +358,9 @@ def run(system: StokesianSystem, periods: int, opts: DriverOptions, state: RunSt
             # last sample of a section is its end, so a minimum at the switch is found exactly
             prev = (te, v_end, float(x[0].mean()))
             close_section(state, p, sec, ts, te, x, x_sec0, v_end)
-        state.minima_prev = list(prev)
         state.h_adapt = math.nan if h_adapt is None else h_adapt
         state.n_eval = system.n_eval
-        wall0 = close_period(state, p, x, wall0, on_period)
+        wall0 = close_period(state, p, x, wall0, on_period, prev)
     if progress is not None:
         progress(1.0)
     return state
@@ -374,9 +373,11 @@ def close_section(state, p, sec, ts, te, x, x_sec0, v_end) -> None:
                            float(x[1].max() - x[1].min())])
 
 
-def close_period(state, p, x, wall0, on_period) -> float:
-    """Book-keeping after period p (stroboscopic sample, wall time, checkpoint); returns the new wall mark."""
+def close_period(state, p, x, wall0, on_period, minima_prev) -> float:
+    """Book-keeping after period p (stroboscopic sample, the minima detector's last sample ``minima_prev``,
+    wall time, checkpoint); returns the new wall mark."""
     state.period = p + 1
+    state.minima_prev = list(minima_prev) if minima_prev is not None else []
     state.strobe_x.append(float(x[0].mean()))
     state.wall_s += time.perf_counter() - wall0
     if on_period is not None:

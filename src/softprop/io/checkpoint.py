@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import warnings
 import zipfile
@@ -25,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from softprop.errors import ParameterError
+from softprop.hashing import digest
 from softprop.io.atomic import atomic_path
 
 FORMAT = "softprop-checkpoint"
@@ -44,25 +44,9 @@ class CheckpointMismatch(ParameterError):
                                   f"{expected}); use another --out or --restart to discard it")
 
 
-def _normalise(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {str(k): _normalise(x) for k, x in sorted(v.items(), key=lambda kv: str(kv[0]))}
-    if isinstance(v, (list, tuple)):
-        return [_normalise(x) for x in v]
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float):
-        # one spelling per value: 40 and 40.0 are the same parameter value; non-finite as strings
-        if math.isfinite(v) and v == int(v) and abs(v) < 2**53:
-            return int(v)
-        return v if math.isfinite(v) else repr(v)
-    return v
-
-
 def config_hash(params: dict) -> str:
-    """SHA-256 (16 hex digits) of a parameter mapping in a normal form (sorted keys, 40 == 40.0)."""
-    blob = json.dumps(_normalise(params), sort_keys=True, default=str).encode()
-    return hashlib.sha256(blob).hexdigest()[:16]
+    """Hash (16 hex digits) of a parameter mapping in the normal form of :mod:`softprop.hashing`."""
+    return digest(params, 16)
 
 
 def _checksum(arrays: dict[str, np.ndarray]) -> str:
@@ -99,15 +83,15 @@ def read(path: str | os.PathLike, *, engine: str) -> tuple[dict[str, np.ndarray]
     path = Path(path)
     try:
         with np.load(path, allow_pickle=False) as d:
-            files = set(d.files)
-            if "__meta__" not in files:
-                raise ValueError("not a softprop checkpoint of this version (no metadata)")
-            meta = json.loads(str(d["__meta__"]))
-            arrays = {k: d[k] for k in files - {"__meta__"}}
-    except (zipfile.BadZipFile, EOFError, OSError, KeyError, json.JSONDecodeError, TypeError) as e:
+            arrays = {k: d[k] for k in d.files}
+    except (zipfile.BadZipFile, EOFError, OSError, ValueError) as e:
         raise ValueError(f"unreadable ({type(e).__name__}: {e})") from None
-    except ValueError as e:
-        raise ValueError(str(e) if "checkpoint" in str(e) else f"unreadable ({e})") from None
+    if "__meta__" not in arrays:
+        raise ValueError("not a softprop checkpoint of this version (no metadata)")
+    try:
+        meta = json.loads(str(arrays.pop("__meta__")))
+    except json.JSONDecodeError:
+        meta = None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise ValueError("not a softprop checkpoint")
     if meta.get("version") != CHECKPOINT_VERSION:
@@ -119,9 +103,8 @@ def read(path: str | os.PathLike, *, engine: str) -> tuple[dict[str, np.ndarray]
     return arrays, meta
 
 
-def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: bool = False,
-         validate=None) -> dict[str, np.ndarray] | None:
-    """The arrays of the newest good checkpoint at ``path`` (or its ``.prev``), or None to start afresh.
+def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: bool = False, parse=None):
+    """The newest good checkpoint at ``path`` (or its ``.prev``), or None to start afresh.
 
     Parameters
     ----------
@@ -133,8 +116,13 @@ def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: boo
         The engine that wrote it.
     restart : bool
         Discard existing checkpoints (both files) instead of resuming or refusing.
-    validate : callable(arrays), optional
-        Raises ValueError (or KeyError) if the arrays do not fit this run (shapes); then the file counts as bad.
+    parse : callable(arrays) -> state, optional
+        Builds the engine's state from the arrays (returned instead of the arrays); raises ValueError,
+        KeyError, TypeError or IndexError if they do not fit this run (shapes), and the file then counts as bad.
+
+    Returns
+    -------
+    ``parse(arrays)`` (the arrays without ``parse``), or None.
 
     Raises
     ------
@@ -155,16 +143,14 @@ def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: boo
         except ValueError as e:
             warnings.warn(f"checkpoint {p}: {e}; ignored", CheckpointWarning, stacklevel=2)
             continue
-        if meta["config_hash"] != config_hash:
-            raise CheckpointMismatch(p, meta["config_hash"], config_hash)
-        if validate is not None:
-            try:
-                validate(arrays)
-            except (ValueError, KeyError, TypeError, IndexError) as e:
-                warnings.warn(f"checkpoint {p}: does not fit this run ({e}); ignored", CheckpointWarning,
-                              stacklevel=2)
-                continue
-        return arrays
+        if meta.get("config_hash") != config_hash:
+            raise CheckpointMismatch(p, meta.get("config_hash"), config_hash)
+        if parse is None:
+            return arrays
+        try:
+            return parse(arrays)
+        except (ValueError, KeyError, TypeError, IndexError) as e:
+            warnings.warn(f"checkpoint {p}: does not fit this run ({e}); ignored", CheckpointWarning, stacklevel=2)
     return None
 
 

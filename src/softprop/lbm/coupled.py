@@ -150,9 +150,8 @@ def run_lbm(particle, channel: Channel, waveform, periods: int, drive: Drive, op
                     tick = time.perf_counter()
                     progress(state.t / (periods * T))
             close_section(state, p, sec, ts, te, X, x_sec0, float(U[0].mean()))
-        state.minima_prev = list(prev) if prev is not None else []
         state.drive_integral = drive.integral
-        wall0 = close_period(state, p, X, wall0, on_period)
+        wall0 = close_period(state, p, X, wall0, on_period, prev)
     return state
 
 

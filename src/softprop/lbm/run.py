@@ -133,18 +133,17 @@ def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool =
         out.mkdir(parents=True, exist_ok=True)
         ck = out / "checkpoint_lbm.npz"
 
-        def fits(a):
+        def parse(a) -> RunState:
             st = RunState.from_arrays(a)
             if a["pdfs"].shape != src.shape or a["velocity"].shape != vel.shape or st.x.shape != (3, particle.n_beads):
                 raise ValueError(f"lattice {a['pdfs'].shape} / cell {st.x.shape} do not match this run")
-
-        arrays = ckpt_io.load(ck, config_hash=h, engine=ENGINE, restart=restart, validate=fits)
-        if arrays is not None:
-            state = RunState.from_arrays(arrays)
-            src[...] = arrays["pdfs"]
+            src[...] = a["pdfs"]
             # the PI drive reads the previous step's velocity field: part of the state
-            vel[...] = arrays["velocity"]
-            ch.time = int(state.t)
+            vel[...] = a["velocity"]
+            ch.time = int(st.t)
+            return st
+
+        state = ckpt_io.load(ck, config_hash=h, engine=ENGINE, restart=restart, parse=parse)
 
     def on_period(s):
         if ck is not None:
