@@ -158,5 +158,6 @@ def test_sort_sweep_folder_with_torn_and_foreign_json(tmp_path):
                                                        "result": {"params": 5, "chi": "x", "dx_over_d0": 1}}))
     r = CliRunner().invoke(app, ["sort", "--cell", "a:d0=8um,kS=7uN/m", "--height", "21um", "--u1", "4.8mm/s",
                                  "--time", "250s", "--sweep", str(tmp_path)])
-    assert r.exit_code == 2 and r.exception is None or isinstance(r.exception, SystemExit)
+    assert r.exit_code == 2, r.output
+    assert r.exception is None or isinstance(r.exception, SystemExit), repr(r.exception)
     assert "sweep" in r.output.strip().splitlines()[-1] and "Traceback" not in r.output

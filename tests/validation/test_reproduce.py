@@ -13,7 +13,7 @@ def test_reproduce_quick_end_to_end(tmp_path):
     r = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path)])
     assert r.exit_code == 0, r.output
     rep = json.loads((tmp_path / "report.json").read_text())
-    assert set(rep["figures"]) == {"fig1", "fig2", "fig3", "fig4", "fig5", "figS1", "sickle"}
+    assert set(rep["figures"]) == {"fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle"}
     for name, e in rep["figures"].items():
         assert not e.get("error") and not e["failed_points"], name
     agrees = {(n, c["claim"]): c["agrees"] for n, e in rep["figures"].items() for c in e["checks"]}
@@ -22,7 +22,9 @@ def test_reproduce_quick_end_to_end(tmp_path):
                      ("fig4", "minimal: A = 1 (symmetric flow) gives no net step"),
                      ("fig4", "ring: A = 1 (symmetric flow) gives no net step"),
                      ("fig4", "capsule: A = 1 (symmetric flow) gives no net step"),
-                     ("sickle", "healthy RBCs (softer) progress further than sickle-cell RBCs")]:
+                     ("fig5u", "RBC in unbounded flow: Delta x > 0, growing with C1 (the paper's mechanism)"),
+                     ("sickle", "healthy RBCs progress further than sickle-cell RBCs (unbounded Stokesian RBC at "
+                                "each cell's T1/t_R)")]:
         assert agrees[(n, claim)] is True, (n, claim)
     again = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path)])
     assert again.exit_code == 0 and json.loads((tmp_path / "report.json").read_text())["computed"] == 0

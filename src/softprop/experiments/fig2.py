@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from softprop.config import RunConfig
-from softprop.experiments.common import PRESETS, check, run_figure
+from softprop.experiments.common import PRESETS, check, run_figure, save, subplots
 from softprop.flows.waveforms import Steady
 from softprop.hydro.mobility import Mobility
 from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run as drive
@@ -104,16 +104,7 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    from matplotlib.figure import Figure
-
-    from softprop.io.atomic import savefig
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    fig = Figure(figsize=(11, 3.6))
-    ax_a = fig.add_subplot(1, 3, 1)
-    ax_b = fig.add_subplot(1, 3, 2)
-    ax_c = fig.add_subplot(1, 3, 3)
+    fig, (ax_a, ax_b, ax_c) = subplots(1, 3, figsize=(11, 3.6))
     for key, lab in (("0.98", "C' = 0.98"), ("0.49", "C'' = 0.49")):
         r = res["runs"].get(key)
         if r is None:
@@ -136,8 +127,4 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax2 = ax_c.twinx()
     ax2.plot(Cs, [res["runs"][c]["v_over_u"] for c in res["runs"]], "s--", color="tab:red")
     ax2.set_ylabel(r"$v / \tilde u$", color="tab:red")
-    fig.tight_layout()
-    paths = [out / "fig2.png", out / "fig2.pdf"]
-    for p in paths:
-        savefig(fig, p, dpi=130)
-    return paths
+    return save(fig, out_dir, "fig2")
