@@ -66,18 +66,21 @@ def main():
     mlups_k = nodes * args.steps / el_k / 1e6
     # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move)
     from softprop.flows.waveforms import RectangularPulse
-    from softprop.hydro.stokesian import DriverOptions
-    from softprop.lbm.coupled import Drive, run_lbm
+    from softprop.core.engines import LatticeEngine
+    from softprop.core.loop import run
+    from softprop.core.state import DriverOptions
+    from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
 
     rbc = red_blood_cell(r0=min(9.0, 0.4 * ny))
     ib = ImmersedBoundary(ny)
     wf = RectangularPulse(1.6e-3, 1.0, float(args.steps))
-    run_lbm(rbc, ch, RectangularPulse(1.6e-3, 1.0, 1.0), 1, Drive(), DriverOptions(samples_per_period=2), ib,
-            origin=(Sx / 2, 0.0, Sz / 2))
+    opts = DriverOptions(samples_per_period=2)
+    warm = RectangularPulse(1.6e-3, 1.0, 1.0)
+    run(LatticeEngine(rbc, ch, warm, Drive(), ib, origin=(Sx / 2, 0.0, Sz / 2)), warm, 1, opts)
     t = time.perf_counter()
-    run_lbm(rbc, ch, wf, 1, Drive(), DriverOptions(samples_per_period=2), ib, origin=(Sx / 2, 0.0, Sz / 2))
+    run(LatticeEngine(rbc, ch, wf, Drive(), ib, origin=(Sx / 2, 0.0, Sz / 2)), wf, 1, opts)
     el_ib = time.perf_counter() - t
     mlups_ib = nodes * 2 * args.steps / el_ib / 1e6
     bw = triad_bandwidth()

@@ -1,4 +1,4 @@
-"""Command-line interface: ``softprop run | theory | demo``.
+"""Command-line interface: ``softprop run | config | theory | figure | reproduce | sort | demo``.
 
 Errors in the input are one line on stderr naming the parameter and its valid
 range, exit status 2, no traceback; a numerical blow-up exits with status 3
@@ -17,7 +17,8 @@ from softprop.errors import ParameterError, SimulationError
 from softprop.progress import LazyProgress
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
-                  help="Soft particles in zero-mean oscillating channel flows (Stokesian bead models).")
+                  help="Soft particles in zero-mean oscillating channel flows: Stokesian bead and membrane models and "
+                       "the walled lattice-Boltzmann channel.")
 
 SetOpt = Annotated[Optional[list[str]], typer.Option("--set", help="KEY=VALUE parameter override (repeatable)")]
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", help="TOML file of parameters")]
@@ -77,45 +78,37 @@ def _gather(config: Optional[Path], sets: Optional[list[str]], model: str | None
     return values
 
 
-def run_model(model: str, values: dict, out: Optional[Path], as_json: bool, restart: bool = False) -> dict:
-    from softprop.config import RunConfig
-    from softprop.simulate import simulate
-
-    cfg = RunConfig.from_flat(model, values)
-    prog = LazyProgress(f"{model}", enabled=(not as_json) and sys.stderr.isatty())
-    try:
-        summary = simulate(cfg, out_dir=out, progress=prog, restart=restart)
-    finally:
-        prog.close()
-    return summary
-
-
-@app.command()
-def run(model: Annotated[str, typer.Argument(help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann) | rbc_stokes (the RBC, unbounded "
-                 "Stokesian flow)")],
+@app.command(context_settings={"help_option_names": []})
+def run(ctx: typer.Context,
+        model: Annotated[Optional[str], typer.Argument(
+            help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann) | rbc_stokes (the RBC, "
+                 "unbounded Stokesian flow); `softprop run MODEL --help` lists its parameters")] = None,
         set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False,
-        restart: RestartOpt = False):
+        restart: RestartOpt = False,
+        help_: Annotated[bool, typer.Option("--help", "-h", help="show this message (and MODEL's parameters "
+                                            "with units, defaults and ranges) and exit")] = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
+    from softprop.api import MODELS, run as run_api
     from softprop.io.summary import to_json
 
+    if help_:
+        typer.echo(ctx.get_help())
+        if model in MODELS:
+            from softprop.config import help_table
+
+            typer.echo("\n" + help_table(model))
+        raise typer.Exit(0)
     try:
-        if model not in ("minimal", "ring", "capsule", "rbc", "rbc_stokes"):
-            raise ParameterError("MODEL", f"must be one of minimal, ring, capsule, rbc, rbc_stokes, got {model!r}")
+        if model not in MODELS:
+            raise ParameterError("MODEL", f"must be one of {', '.join(MODELS)}, got {model!r}")
         values = _gather(config, set_, model)
         if out is not None:
             check_out_dir(out)
-        if model == "rbc":
-            from softprop.lbm.run import resolve, simulate_rbc
-
-            if values.pop("model", "rbc") != "rbc":
-                raise ParameterError("model", "is 'rbc' for this run")
-            prog = LazyProgress("rbc (lbm)", enabled=(not json_) and sys.stderr.isatty())
-            try:
-                summary = simulate_rbc(resolve(values), out_dir=out, progress=prog, restart=restart)
-            finally:
-                prog.close()
-        else:
-            summary = run_model(model, values, out, json_, restart)
+        prog = LazyProgress(model if model != "rbc" else "rbc (lbm)", enabled=(not json_) and sys.stderr.isatty())
+        try:
+            summary = run_api(model, values, out_dir=out, progress=prog, restart=restart).summary
+        finally:
+            prog.close()
     except ParameterError as e:
         _fail(str(e), 2)
     except SimulationError as e:
@@ -126,22 +119,33 @@ def run(model: Annotated[str, typer.Argument(help="particle model: minimal | rin
         _print_summary(summary)
 
 
+@app.command("config")
+def config_(model: Annotated[str, typer.Argument(help="minimal | ring | capsule | rbc_stokes | rbc")]):
+    """Print a complete, commented TOML of MODEL's parameters with their defaults (a file to start from)."""
+    from softprop.api import MODELS
+    from softprop.config import template_toml
+
+    try:
+        if model not in MODELS:
+            raise ParameterError("MODEL", f"must be one of {', '.join(MODELS)}, got {model!r}")
+        typer.echo(template_toml(model), nl=False)
+    except ParameterError as e:
+        _fail(str(e), 2)
+
+
 def _print_summary(s: dict) -> None:
-    if s.get("method") == "lbm":
-        typer.echo(f"rbc (lattice Boltzmann): d0 = {s['d0']:.4g}, t_R = {s['t_R']:.4g}, C1 = {s['C1']:.4g}, "
-                   f"chi = {s['chi']:.3g}; dx/d0 per period: " + ", ".join(f"{d / s['d0']:.5g}" for d in s["dx"])
-                   + f"; volume change {s['volume_change']:.2e}; {s['steps']} steps, {s['mlups']:.1f} MLUPS, "
-                   f"wall {s['wall_s']:.1f} s")
-        return
-    typer.echo(f"model {s['model']}: d0 = {s['d0']:.4g}, t_R = {s['t_R']:.4g}, C1 = {s['C1']:.4g}, "
-               f"C2 = {s['C2']:.4g}, T1/t_R = {s['T1_over_tR']:.3g}")
+    """The human-readable summary: one format for every model (the keys of softprop.core.summary.KEYS)."""
+    typer.echo(f"model {s['model']} ({s['engine']}): d0 = {s['d0']:.4g}, t_R = {s['t_R']:.4g}, C1 = {s['C1']:.4g}, "
+               f"C2 = {s['C2']:.4g}, chi = {s['chi']:.3g}, T1/t_R = {s['T1_over_tR']:.3g}")
     typer.echo("  dx/d0 per period (stroboscopic): " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx"]))
     typer.echo("  dx/d0 per period (minima):       " + ", ".join(f"{d / s['d0']:.6g}" for d in s["dx_minima"]))
-    typer.echo("  v/u~ (forward, backward) = " + ", ".join(f"{v:.6g}" for v in s["v_over_u"] if v is not None) + ", dy/d0 = "
-               + ", ".join(f"{d:.5g}" for d in s["dy_over_d0"]))
+    typer.echo("  v/u~ (forward, backward) = " + ", ".join(f"{v:.6g}" for v in s["v_over_u"] if v is not None)
+               + ", dy/d0 = " + ", ".join(f"{d:.5g}" for d in s["dy_over_d0"])
+               + (f", volume change {s['volume_change']:.2e}" if s["volume_change"] is not None else ""))
     ff = s["fast_forward"]
     typer.echo(f"  steps {s['steps']} (rejected {s['rejected_steps']}), fast-forward skipped "
-               f"{100 * ff['skipped_time_fraction']:.1f}% of the time, wall {s['wall_s']:.2f} s")
+               f"{100 * ff['skipped_time_fraction']:.1f}% of the time, wall {s['wall_s']:.2f} s"
+               + (f", {s['mlups']:.1f} MLUPS" if s["mlups"] is not None else ""))
 
 
 @app.command()
@@ -352,13 +356,15 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 
 def main():  # pragma: no cover - console entry point
-    # the command-line program (not the library) prints warnings as one line each
-    warnings.showwarning = _show_warning
-    try:
-        app()
-    except KeyboardInterrupt:
-        typer.echo("softprop: interrupted; completed periods are in the checkpoint", err=True)
-        sys.exit(130)
+    # the command-line program (not the library) prints warnings as one line each; catch_warnings restores the
+    # interpreter's warning display when the program returns (main() called from Python leaves no trace)
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        try:
+            app()
+        except KeyboardInterrupt:
+            typer.echo("softprop: interrupted; completed periods are in the checkpoint", err=True)
+            sys.exit(130)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,7 +1,7 @@
-"""Validated, frozen configuration: one dataclass per concern.
+"""Validated, frozen configuration: one pydantic model per concern.
 
 Every field carries its unit, a one-line description and its valid range in
-``metadata``; construction validates and raises :class:`ParameterError` naming
+the pydantic field; construction validates and raises :class:`ParameterError` naming
 the parameter and its range. :class:`RunConfig` assembles the concerns for one
 model and resolves a flat ``{key: value}`` mapping (the CLI's ``--set`` and TOML
 files) into them, refusing unknown keys and conflicting drivers.
@@ -10,12 +10,13 @@ All values are in simulation units (see :mod:`softprop.units` for SI).
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import tomllib
+import typing
 import warnings
-from dataclasses import dataclass, field, fields
 from typing import Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from softprop.errors import ParameterError
 
@@ -30,14 +31,38 @@ class SoftpropWarning(UserWarning):
 
 
 def P(default, unit: str, doc: str, lo=None, hi=None, lo_open=True, hi_open=True, choices=None):
-    """A documented, range-checked config field."""
-    return field(default=default, metadata=dict(unit=unit, doc=doc, lo=lo, hi=hi, lo_open=lo_open,
-                                                hi_open=hi_open, choices=choices))
+    """A documented, range-checked config field (a pydantic ``Field``).
+
+    ``unit`` and ``doc`` are shown by ``softprop run MODEL --help`` and ``softprop config MODEL``; ``lo``/``hi``
+    become pydantic's gt/ge/lt/le constraints (open or closed); ``choices`` is a tuple of names or the name of
+    a registry in :data:`CHOICES` (resolved when a value is checked, so that importing the configs imports no
+    kernels).
+    """
+    kw = {}
+    if lo is not None:
+        kw["gt" if lo_open else "ge"] = lo
+    if hi is not None:
+        kw["lt" if hi_open else "le"] = hi
+    return Field(default, description=doc, json_schema_extra=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open,
+                                                                  hi_open=hi_open, choices=choices), **kw)
+
+
+def field_meta(info) -> dict:
+    """unit, doc, lo, hi, lo_open, hi_open, choices of a config field (a pydantic FieldInfo); {} for a plain one."""
+    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else None
+    if extra is None:
+        return {}
+    return {**extra, "doc": info.description or ""}
+
+
+def choices_of(m: dict) -> tuple:
+    ch = m["choices"]
+    return tuple(CHOICES[ch]()) if isinstance(ch, str) else tuple(ch)
 
 
 def _range_text(m) -> str:
     if m["choices"] is not None:
-        return "one of " + ", ".join(map(str, m["choices"]() if callable(m["choices"]) else m["choices"]))
+        return "one of " + ", ".join(map(str, choices_of(m)))
     lo = "-inf" if m["lo"] is None else m["lo"]
     hi = "inf" if m["hi"] is None else m["hi"]
     lb = "(" if (m["lo"] is None or m["lo_open"]) else "["
@@ -45,48 +70,78 @@ def _range_text(m) -> str:
     return f"in {lb}{lo}, {hi}{rb}"
 
 
-def _finite(v) -> bool:
-    """A finite float, or an int a float can hold (beyond 1e308 an int is out of every range)."""
-    try:
-        return math.isfinite(v)
-    except OverflowError:
-        return False
-
-
 def _short(v) -> str:
     text = repr(v)
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def _validate(obj) -> None:
-    for f in fields(obj):
-        m = f.metadata
-        if not m:
-            continue
-        v = getattr(obj, f.name)
-        if v is None:
-            continue
-        if m["choices"] is not None:
-            ch = m["choices"]() if callable(m["choices"]) else m["choices"]
-            if v not in ch:
-                raise ParameterError(f.name, f"must be {_range_text(m)}, got {_short(v)}")
-            continue
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not _finite(v):
-            raise ParameterError(f.name, f"must be a finite number {_range_text(m)}, got {_short(v)}")
-        if str(f.type) == "int" and not isinstance(v, int):
-            raise ParameterError(f.name, f"must be a whole number {_range_text(m)}, got {_short(v)}")
-        lo, hi = m["lo"], m["hi"]
-        bad = (lo is not None and (v <= lo if m["lo_open"] else v < lo)) or \
-              (hi is not None and (v >= hi if m["hi_open"] else v > hi))
-        if bad:
-            raise ParameterError(f.name, f"must be {_range_text(m)}, got {_short(v)}")
+def base_type(annotation) -> tuple[type, bool]:
+    """(the field's value type, whether None is allowed) of an annotation such as ``float`` or ``float | None``."""
+    args = typing.get_args(annotation)
+    if args:
+        rest = [a for a in args if a is not type(None)]
+        return rest[0], len(rest) < len(args)
+    return annotation, False
 
 
-class Validated:
-    """Base of the frozen config dataclasses: fields made with :func:`P` are checked on construction."""
+def _message(cls, err: dict, data: dict) -> ParameterError:
+    """The one-line ParameterError of pydantic's first validation error."""
+    loc = err.get("loc") or ("?",)
+    name = str(loc[0])
+    if err["type"] == "value_error" and isinstance((err.get("ctx") or {}).get("error"), ParameterError):
+        return err["ctx"]["error"]
+    info = cls.model_fields.get(name)
+    if info is None:
+        return ParameterError(name or "''", f"unknown parameter of {cls.__name__}; valid keys: "
+                              + ", ".join(cls.model_fields))
+    m = field_meta(info)
+    rng = f" {_range_text(m)}" if m else ""
+    got = _short(data.get(name, err.get("input")))
+    typ, _ = base_type(info.annotation)
+    if err["type"] in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        return ParameterError(name, f"must be{rng}, got {got}")
+    if typ is bool:
+        return ParameterError(name, f"must be true or false, got {got}")
+    if typ is int:
+        return ParameterError(name, f"must be a whole number{rng}, got {got}")
+    if typ is float:
+        return ParameterError(name, f"must be a finite number{rng}, got {got}")
+    if typ is str:
+        return ParameterError(name, f"must be a name{(' ' + _range_text(m)) if m else ''}, got {got}")
+    return ParameterError(name, f"is invalid ({err.get('msg', err['type'])}), got {got}")
 
-    def __post_init__(self):
-        _validate(self)
+
+class Validated(BaseModel):
+    """Base of the config models: frozen, strict types (an int is an int, a float finite), no unknown keys.
+
+    Ranges come from the fields' constraints (:func:`P`), choices from their registries, and a model's own
+    cross-field rules from its :meth:`check`; every failure is one :class:`ParameterError` naming the field and
+    its valid range (never a pydantic traceback).
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
+
+    def __init__(self, **data):
+        try:
+            super().__init__(**data)
+        except ValidationError as e:
+            raise _message(type(self), e.errors()[0], data) from None
+
+    @model_validator(mode="after")
+    def _choices_and_rules(self):
+        for name, info in type(self).model_fields.items():
+            m = field_meta(info)
+            if m and m["choices"] is not None and getattr(self, name) not in choices_of(m):
+                raise ParameterError(name, f"must be {_range_text(m)}, got {_short(getattr(self, name))}")
+        self.check()
+        return self
+
+    def check(self) -> None:
+        """Cross-field rules of a model (raise ParameterError); none by default."""
+
+    def as_dict(self) -> dict[str, Any]:
+        """The fields as a plain dict (the form hashed into checkpoint and cache keys)."""
+        return self.model_dump()
 
 
 def _mobilities():
@@ -94,30 +149,36 @@ def _mobilities():
     return sorted(MOBILITIES)
 
 
+def _periodic_waveforms():
+    # the registry's oscillating protocols ('steady' is the start-up flow of the validation runs)
+    from softprop.flows.waveforms import WAVEFORMS
+    return tuple(k for k in WAVEFORMS if k != "steady")
+
+
 def _integrators():
     from softprop.hydro.integrators import INTEGRATORS
     return sorted(INTEGRATORS)
 
 
-@dataclass(frozen=True)
+#: the registries a field's ``choices`` may name
+CHOICES = {"mobilities": _mobilities, "integrators": _integrators, "waveforms": _periodic_waveforms}
+
+
 class FluidConfig(Validated):
     eta: float = P(1.0, "viscosity", "dynamic viscosity of the suspending liquid", lo=0)
 
 
-@dataclass(frozen=True)
 class FlowConfig(Validated):
     u1: float = P(40.0, "length/time", "forward centre-line velocity; its sign sets the direction")
     A: float = P(2.0, "1", "oscillation asymmetry T2/T1 = -u1/u2", lo=0)
     T1: float = P(0.6, "time", "duration of the forward section", lo=0)
     w: float = P(3.0, "length", "channel half-width (walls at y = +-w; unbounded flow otherwise)", lo=0)
-    waveform: str = P("rectangular", "-", "time dependence of the amplitude",
-                      choices=("rectangular", "smoothed", "two_harmonic"))
+    waveform: str = P("rectangular", "-", "time dependence of the amplitude", choices="waveforms")
     tau_s: float = P(0.0, "time", "switch width of the 'smoothed' waveform", lo=0, lo_open=False)
     u2: float | None = P(None, "length/time", "backward velocity; default -u1/A (non-progressing)")
-    allow_net_flow: bool = field(default=False, metadata={})
+    allow_net_flow: bool = Field(False, description="allow a waveform with a net flow (no zero-mean check)")
 
-    def __post_init__(self):
-        super().__post_init__()
+    def check(self) -> None:
         if self.u1 == 0:
             raise ParameterError("u1", "must be a finite non-zero velocity, got 0")
         if self.u2 is not None and not self.allow_net_flow:
@@ -155,14 +216,12 @@ class FlowConfig(Validated):
         return PlanePoiseuille(self.w)
 
 
-@dataclass(frozen=True)
 class MinimalConfig(Validated):
     a: float = P(0.1, "length", "bead radius", lo=0)
     b: float = P(2.0, "length", "rest length of the short springs (d0 = 2b)", lo=0)
     k: float = P(60.0, "force/length", "spring constant", lo=0)
 
-    def __post_init__(self):
-        super().__post_init__()
+    def check(self) -> None:
         if not 2 * self.a < self.b:
             raise ParameterError("a", f"must be below b/2 = {self.b / 2:.4g} (beads of radius a would overlap at "
                                       f"the rest length b), got {self.a!r}")
@@ -173,7 +232,6 @@ class MinimalConfig(Validated):
         return minimal_model(self.a, self.b, self.k)
 
 
-@dataclass(frozen=True)
 class RingConfig(Validated):
     a: float = P(0.1, "length", "bead radius", lo=0)
     r0: float = P(3.0, "length", "radius of the initial circle (d0 = 2 r0)", lo=0)
@@ -181,8 +239,7 @@ class RingConfig(Validated):
     kappa: float = P(50.0, "energy", "bending rigidity", lo=0)
     N: int = P(10, "1", "number of beads", lo=3, lo_open=False, hi=10_000, hi_open=False)
 
-    def __post_init__(self):
-        super().__post_init__()
+    def check(self) -> None:
         spacing = 2 * self.r0 * math.sin(math.pi / self.N)
         if not 2 * self.a < spacing:
             raise ParameterError("a", f"must be below half the bead spacing 2 r0 sin(pi/N) = {spacing:.4g} (beads "
@@ -194,32 +251,24 @@ class RingConfig(Validated):
         return ring_polymer(self.a, self.r0, self.k, self.kappa, int(self.N))
 
 
-@dataclass(frozen=True)
 class NumericsConfig(Validated):
     dt: float = P(2e-5, "time", "time step (fixed-step schemes; first trial step for adaptive ones)", lo=0)
-    integrator: str = P("euler", "-", "time-integration scheme", choices=_integrators)
-    mobility: str = P("oseen", "-", "hydrodynamic mobility tensor", choices=_mobilities)
+    integrator: str = P("euler", "-", "time-integration scheme", choices="integrators")
+    mobility: str = P("oseen", "-", "hydrodynamic mobility tensor", choices="mobilities")
     rtol: float = P(1e-7, "1", "adaptive schemes: local error tolerance relative to d0", lo=0)
     fast_forward: float = P(0.0, "1", "phase fast-forward: error budget of a skipped section in units of d0 "
                             "(0 = off)", lo=0, lo_open=False, hi=1)
     periods: int = P(10, "1", "number of flow periods", lo=1, lo_open=False)
     max_steps: int = P(100_000_000, "1", "hard cap on accepted steps", lo=1, lo_open=False)
 
-    def __post_init__(self):
-        super().__post_init__()
-        for name in ("periods", "max_steps"):
-            if int(getattr(self, name)) != getattr(self, name):
-                raise ParameterError(name, f"must be an integer in [1, inf), got {getattr(self, name)!r}")
 
 
-@dataclass(frozen=True)
 class OutputConfig(Validated):
     samples_per_period: int = P(400, "1", "centre samples recorded per period", lo=2, lo_open=False,
                                 hi=MAX_SAMPLES_PER_PERIOD, hi_open=False)
     snapshot_every: int = P(10, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
 
 
-@dataclass(frozen=True)
 class CapsuleConfig(Validated):
     a: float = P(0.2, "length", "bead radius", lo=0)
     b: float = P(1.0, "length", "mean initial edge length of the icosphere (b = 1: r0 = 6.634)", lo=0)
@@ -229,8 +278,7 @@ class CapsuleConfig(Validated):
     subdivisions: int = P(3, "1", "icosphere subdivisions (3: 642 nodes)", lo=0, lo_open=False, hi=5,
                           hi_open=False)
 
-    def __post_init__(self):
-        super().__post_init__()
+    def check(self) -> None:
         if not self.a < self.b:
             raise ParameterError("a", f"must be below the mean edge length b = {self.b!r} (the bead radius would "
                                       f"exceed the spring length), got {self.a!r}")
@@ -241,7 +289,6 @@ class CapsuleConfig(Validated):
         return capsule(self.a, self.b, self.kS, self.kB, self.kV, int(self.subdivisions))
 
 
-@dataclass(frozen=True)
 class RbcStokesConfig(Validated):
     """The RBC membrane of the lattice runs (paper's moduli, lattice units) in the unbounded Stokesian flow."""
 
@@ -291,9 +338,8 @@ def coerce(name: str, value: Any, typ) -> Any:
     number (``3``, ``3.0``, ``"3e2"``), a float a finite number - an int given for a float field becomes a float,
     so that ``u1 = 40`` and ``u1 = 40.0`` are the same configuration (and hash alike).
     """
-    t = str(typ).replace(" ", "")
-    optional = t.endswith("|None") or t.startswith("None|")
-    base = t.replace("|None", "").replace("None|", "")
+    typ, optional = base_type(typ)
+    base = getattr(typ, "__name__", str(typ))
     if value is None and optional:
         return None
     if base == "bool":
@@ -335,9 +381,10 @@ def coerce(name: str, value: Any, typ) -> Any:
     return v
 
 
-@dataclass(frozen=True)
-class RunConfig:
-    """A complete, resolved run description for one model."""
+class RunConfig(BaseModel):
+    """A complete, resolved run description for one model (its concerns, each validated)."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
 
     model: str
     fluid: FluidConfig
@@ -350,7 +397,7 @@ class RunConfig:
     def valid_keys(cls, model: str) -> list[str]:
         keys = []
         for c in (*_CONCERNS.values(), PARTICLE_CONFIGS[model]):
-            keys += [f.name for f in fields(c)]
+            keys += list(c.model_fields)
         return keys
 
     @classmethod
@@ -367,8 +414,8 @@ class RunConfig:
         concerns = dict(_CONCERNS, particle=PARTICLE_CONFIGS[model])
         owner = {}
         for cname, c in concerns.items():
-            for f in fields(c):
-                owner[f.name] = (cname, f.type)
+            for name, info in c.model_fields.items():
+                owner[name] = (cname, info.annotation)
         kwargs: dict[str, dict] = {c: {} for c in concerns}
         for k, v in merged.items():
             if k not in owner:
@@ -386,7 +433,7 @@ class RunConfig:
     def flat(self) -> dict[str, Any]:
         out: dict[str, Any] = {"model": self.model}
         for part in (self.fluid, self.flow, self.particle, self.numerics, self.output):
-            out.update(dataclasses.asdict(part))
+            out.update(part.as_dict())
         out["u2"] = self.flow.U2
         out["T2"] = self.flow.T2
         return out
@@ -431,11 +478,9 @@ def read_toml(path) -> dict[str, Any]:
 def table_keys(model: str) -> dict[str, set[str]]:
     """The tables a run config file of ``model`` may hold, and the keys each may hold."""
     if model == "rbc":
-        from softprop.lbm.run import RbcLbmConfig
-
-        return {"rbc": {f.name for f in fields(RbcLbmConfig)} | {"preset"}}
-    tables = {name: {f.name for f in fields(c)} for name, c in _CONCERNS.items()}
-    tables["particle"] = {f.name for f in fields(PARTICLE_CONFIGS[model])}
+        return {"rbc": set(RbcLbmConfig.model_fields) | {"preset"}}
+    tables = {name: set(c.model_fields) for name, c in _CONCERNS.items()}
+    tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
     return tables
 
 
@@ -488,3 +533,154 @@ def parse_set(items: list[str]) -> dict[str, str]:
         k, v = it.split("=", 1)
         out[k.strip()] = v.strip()
     return out
+
+
+def _type_name(typ) -> str:
+    t, optional = base_type(typ)
+    return getattr(t, "__name__", str(t)) + (" or none" if optional else "")
+
+
+def describe(model: str) -> list[dict[str, Any]]:
+    """Every parameter of ``model``'s run config: table, key, type, resolved default, unit, range, doc.
+
+    The defaults are the model's (``MODEL_DEFAULTS`` applied; for ``rbc`` the paper preset), read from the
+    schema (the fields' metadata), so this list, ``softprop run MODEL --help`` and ``softprop config MODEL``
+    cannot drift from what the code accepts.
+    """
+    if model == "rbc":
+        cfg = resolve_rbc_lbm({})
+        parts = {"rbc": cfg}
+    else:
+        cfg = RunConfig.from_flat(model)
+        parts = {"fluid": cfg.fluid, "flow": cfg.flow, "particle": cfg.particle, "numerics": cfg.numerics,
+                 "output": cfg.output}
+    rows = []
+    for table, part in parts.items():
+        for name, info in type(part).model_fields.items():
+            m = field_meta(info)
+            rows.append({"table": table, "key": name, "type": _type_name(info.annotation),
+                         "default": getattr(part, name), "unit": m.get("unit", "-"),
+                         "range": _range_text(m) if m else "true or false", "doc": info.description or ""})
+    return rows
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    return repr(v)
+
+
+def template_toml(model: str) -> str:
+    """A complete, commented run config of ``model`` with its defaults (``softprop config MODEL``).
+
+    Every key is present (a key without a default, such as ``u2``, is commented out); the comment above each
+    gives its unit, valid range and meaning. The file loads with ``softprop run MODEL --config`` unchanged.
+    """
+    lines = [f"# softprop run {model} --config THIS_FILE", f'model = "{model}"']
+    table = None
+    for r in describe(model):
+        if r["table"] != table:
+            table = r["table"]
+            lines += ["", f"[{table}]"]
+        lines.append(f"# {r['doc']} [{r['unit']}; {r['type']}; {r['range']}]")
+        if r["default"] is None:
+            lines.append(f"# {r['key']} =")
+        else:
+            lines.append(f"{r['key']} = {_toml_value(r['default'])}")
+    return "\n".join(lines) + "\n"
+
+
+def help_table(model: str) -> str:
+    """The parameters of ``model`` as plain text lines (``softprop run MODEL --help``)."""
+    rows = describe(model)
+    width = max(len(r["key"]) for r in rows)
+    out = [f"Parameters of model {model!r} (--set KEY=VALUE, or a TOML from `softprop config {model}`):"]
+    table = None
+    for r in rows:
+        if r["table"] != table:
+            table = r["table"]
+            out.append(f"  [{table}]")
+        default = "none" if r["default"] is None else _toml_value(r["default"])
+        out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
+    return "\n".join(out)
+
+
+# the walled lattice-Boltzmann RBC run (``softprop run rbc``), lattice units
+#: lattice speed of sound (D3Q19) and the largest Mach number a run accepts
+CS = 1.0 / math.sqrt(3.0)
+MACH_MAX = 0.1
+
+
+class RbcLbmConfig(Validated):
+    Sx: int = P(128, "dx", "periodic box length along the flow", lo=8, lo_open=False)
+    ny: int = P(47, "dx", "fluid nodes across the channel (2w)", lo=4, lo_open=False)
+    Sz: int = P(128, "dx", "periodic box width", lo=8, lo_open=False)
+    tau: float = P(1.0, "dt", "BGK relaxation time", lo=0.5)
+    r0: float = P(9.0, "dx", "RBC large radius (d0 = 2 r0)", lo=0)
+    kS: float = P(6.51879e-4, "lattice", "Skalak strain modulus", lo=0)
+    kalpha: float = P(6.51879e-2, "lattice", "Skalak area-dilation modulus", lo=0)
+    kB: float = P(2.08293e-4, "lattice", "Helfrich bending modulus", lo=0, lo_open=False)
+    kV: float = P(6.51879e-2, "lattice", "volume modulus", lo=0, lo_open=False)
+    subdivisions: int = P(3, "1", "icosphere subdivisions of the mesh (3: 642 nodes)", lo=0, lo_open=False, hi=4,
+                          hi_open=False)
+    u1: float = P(1.6e-3, "dx/dt", "forward centre-line velocity amplitude")
+    A: float = P(4.0, "1", "asymmetry T2/T1 = -u1/u2", lo=0)
+    T1: int = P(200000, "dt", "forward section length (steps)", lo=1, lo_open=False)
+    periods: int = P(3, "1", "flow periods", lo=1, lo_open=False)
+    kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
+    drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
+    backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
+    samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False, hi=100_000,
+                                hi_open=False)
+    snapshot_every: int = P(40, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
+    fast_forward: float = P(0.0, "1", "phase fast-forward error budget per section in d0 (0 = off)", lo=0,
+                            lo_open=False, hi=1)
+
+    def check(self) -> None:
+        if self.u1 == 0:
+            raise ParameterError("u1", "must be non-zero")
+        # the runtime stop is Mach > 0.1 anywhere; the centre-line velocity u1 alone must stay below it
+        if abs(self.u1) >= MACH_MAX * CS:
+            raise ParameterError("u1", f"must be below Mach {MACH_MAX} in magnitude, |u1| < {MACH_MAX * CS:.4g} "
+                                       f"(lattice units), got {self.u1!r}")
+        if self.r0 * 2 >= self.ny:
+            raise ParameterError("r0", f"must be below ny/2 = {self.ny / 2} (the cell must fit the channel)")
+        T2 = self.A * self.T1
+        if abs(T2 - round(T2)) > 1e-9:
+            raise ParameterError("A", f"A * T1 must be an integer number of steps, got {T2}")
+
+    @property
+    def eta(self) -> float:
+        return (self.tau - 0.5) / 3.0
+
+    @property
+    def t_R(self) -> float:
+        from softprop.analysis.observables import membrane_relaxation_time
+
+        return membrane_relaxation_time(self.eta, self.r0, self.kS)
+
+
+#: named presets of the lattice RBC run (``preset = ...``)
+RBC_LBM_PRESETS = {
+    "paper": {},
+    "quick": dict(Sx=48, ny=24, Sz=48, r0=4.5, subdivisions=2, T1=11600, snapshot_every=40),
+    "chi05": dict(ny=36),
+}
+
+
+def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
+    """The validated lattice RBC config of flat ``values`` (``preset`` plus overrides)."""
+    values = dict(values)
+    preset = values.pop("preset", "paper")
+    if not isinstance(preset, str) or preset not in RBC_LBM_PRESETS:
+        raise ParameterError("preset", f"must be one of {', '.join(RBC_LBM_PRESETS)}, got {preset!r}")
+    merged = {**RBC_LBM_PRESETS[preset], **values}
+    types = {name: info.annotation for name, info in RbcLbmConfig.model_fields.items()}
+    kw = {}
+    for k, v in merged.items():
+        if k not in types:
+            raise ParameterError(k or "''", "unknown parameter for model 'rbc'; valid keys: preset, " + ", ".join(sorted(types)))
+        kw[k] = coerce(k, v, types[k])
+    return RbcLbmConfig(**kw)

@@ -175,7 +175,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
     on_done, stop = _progress(counts, len(unique), progress, point_groups)
     # longest first (the four-cell run, then the single RBCs, then the seconds-long Stokesian points): with as
     # many workers as cores the sweep then ends when the longest chain does
-    rank = {"suspension_point": 0, "rbc_point": 1, "rbc_stokes_point": 2}
+    rank = {"suspension_point": 0, "rbc_lbm_row": 1, "rbc_stokes_row": 2}
     order = sorted(unique.values(), key=lambda p: rank.get(p.fn.rpartition(":")[2], 3))
     t0 = time.perf_counter()
     try:

@@ -12,10 +12,12 @@ each switch and then moves at v1 (forward) and v2 (backward) with u1 T1 = |u2| T
 
     v_drift = Delta x / T = q u1 / (1 + A)
 
-therefore does not depend on the period, which the paper's example does not state. The planner obtains q from an
-RBC simulation in the walled lattice-Boltzmann channel at the cell's (C1, chi, A) (one run per cell type, run
-through the cached sweep machinery), or interpolates it in C1 from cached RBC points at the nearest chi (the
-interpolation error is estimated as the difference between linear and quadratic interpolation).
+therefore does not depend on the period, which the paper's example does not state. The planner obtains q from one
+RBC simulation per cell type at its (C1, chi, A), run through the cached sweep machinery: by default
+(``method="stokes"``) the RBC membrane in unbounded Stokesian flow at the cell's own T1/t_R, with
+``method="lbm"`` the walled lattice-Boltzmann channel (the lattice preset's T1); or it interpolates q in C1 from
+cached RBC points at the nearest chi (the interpolation error is estimated as the difference between linear and
+quadratic interpolation).
 
 All SI <-> simulation conversions go through :mod:`softprop.units`.
 """
@@ -26,6 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from softprop.analysis.observables import membrane_relaxation_time, velocity_for_capillary
 from softprop.errors import ParameterError
 from softprop.units import UnitSystem, quantity
 
@@ -185,7 +188,7 @@ def regimes(study: Study) -> tuple[list[Regime], float]:
     for c in study.cells:
         r0 = 0.5 * sim(c.d0_m, "length")
         kS = sim(c.kS_Npm, "surface_modulus")
-        t_R = eta * r0 / kS
+        t_R = membrane_relaxation_time(eta, r0, kS)
         if T1 is None:
             T1 = sim(study.T1_s, "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R
         C1 = 2 * u1 * r0 * t_R / w**2
@@ -270,7 +273,7 @@ def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = 
     if ny <= 2 * ref.r0:
         raise ParameterError("height", f"chi = {reg.chi:.3g} leaves no room for the cell on the lattice")
     w = 0.5 * ny
-    u1 = reg.C1 * w * w / (2 * ref.r0 * ref.t_R)
+    u1 = velocity_for_capillary(reg.C1, ref.r0, ref.t_R, w)
     T2 = reg.A * ref.T1
     if abs(T2 - round(T2)) > 1e-9:
         raise ParameterError("A", f"A * T1 = {T2} must be a whole number of lattice steps (T1 = {ref.T1})")
@@ -285,14 +288,14 @@ def stokes_values(reg: Regime, preset: str = "quick", overrides: dict | None = N
     """``softprop run rbc_stokes`` parameters at the regime's (C1, chi, A) *and* its T1/t_R (unbounded flow: chi
     enters through the curvature, w = r0 / chi)."""
     from softprop.config import RunConfig
-    from softprop.experiments.fig5u import PRESETS
+    from softprop.points import RBC_STOKES_PRESETS as PRESETS
 
     base = {**PRESETS["quick" if preset == "quick" else "full"], **(overrides or {})}
     cfg = RunConfig.from_flat("rbc_stokes", base)
     p = cfg.particle
-    t_R = cfg.fluid.eta * p.r0 / p.kS
+    t_R = membrane_relaxation_time(cfg.fluid.eta, p.r0, p.kS)
     w = p.r0 / reg.chi
-    vals = {**base, "w": w, "u1": reg.C1 * w * w / (2 * p.r0 * t_R), "T1": reg.T1_over_tR * t_R, "A": reg.A}
+    vals = {**base, "w": w, "u1": velocity_for_capillary(reg.C1, p.r0, t_R, w), "T1": reg.T1_over_tR * t_R, "A": reg.A}
     if reg.kB_over_kS_r0sq is not None:
         vals["kB"] = reg.kB_over_kS_r0sq * p.kS * p.r0**2
     if overrides and "T1" in overrides:  # an explicit T1 (simulation units) wins over the study's T1/t_R
@@ -306,14 +309,14 @@ def simulation_points(regs: list[Regime], method: str = "stokes", preset: str = 
     """One sweep point per cell type at its regime: ``stokes`` (unbounded, at its own T1/t_R) or ``lbm``
     (walled channel, the lattice preset's T1)."""
     if method == "stokes":
-        from softprop.experiments.fig5u import stokes_point
+        from softprop.points import rbc_stokes_point
 
-        return [stokes_point(stokes_values(r, preset, overrides), group, f"{r.name} C1={r.C1:.3g} (Stokes)")
+        return [rbc_stokes_point(stokes_values(r, preset, overrides), group, f"{r.name} C1={r.C1:.3g} (Stokes)")
                 for r in regs]
     if method == "lbm":
-        from softprop.experiments.lbm_point import lbm_point
+        from softprop.points import rbc_lbm_point
 
-        return [lbm_point(lattice_values(r, "quick" if preset == "quick" else "paper", overrides), group,
+        return [rbc_lbm_point(lattice_values(r, "quick" if preset == "quick" else "paper", overrides), group,
                           f"{r.name} C1={r.C1:.3g} (LBM)") for r in regs]
     raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
 

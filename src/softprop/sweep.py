@@ -354,7 +354,7 @@ def sweep(fn: str | Callable, grid: dict | list, client=None, cache_dir=None, wo
     Examples
     --------
     >>> from softprop.sweep import sweep
-    >>> r = sweep("softprop.experiments.common:point_flat", {"u1": [5, 10, 20]},
+    >>> r = sweep("softprop.points:model_row_flat", {"u1": [5, 10, 20]},
     ...           fixed={"model": "minimal"}, cache_dir="cache", workers=2)    # doctest: +SKIP
     >>> [x["dx_over_d0"] for x in r.results()]                                 # doctest: +SKIP
     """

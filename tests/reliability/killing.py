@@ -75,8 +75,8 @@ def h5_datasets(path: Path) -> dict[str, np.ndarray]:
     with h5py.File(path, "r") as f:
         f.visititems(lambda name, obj: out.__setitem__(name, np.asarray(obj)) if isinstance(obj, h5py.Dataset)
                      else None)
-        out["@attrs"] = {k: v for k, v in f.attrs.items() if k != "summary"}
-        out["@summary"] = strip_timing(json.loads(f.attrs["summary"]))
+        out["@attrs"] = {k: v for k, v in f["parameters"].attrs.items() if k != "summary"}
+        out["@summary"] = strip_timing(json.loads(f["parameters"].attrs["summary"]))
     return out
 
 

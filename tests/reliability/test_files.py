@@ -123,7 +123,7 @@ def test_cli_reports_a_corrupt_checkpoint_in_one_line(tmp_path):
 
 # -- sweep cache ------------------------------------------------------------------------------------------------
 
-FN = "softprop.experiments.common:point_flat"
+FN = "softprop.points:model_row_flat"
 
 
 def points():

@@ -55,9 +55,8 @@ def test_run_config_any_value_for_any_key(model, data):
 @given(data=st.data())
 def test_lattice_config_any_value_for_any_key(data):
     from softprop.lbm.run import RbcLbmConfig, resolve
-    import dataclasses
 
-    k = data.draw(st.sampled_from([f.name for f in dataclasses.fields(RbcLbmConfig)] + ["preset", "nope"]))
+    k = data.draw(st.sampled_from([*RbcLbmConfig.model_fields, "preset", "nope"]))
     v = data.draw(st.one_of(values, texts))
     try:
         resolve({"preset": "quick", k: v})

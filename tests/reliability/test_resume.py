@@ -11,7 +11,7 @@ RING_ADAPTIVE = ["run", "ring", "--set", "integrator=dopri5", "--set", "rtol=1e-
 LBM_TINY = ["run", "rbc"] + sum((["--set", f"{k}={v}"] for k, v in dict(
     preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=100, periods=6, A=2.0, u1=4e-3,
     drive="pi").items()), [])
-CKPT = {"rbc": "checkpoint_lbm.npz"}
+CKPT = {"rbc": "checkpoint.npz"}
 
 
 def reference(args, out):

@@ -64,12 +64,19 @@ def test_figure_example_quick(path, tmp_path, shared_cache):
     rep = json.loads((tmp_path / "out" / "report.json").read_text())
     entry = rep["figures"][name]
     assert not entry.get("error") and not entry["failed_points"]
-    assert entry["checks"] and all(c["agrees"] in (True, False, None) for c in entry["checks"])
+    assert entry["checks"]
     assert (tmp_path / "out" / "figures" / f"{name}.png").stat().st_size > 1000
     assert (tmp_path / "out" / "data" / f"{name}.h5").exists()
     md = (tmp_path / "out" / "report.md").read_text()
     assert f"## {name}" in md and f"figures/{name}.png" in md
     rows = [ln for ln in md.splitlines() if ln.startswith("| ")]
+    # every check of the JSON is a row of the report with the same verdict (a claim tested on data, not a stub)
+    mark = {True: "yes", False: "**no**", None: "?"}
+    for c in entry["checks"]:
+        assert c["claim"].strip() and str(c["observed"]).strip()
+        assert c["agrees"] is True or c["agrees"] is False or c["agrees"] is None
+        row = [ln for ln in rows if ln.startswith("| " + c["claim"].replace("|", "\\|")[:40])]
+        assert row and row[0].rstrip().endswith(f"| {mark[c['agrees']]} |"), (c, row)
     assert rows and all(len(re.findall(r"(?<!\\)\|", ln)) == 4 for ln in rows)  # 3 columns, pipes escaped
 
 

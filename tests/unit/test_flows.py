@@ -44,7 +44,9 @@ def test_rectangular_values_and_sections():
     assert wf(1.8) == 40.0
     s = wf.sections()
     assert [(x.t0, x.t1, x.amplitude) for x in s] == [(0.0, 0.6, 40.0), (0.6, pytest.approx(1.8), -20.0)]
-    assert 40.0 * 0.6 + (-20.0) * 1.2 == pytest.approx(0.0)
+    # the sections carry the zero mean: the centre line's net displacement over a period vanishes
+    assert sum(x.amplitude * (x.t1 - x.t0) for x in s) == pytest.approx(0.0, abs=1e-12)
+    assert sum(x.t1 - x.t0 for x in s) == pytest.approx(wf.period)
 
 
 def test_net_flow_refused_unless_asked():

@@ -82,3 +82,29 @@ def test_undeformed_minimal_model_is_force_free():
     p = minimal_model(a=0.1, b=2.0, k=60.0)
     assert np.abs(p.forces(p.instance())).max() < 1e-12
     assert p.energy(p.instance()) == pytest.approx(0.0)
+
+
+def _attributes(term) -> dict:
+    return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in vars(term).items()}
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return isinstance(a, np.ndarray) and isinstance(b, np.ndarray) and np.array_equal(a, b)
+    return type(a) is type(b) and a == b
+
+
+def test_terms_are_pure_functions_of_positions(rng):
+    """Evaluating a term leaves nothing on it: energy, forces (and the strain density) are functions of x only,
+    so two evaluations in any order give the same numbers."""
+    for term, x in _terms_and_configs(rng):
+        before = _attributes(term)
+        y = np.ascontiguousarray(x + 0.05 * rng.normal(size=x.shape))
+        e_x = term.energy(x)
+        F_y = term.forces(y)
+        if hasattr(term, "energy_density"):
+            dens_y = term.energy_density(y)
+            assert np.array_equal(term.energy_density(y), dens_y)
+        after = _attributes(term)
+        assert set(before) == set(after) and all(_same(before[k], after[k]) for k in before), term.name
+        assert term.energy(x) == e_x and np.array_equal(term.forces(y), F_y)

@@ -152,10 +152,24 @@ def test_neo_hookean_equibiaxial_closed_form():
     assert W == pytest.approx(0.25 * (2 * lam**2 - 3 + lam**-4))
 
 
-def test_rbc_rest_state_nearly_force_free_and_checks():
+def test_rbc_rest_state_is_strain_and_volume_free_and_checks():
     r = red_blood_cell()
     x = r.instance()
     assert r.check(x) is None
+    # the biconcave rest shape is the strain reference and has V = V0: only bending acts at rest
+    scale = 0.0
+    for t in r.terms:
+        F = np.zeros_like(x)
+        t.add_forces(x, F)
+        if t.name in ("strain", "volume"):
+            rest = np.abs(F).max()
+            stretched = np.zeros_like(x)
+            t.add_forces(np.ascontiguousarray(1.01 * x), stretched)
+            assert rest <= 1e-9 * np.abs(stretched).max(), (t.name, rest)
+        else:
+            scale = max(scale, np.abs(F).max())
+    assert np.allclose(r.forces(x), sum(_term_force(t, x) for t in r.terms if t.name not in ("strain", "volume")),
+                       rtol=0, atol=1e-9 * scale)
     squeezed = np.ascontiguousarray(x * 0.9)
     assert "volume drift" in r.check(squeezed)
     inverted = x.copy()
@@ -178,3 +192,31 @@ def test_cotangent_operators_match_libigl():
     assert np.allclose(M.diagonal(), A, rtol=1e-10)
     ref = -(2 * Lc @ V).T / (2 * A)  # the supplement's sign: sum w (x_i - x_j) / (2A)
     assert np.allclose(L, ref, rtol=1e-8, atol=1e-10)
+
+
+def _term_force(term, x):
+    F = np.zeros_like(x)
+    term.add_forces(x, F)
+    return F
+
+
+def test_outlines_of_a_sphere():
+    """Mid-plane section and silhouette of a meshed sphere are circles of its radius (to the mesh's chord error)."""
+    from softprop.analysis.shape import section_segments, silhouette_segments
+
+    v, f = icosphere(3)
+    R, c = 2.5, np.array([1.0, 2.0, -3.0])
+    # a generic orientation: no vertex exactly on the cutting plane, no face seen exactly edge-on
+    a, b = 0.3, 0.7
+    rot = np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]]) @ \
+        np.array([[np.cos(b), 0, np.sin(b)], [0, 1, 0], [-np.sin(b), 0, np.cos(b)]])
+    x = np.ascontiguousarray(R * (rot @ v) + c[:, None])
+    for segs in (section_segments(x, f), silhouette_segments(x, f)):
+        r = np.hypot(segs[..., 0] - c[0], segs[..., 1] - c[1])
+        assert r.max() <= R * (1 + 1e-12) and r.min() > 0.99 * R
+        length = np.linalg.norm(segs[:, 1] - segs[:, 0], axis=1).sum()
+        assert length == pytest.approx(2 * np.pi * R, rel=5e-3)
+        # a closed curve: every end point is shared by exactly two segments
+        ends = np.round(segs.reshape(-1, 2), 9)
+        _, counts = np.unique(ends, axis=0, return_counts=True)
+        assert np.all(counts == 2)

@@ -14,9 +14,16 @@ def test_fig3_signs_and_growth(tmp_path):
     assert 0 < mm[0]["dx_over_d0"] < mm[1]["dx_over_d0"]
     assert 0 > ring[0]["dx_over_d0"] > ring[1]["dx_over_d0"]
     assert 0 > cap[0]["dx_over_d0"] > cap[1]["dx_over_d0"]
-    # the quasi-static theory bounds the MM simulation from above (the start-up transient is negative)
-    th = {round(t["C1"], 6): t for t in r["theory_minimal"]}
-    assert th and all(t["quasistatic"] >= t["expansion"] * 0.5 for t in th.values())
+    # simulation against theory at each simulated point: the quasi-static solution of the same equations bounds
+    # the MM's step from above (the finite T1/t_R = 19 leaves a transient that lowers it, docs/deviations.md
+    # item 10: the simulation is 1/1.4 of it), and its printed curve samples the same closed form
+    from softprop.theory.minimal import MMParams, all_forms
+
+    for p in mm:
+        qs = all_forms(MMParams(u1=p["u1"], A=p["A"]))["dx_over_d0_quasistatic"]
+        assert 0.5 * qs < p["dx_over_d0"] < qs, (p["C1"], p["dx_over_d0"], qs)
+    th = r["theory_minimal"]
+    assert len(th) == 50 and all(b["quasistatic"] > a["quasistatic"] for a, b in zip(th, th[1:]))
     paths = fig3.plot(r, tmp_path)
     assert all(p.exists() and p.stat().st_size > 1000 for p in paths)
 

@@ -30,7 +30,7 @@ def test_rbc_cli_json_and_checkpoint(tmp_path):
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
     assert d["model"] == "rbc" and len(d["dx"]) == 1
-    assert (tmp_path / "checkpoint_lbm.npz").exists() and (tmp_path / "trajectory.h5").exists()
+    assert (tmp_path / "checkpoint.npz").exists() and (tmp_path / "trajectory.h5").exists()
 
 
 def test_runaway_membrane_stops_with_last_good_state(tmp_path):

@@ -1,4 +1,5 @@
-"""Membrane mechanics against literature data kept in tests/data (sources in the file headers)."""
+"""Membrane mechanics against literature data kept in src/softprop/data (sources in the file headers)."""
+from importlib import resources
 import numpy as np
 import pytest
 
@@ -7,7 +8,8 @@ from softprop.experiments.validation import capsule_shear, load_reference, rbc_s
 
 def test_reference_tables_are_present_with_sources():
     for name in ("mills2004_rbc_stretching.csv", "capsule_shear_taylor_deformation.csv"):
-        head = open(load_reference.__globals__["DATA"] / name).read(400)
+        # shipped as package data (an installed wheel has them too), read through importlib.resources
+        head = resources.files("softprop.data").joinpath(name).read_text()[:400]
         assert head.startswith("#") and ("Mills" in head or "Pozrikidis" in head)
 
 

@@ -36,15 +36,16 @@ def net_steps_minima(minima_x, x_start: float | None = None) -> np.ndarray:
     return np.diff(m)
 
 
-def velocity_ratios(sections: np.ndarray) -> np.ndarray:
-    """v/u~ at the end of each section (steady state when T_s >> t_R).
-
-    ``sections`` rows follow :data:`softprop.hydro.stokesian.SECTION_COLUMNS`.
-    """
-    s = np.asarray(sections, float).reshape(-1, 8)
-    return s[:, 5] / s[:, 4]
-
-
 def capillary_number(u: float, r0: float, t_R: float, w: float) -> float:
     r"""C = 2 |u~| r0 t_R / w^2 (paper eq. 5)."""
     return 2.0 * abs(u) * r0 * t_R / w**2
+
+
+def velocity_for_capillary(C: float, r0: float, t_R: float, w: float) -> float:
+    r"""The centre-line speed u~ = C w^2 / (2 r0 t_R) at capillary number C (the inverse of :func:`capillary_number`)."""
+    return C * w**2 / (2.0 * r0 * t_R)
+
+
+def membrane_relaxation_time(eta: float, r0: float, kS: float) -> float:
+    r"""t_R = eta r0 / kappa_S of a membrane (paper, below eq. 5): viscosity, radius, strain modulus."""
+    return eta * r0 / kS

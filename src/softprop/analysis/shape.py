@@ -1,4 +1,4 @@
-"""Shape measures of membranes: the Taylor deformation of a cross-section."""
+"""Shape measures of membranes: cross-sections, outlines for drawing, the Taylor deformation."""
 from __future__ import annotations
 
 import numpy as np
@@ -47,3 +47,50 @@ def taylor_deformation(x: np.ndarray, faces: np.ndarray, axis: int = 2) -> tuple
     ang = float(np.arctan2(evec[1, 1], evec[0, 1]))
     ang = (ang + np.pi / 2) % np.pi - np.pi / 2
     return float((L - B) / (L + B)), float(L), float(B), ang
+
+
+def section_segments(x: np.ndarray, faces: np.ndarray, axis: int = 2, level: float | None = None) -> np.ndarray:
+    """The outline of the cut by the plane x[axis] = level (default: through the centre), as segments.
+
+    Works for any section (a dumbbell, a croissant's two lobes, several loops): each face the plane crosses
+    contributes the segment between its two cut edges. Returns (S, 2, 2): segment, end point, the two in-plane
+    coordinates (the axes other than ``axis``, in order).
+    """
+    level = float(x[axis].mean()) if level is None else level
+    keep = [d for d in range(3) if d != axis]
+    s = x[axis][faces] - level  # (F, 3)
+    below = s < 0
+    segs = []
+    for r in range(3):
+        # the edge from corner r to corner r+1 of every face
+        i, j = faces[:, r], faces[:, (r + 1) % 3]
+        si, sj = s[:, r], s[:, (r + 1) % 3]
+        cut = below[:, r] != below[:, (r + 1) % 3]
+        w = np.where(cut, si / np.where(cut, si - sj, 1.0), 0.0)
+        p = (1 - w)[None] * x[keep][:, i] + w[None] * x[keep][:, j]  # (2, F)
+        segs.append(np.where(cut[None], p, np.nan))
+    pts = np.stack(segs, axis=2)  # (2, F, 3 edges)
+    out = []
+    for f in np.nonzero(np.isfinite(pts[0]).sum(axis=1) == 2)[0]:
+        a, b = pts[:, f][:, np.isfinite(pts[0, f])].T
+        out.append((a, b))
+    return np.asarray(out, float).reshape(-1, 2, 2)
+
+
+def silhouette_segments(x: np.ndarray, faces: np.ndarray, view_axis: int = 2) -> np.ndarray:
+    """The outline of the shape seen along ``view_axis`` (its projected silhouette and folds), as segments.
+
+    An edge is on the outline when one of its two faces faces the viewer and the other does not (the boundary of
+    the front-facing part: the contour generator of a closed mesh, closed even where faces are seen edge-on).
+    Returns (E, 2, 2): the edges projected on the other two axes.
+    """
+    from softprop.particles.mesh import MeshTopology
+
+    dih = MeshTopology(faces, x.shape[1]).dihedral
+    i, j, k, ll = dih.T
+    n1 = np.cross(x[:, j] - x[:, i], x[:, k] - x[:, i], axis=0)[view_axis]
+    n2 = np.cross(x[:, i] - x[:, j], x[:, ll] - x[:, j], axis=0)[view_axis]
+    on = (n1 > 0) != (n2 > 0)
+    keep = [d for d in range(3) if d != view_axis]
+    a, b = x[keep][:, i[on]], x[keep][:, j[on]]
+    return np.stack([a.T, b.T], axis=1)

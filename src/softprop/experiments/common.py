@@ -4,75 +4,16 @@ Every figure module defines ``points(params) -> list[Point]`` (the sweep, each p
 parameter set), ``assemble(params, results) -> dict`` (the figure's data from the points' results, ``None`` for a
 failed point), ``checks(res) -> list`` (the paper's claims about the figure, tested on the data), and
 ``plot(res, out_dir)``. ``run(params)`` runs the sweep in this process; ``softprop reproduce`` runs all figures'
-points together on Dask with the point cache.
+points together on Dask with the point cache. The points themselves (one run -> one row) are in
+:mod:`softprop.points`, shared with the sorting planner.
 """
 from __future__ import annotations
 
-import dataclasses
+import numpy as np
 
+from softprop.analysis.observables import velocity_for_capillary
 from softprop.config import RunConfig
-from softprop.particles.capsule import edge_for_radius, paper_radius
-from softprop.simulate import simulate
-
-# the quick capsule keeps the paper's r0 = 6.63 and bead size a = 0.2 b on the 162-node mesh
-_QUICK_B = edge_for_radius(paper_radius(), 2)
-
-#: numerical presets per model for sweeps. 'quick' keeps the paper's physics (same r0, moduli, flow) on a
-#: coarser mesh (capsule: 162 nodes, b rescaled so that r0 = 6.63 stays) with adaptive steps and the
-#: fast-forward; 'full' keeps the paper's mesh.
-PRESETS = {
-    "quick": {
-        "minimal": dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-4, periods=2),
-        "ring": dict(integrator="dopri5", rtol=1e-8, fast_forward=1e-4, periods=2),
-        "capsule": dict(integrator="dopri5", rtol=1e-6, fast_forward=1e-4, periods=2, subdivisions=2, b=_QUICK_B,
-                        a=0.2 * _QUICK_B),
-    },
-    "full": {
-        "minimal": dict(integrator="dopri5", rtol=1e-9, periods=10),
-        "ring": dict(integrator="dopri5", rtol=1e-9, periods=5),
-        "capsule": dict(integrator="dopri5", rtol=1e-7, fast_forward=1e-5, periods=4),
-    },
-}
-
-KEEP = ("model", "C1", "C2", "d0", "t_R", "dx", "dx_over_d0", "v_over_u", "dy_over_d0", "steps", "wall_s",
-        "fast_forward")
-
-
-def point(model: str, overrides: dict, preset: str = "quick") -> dict:
-    """Run one sweep point (Stokesian model) and keep the summary keys a figure needs."""
-    cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **overrides})
-    s = simulate(cfg)
-    out = {k: s[k] for k in KEEP}
-    out["u1"] = cfg.flow.u1
-    out["A"] = cfg.flow.A
-    return out
-
-
-def _resolve_point(model: str, overrides: dict, preset: str = "quick") -> dict:
-    cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **overrides})
-    return {"model": model, **dataclasses.asdict(cfg)}
-
-
-point.resolve = _resolve_point
-
-
-def stokes_point(model: str, overrides: dict, preset: str, group: str, label: str = ""):
-    """A sweep Point for :func:`point`, keyed by the run's complete resolved configuration."""
-    from softprop.sweep import Point
-
-    kw = {"model": model, "overrides": overrides, "preset": preset}
-    return Point("softprop.experiments.common:point", kw, resolved=_resolve_point(**kw), group=group,
-                 label=label or f"{model} " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
-                                                        for k, v in overrides.items()))
-
-
-def point_flat(model: str, preset: str = "quick", **values) -> dict:
-    """:func:`point` with flat keyword parameters (convenient for ``softprop.sweep`` grids)."""
-    return point(model, values, preset)
-
-
-point_flat.resolve = lambda model, preset="quick", **values: _resolve_point(model, values, preset)
-
+from softprop.points import model_presets
 
 def run_figure(mod, params: dict | None = None, cache_dir=None, client=None, workers: int = 1) -> dict:
     """Run a figure module's sweep and assemble its data (in-process by default)."""
@@ -95,10 +36,10 @@ def check(claim: str, observed: str, agrees: bool | None) -> dict:
 
 def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:
     """Forward amplitude giving capillary number C1 for the model's (preset) geometry."""
-    cfg = RunConfig.from_flat(model, {**PRESETS[preset][model], **kw})
+    cfg = RunConfig.from_flat(model, {**model_presets()[preset][model], **kw})
     p = cfg.particle.make_particle()
     t_R = p.relaxation_time(cfg.fluid.eta)
-    return C1 * cfg.flow.w**2 / (2.0 * p.r0 * t_R)
+    return velocity_for_capillary(C1, p.r0, t_R, cfg.flow.w)
 
 
 STYLE = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
@@ -138,3 +79,51 @@ def save(fig, out_dir, name: str):
     for p in paths:
         savefig(fig, p, dpi=130)
     return paths
+
+
+def draw_outline(ax, x, faces, d0: float, kind: str = "section", color="k", label=None, centre=True):
+    """Draw a membrane's outline in the x-y plane, lengths in d0: ``section`` (the cut by the mid-plane
+    z = z_c) or ``silhouette`` (the projection seen along z). ``centre`` puts x_c at 0."""
+    from matplotlib.collections import LineCollection
+
+    from softprop.analysis.shape import section_segments, silhouette_segments
+
+    x = np.ascontiguousarray(np.asarray(x, float))
+    faces = np.asarray(faces, np.int64)
+    segs = section_segments(x, faces, axis=2) if kind == "section" else silhouette_segments(x, faces, view_axis=2)
+    shift = np.array([x[0].mean() if centre else 0.0, 0.0])
+    ax.add_collection(LineCollection((segs - shift) / d0, colors=color, linewidths=1.4, label=label))
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+
+
+def draw_mesh_3d(ax, x, faces, d0: float, color="tab:red"):
+    """A shaded 3-D view of a membrane (lengths in d0, centred) on a 3-D axes, rendered without a display."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    x = np.asarray(x, float)
+    p = ((x - x.mean(axis=1, keepdims=True)) / d0).T
+    tris = p[np.asarray(faces, np.int64)]
+    n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True) + 1e-300
+    light = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    shade = 0.35 + 0.65 * np.clip(n @ light, 0, 1)
+    from matplotlib.colors import to_rgb
+
+    base = np.array(to_rgb(color))
+    ax.add_collection3d(Poly3DCollection(tris, facecolors=shade[:, None] * base[None], edgecolors="none"))
+    lim = 0.55
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_zlim(-lim, lim)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel(r"$x/d_0$", fontsize=7)
+    ax.set_ylabel(r"$y/d_0$", fontsize=7)
+    ax.set_zlabel(r"$z/d_0$", fontsize=7)
+    ax.tick_params(labelsize=6)
+
+
+def legend_outside(ax, **kw):
+    """A legend beside the axes (never over the data)."""
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize=8, frameon=False,
+                     **kw)

@@ -82,7 +82,7 @@ def plot(res: dict, out_dir) -> None:
     for ax, model in zip(axes, ("minimal", "ring")):
         s = res["models"][model]
         tr = read_trajectory(out / _folder(model, res["quick"]) / "trajectory.h5")
-        T = s["params"]["T1"] + s["params"]["T2"]
+        T = s["period"]
         ax.plot(tr["time"] / T, tr["centre"][:, 0] / s["d0"], "k-", lw=0.8)
         ax.plot(tr["minima_t"] / T, tr["minima_x"] / s["d0"], "o", color="tab:blue", ms=4)
         ax.set_xlabel("t / T")

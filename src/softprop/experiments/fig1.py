@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from softprop.experiments.common import check, run_figure, save
-from softprop.experiments.lbm_point import KEEP, lbm_point
+from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
 CAPTION = ("c) RBC position x_c(t)/d0 from a lattice-Boltzmann simulation for three asymmetric flow cycles with "
            "A = 4; d) local minima of x_c(t) with the propulsion step Delta x; shapes in the forward and backward "
@@ -22,7 +22,7 @@ def _quick(params: dict) -> bool:
 def points(params: dict) -> list:
     vals = {"preset": "quick" if _quick(params) else "paper",
             **{k: v for k, v in params.items() if k not in ("quick", "cache_dir")}}
-    return [lbm_point(vals, "fig1", "RBC x_c(t), A = 4")]
+    return [rbc_lbm_point(vals, "fig1", "RBC x_c(t), A = 4")]
 
 
 def assemble(params: dict, results: list) -> dict:
@@ -52,25 +52,43 @@ def checks(res: dict) -> list:
 
 
 def plot(res: dict, out_dir) -> list[Path]:
-    from softprop.experiments.common import subplots
+    """x_c(t) (start-up period shaded), its minima, and the cell's outlines at the end of the forward and backward
+    sections: the mid-plane section and the projected silhouette; plus a 3-D view of both shapes (fig1_3d)."""
+    from softprop.experiments.common import draw_mesh_3d, draw_outline, legend_outside, subplots
+    from softprop.particles.mesh import icosphere
 
     s = res["summary"]
-    fig, ax = subplots(1, 3, figsize=(12, 3.6))
-    ax[0].plot(res["t_over_T"], res["xc_over_d0"], "k-", lw=0.8)
-    ax[0].plot(res["minima_t_over_T"], res["minima_over_d0"], "o", color="tab:blue", ms=4)
+    d0 = s["d0"]
+    faces = icosphere(int(s["params"]["subdivisions"]))[1]
+    fig, ax = subplots(1, 4, figsize=(14, 3.8), gridspec_kw={"width_ratios": [1.4, 1.1, 0.75, 1.0]})
+    ax[0].axvspan(0.0, 1.0, color="0.92", lw=0, label="start-up period (from the rest shape)")
+    ax[0].plot(res["t_over_T"], res["xc_over_d0"], "k-", lw=0.8, label=r"$x_c(t)$")
+    ax[0].plot(res["minima_t_over_T"], res["minima_over_d0"], "o", color="tab:blue", ms=4, label="local minima")
     ax[0].set_xlabel("t / T")
     ax[0].set_ylabel(r"$x_c / d_0$")
     ax[0].set_title(f"C1 = {s['C1']:.3g}, chi = {s['chi']:.2f}, A = {s['params']['A']:g}", fontsize=9)
+    ax[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=7, frameon=False, ncol=2)
     ax[1].plot(np.concatenate([[0.0], res["minima_t_over_T"]]), np.concatenate([[0.0], res["minima_over_d0"]]),
                "o-", color="tab:blue")
     ax[1].set_xlabel("t / T")
     ax[1].set_ylabel(r"minima of $x_c / d_0$")
     ax[1].set_title(rf"$\Delta x / d_0$ = {s['dx_over_d0']:.3g} (last period)", fontsize=9)
-    for key, c, lab in (("shape_forward", "tab:purple", "forward"), ("shape_backward", "tab:orange", "backward")):
-        x = np.asarray(res[key])
-        ax[2].plot((x[0] - x[0].mean()) / s["d0"], x[1] / s["d0"], ".", ms=2, color=c, label=lab)
-    ax[2].set_aspect("equal")
-    ax[2].set_xlabel(r"$(x - x_c)/d_0$")
-    ax[2].set_ylabel(r"$y / d_0$")
-    ax[2].legend(fontsize=8)
-    return save(fig, out_dir, "fig1")
+    shapes = (("shape_forward", "tab:purple", "end of forward section"),
+              ("shape_backward", "tab:orange", "end of backward section"))
+    for panel, kind, title in ((2, "section", "mid-plane section z = z_c"), (3, "silhouette", "seen along z")):
+        for key, c, lab in shapes:
+            draw_outline(ax[panel], res[key], faces, d0, kind, color=c, label=lab)
+        ax[panel].set_xlabel(r"$(x - x_c)/d_0$")
+        ax[panel].set_ylabel(r"$y / d_0$")
+        ax[panel].set_title(title, fontsize=9)
+    legend_outside(ax[3])
+    paths = save(fig, out_dir, "fig1")
+    from matplotlib.figure import Figure
+
+    fig3d = Figure(figsize=(8, 3.8))
+    for n, (key, c, lab) in enumerate(shapes, start=1):
+        a3 = fig3d.add_subplot(1, 2, n, projection="3d")
+        draw_mesh_3d(a3, res[key], faces, d0, color=c)
+        a3.view_init(elev=25, azim=-60)
+        a3.set_title(lab, fontsize=9)
+    return paths + save(fig3d, out_dir, "fig1_3d")

@@ -5,17 +5,21 @@
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from softprop.analysis.observables import velocity_for_capillary
 from softprop.config import RunConfig
-from softprop.experiments.common import PRESETS, check, run_figure, save, subplots
+from softprop.experiments.common import check, draw_outline, run_figure, save, subplots
 from softprop.flows.waveforms import Steady
 from softprop.hydro.mobility import Mobility
-from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run as drive
+from softprop.core.engines import StokesianEngine
+from softprop.core.loop import run as drive
+from softprop.core.state import DriverOptions
+from softprop.hydro.stokesian import StokesianSystem
+from softprop.points import model_presets
 
 #: figure-level parameters of [fig2] (kind per key; see softprop.reproduce.check_figure_params)
 PARAMS = {"C": "float_list"}
@@ -26,16 +30,16 @@ CAPTION = ("Shape-dependent entrainment of capsules in stationary Poiseuille flo
 
 
 def startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
-    pre = {k: v for k, v in PRESETS[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
+    pre = {k: v for k, v in model_presets()[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
     cfg = RunConfig.from_flat("capsule", pre)
     p = cfg.particle.make_particle()
     eta = cfg.fluid.eta
     t_R = p.relaxation_time(eta)
     w = cfg.flow.w
-    u = C * w**2 / (2 * p.r0 * t_R)
+    u = velocity_for_capillary(C, p.r0, t_R, w)
     system = StokesianSystem(p, cfg.flow.make_profile(), Steady(u, duration_tR * t_R), Mobility("rpy", eta, p.radius))
-    st = drive(system, 1, DriverOptions(integrator="dopri5", rtol=pre.get("rtol", 1e-6), samples_per_period=240,
-                                        snapshot_every=240))
+    opts = DriverOptions(integrator="dopri5", rtol=pre.get("rtol", 1e-6), samples_per_period=240, snapshot_every=240)
+    st = drive(StokesianEngine.from_options(system, opts), system.waveform, 1, opts)
     v = system.velocity(st.x, u).mean(axis=1)[0]
     return {"C": C, "u": u, "t_R": t_R, "d0": p.d0, "t_over_tR": (np.asarray(st.sample_t) / t_R).tolist(),
             "dy_over_d0": (np.asarray(st.sample_dy) / p.d0).tolist(), "plateau_dy_over_d0": st.sample_dy[-1] / p.d0,
@@ -43,10 +47,10 @@ def startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
 
 
 def _resolve_startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
-    pre = {k: v for k, v in PRESETS[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
+    pre = {k: v for k, v in model_presets()[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
     cfg = RunConfig.from_flat("capsule", pre)
     return {"C": C, "duration_tR": duration_tR, "flow": "steady", "integrator": "dopri5",
-            "particle": dataclasses.asdict(cfg.particle), "fluid": dataclasses.asdict(cfg.fluid),
+            "particle": cfg.particle.as_dict(), "fluid": cfg.fluid.as_dict(),
             "w": cfg.flow.w, "rtol": pre.get("rtol", 1e-6), "samples": 240}
 
 
@@ -109,17 +113,16 @@ def plot(res: dict, out_dir) -> list[Path]:
         r = res["runs"].get(key)
         if r is None:
             continue
-        ax_a.plot(r["t_over_tR"], r["dy_over_d0"], label=lab)
-        x = np.asarray(r["final_shape"])
-        sl = np.abs(x[2] - x[2].mean()) < 0.15 * r["d0"]
-        ax_b.plot((x[0][sl] - x[0].mean()) / r["d0"], x[1][sl] / r["d0"], ".", ms=3, label=lab)
+        ax_a.plot(r["t_over_tR"], r["dy_over_d0"], label=lab, color="tab:blue" if key == "0.98" else "tab:orange")
+        draw_outline(ax_b, r["final_shape"], r["faces"], r["d0"], "section",
+                     color="tab:blue" if key == "0.98" else "tab:orange", label=lab)
     ax_a.set_xlabel(r"$t / t_R$")
     ax_a.set_ylabel(r"$\Delta y / d_0$")
     ax_a.legend(fontsize=8)
     ax_b.set_aspect("equal")
     ax_b.set_xlabel(r"$(x - x_c)/d_0$")
     ax_b.set_ylabel(r"$y / d_0$")
-    ax_b.set_title("nodes near z = 0 (stationary)", fontsize=8)
+    ax_b.set_title("stationary shapes: mid-plane section z = z_c", fontsize=8)
     Cs = [float(c) for c in res["runs"]]
     ax_c.plot(Cs, [res["runs"][c]["plateau_dy_over_d0"] for c in res["runs"]], "o-", color="tab:blue")
     ax_c.set_xlabel("C")

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import check, run_figure, save, series_axes, stokes_point, u1_for_C1
+from softprop.analysis.observables import velocity_for_capillary
+from softprop.experiments.common import check, run_figure, save, series_axes, u1_for_C1
+from softprop.points import model_point
 from softprop.theory.minimal import MMParams, all_forms
 
 #: figure-level parameters of [fig3] (kind per key; see softprop.reproduce.check_figure_params)
@@ -35,7 +37,7 @@ def _preset(params: dict) -> str:
 def points(params: dict) -> list:
     preset = _preset(params)
     A = float(params.get("A", 2.0))
-    return [stokes_point(model, dict(u1=u1_for_C1(model, C1, preset), A=A), preset, "fig3",
+    return [model_point(model, dict(u1=u1_for_C1(model, C1, preset), A=A), preset, "fig3",
                          f"{model} C1={C1:g}")
             for model, Cs in _grids(params, preset).items() for C1 in Cs]
 
@@ -50,7 +52,7 @@ def assemble(params: dict, results: list) -> dict:
     base = MMParams(A=A)
     th = []
     for C1 in np.linspace(0.02, 1.0, 50):
-        u1 = C1 * base.w**2 / (2 * base.b * base.t_R)
+        u1 = velocity_for_capillary(C1, base.b, base.t_R, base.w)
         f = all_forms(MMParams(u1=u1, A=A))
         th.append({"C1": f["C1"], "quasistatic": f["dx_over_d0_quasistatic"], "expansion": f["dx_over_d0_expansion"],
                    "printed": f["dx_over_d0_printed"]})

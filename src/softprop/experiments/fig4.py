@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import check, run_figure, save, series_axes, stokes_point, u1_for_C1
+from softprop.experiments.common import check, run_figure, save, series_axes, u1_for_C1
+from softprop.points import model_point
 from softprop.theory.minimal import MMParams, all_forms
 
 #: figure-level parameters of [fig4] (kind per key; see softprop.reproduce.check_figure_params)
@@ -30,7 +31,7 @@ def points(params: dict) -> list:
     # the capsule runs at C1 = 0.98 (Fig. 2's C'), where its dynamics is periodic; at the parameter list's
     # u1 = 1.5 (C1 = 1.65 by eq. 5) it breaks the mirror symmetry (docs/membranes.md)
     cap_u1 = u1_for_C1("capsule", float(params.get("capsule_C1", 0.98)), preset)
-    return [stokes_point(model, dict(A=A, **({"u1": cap_u1} if model == "capsule" else {})), preset, "fig4",
+    return [model_point(model, dict(A=A, **({"u1": cap_u1} if model == "capsule" else {})), preset, "fig4",
                          f"{model} A={A:g}")
             for model in MODELS for A in As]
 

@@ -6,8 +6,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from softprop.analysis.observables import velocity_for_capillary
 from softprop.experiments.common import check, run_figure, save
-from softprop.experiments.lbm_point import KEEP, lbm_point
+from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
 CAPTION = ("Propulsion step Delta x of a red blood cell in units of d0 against the forward capillary number C1 "
            "(LBM, bounded flow, A = 4) for chi = 0.38 and chi = 0.5.")
@@ -39,14 +40,14 @@ def _spec(params: dict):
             continue
         w = 0.5 * ny
         for C1, f in targets:
-            u1 = ref.u1 * f if (f is not None and ny == ref.ny) else C1 * w * w / (2 * ref.r0 * ref.t_R)
+            u1 = ref.u1 * f if (f is not None and ny == ref.ny) else velocity_for_capillary(C1, ref.r0, ref.t_R, w)
             vals = {**base, "u1": u1} if ny == ref.ny else {**base, "ny": ny, "u1": u1}
             rows.append((label, vals, C1))
     return rows
 
 
 def points(params: dict) -> list:
-    return [lbm_point(vals, "fig5", f"RBC chi={label} C1={C1:.3g}") for label, vals, C1 in _spec(params)]
+    return [rbc_lbm_point(vals, "fig5", f"RBC chi={label} C1={C1:.3g}") for label, vals, C1 in _spec(params)]
 
 
 def assemble(params: dict, results: list) -> dict:

@@ -7,51 +7,18 @@ the quick lattice preset (here the paper's T1/t_R). The Stokesian driver jumps o
 """
 from __future__ import annotations
 
-import dataclasses
 import sys
 from pathlib import Path
 
+from softprop.analysis.observables import membrane_relaxation_time, velocity_for_capillary
 from softprop.experiments.common import check, run_figure, save
+from softprop.points import RBC_STOKES_PRESETS, rbc_stokes_point
 
 CAPTION = ("RBC in the unbounded oscillating Poiseuille flow (Stokesian, RPY; paper's moduli, T1 = 87 t_R, A = 4): "
            "net step per period Delta x / d0 and q = Delta x / (u1 T1) against C1.")
 
-KEEP = ("C1", "C2", "chi", "d0", "t_R", "T1_over_tR", "dx", "dx_over_d0", "v_over_u", "dy_over_d0", "steps",
-        "wall_s", "fast_forward")
-
-
-def rbc_stokes_point(values: dict) -> dict:
-    """One Stokesian RBC run (``softprop run rbc_stokes`` parameters); summary plus the flow parameters."""
-    from softprop.config import RunConfig
-    from softprop.simulate import simulate
-
-    cfg = RunConfig.from_flat("rbc_stokes", values)
-    s = simulate(cfg)
-    row = {k: s[k] for k in KEEP}
-    row["params"] = {"u1": cfg.flow.u1, "T1": cfg.flow.T1, "A": cfg.flow.A, "w": cfg.flow.w,
-                     "subdivisions": cfg.particle.subdivisions}
-    row["method"] = "stokes"
-    return row
-
-
-def _resolve(values: dict) -> dict:
-    from softprop.config import RunConfig
-
-    return {"model": "rbc_stokes", **dataclasses.asdict(RunConfig.from_flat("rbc_stokes", values))}
-
-
-rbc_stokes_point.resolve = _resolve
-
-#: numerics per preset: the 162-node mesh with two periods (quick), the paper's 642 nodes with three (full)
-PRESETS = {"quick": {"subdivisions": 2, "periods": 2}, "full": {"subdivisions": 3, "periods": 3}}
+PRESETS = RBC_STOKES_PRESETS
 C1_GRID = {"quick": [0.03, 0.06, 0.12, 0.3], "full": [0.015, 0.03, 0.06, 0.12, 0.2, 0.3, 0.5]}
-
-
-def stokes_point(values: dict, group: str, label: str):
-    from softprop.sweep import Point
-
-    return Point("softprop.experiments.fig5u:rbc_stokes_point", {"values": values}, resolved=_resolve(values),
-                 label=label, group=group)
 
 
 def _values(params: dict, C1: float) -> dict:
@@ -62,12 +29,12 @@ def _values(params: dict, C1: float) -> dict:
     base = {**PRESETS[preset], **extra}
     cfg = RunConfig.from_flat("rbc_stokes", base)
     p = cfg.particle
-    t_R = cfg.fluid.eta * p.r0 / p.kS
-    return {**base, "u1": C1 * cfg.flow.w**2 / (2 * p.r0 * t_R)}
+    t_R = membrane_relaxation_time(cfg.fluid.eta, p.r0, p.kS)
+    return {**base, "u1": velocity_for_capillary(C1, p.r0, t_R, cfg.flow.w)}
 
 
 def points(params: dict) -> list:
-    return [stokes_point(_values(params, C1), "fig5u", f"RBC unbounded C1={C1:g}")
+    return [rbc_stokes_point(_values(params, C1), "fig5u", f"RBC unbounded C1={C1:g}")
             for C1 in params.get("C1") or C1_GRID["quick" if params.get("quick", True) else "full"]]
 
 

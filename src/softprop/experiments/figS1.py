@@ -3,7 +3,6 @@ progress further. Paper: x0 = 0, 31.5, 63.5, 95.5 in Sx = 128, u1 = 2.4e-3, u2 =
 preset halves every length (Sx = 64, 2w = 24, r0 = 4.5)."""
 from __future__ import annotations
 
-import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -30,15 +29,17 @@ def _setup(values: dict, quick: bool):
 
 def _resolve(values: dict, quick: bool = True) -> dict:
     cfg, x0, kS = _setup(values, quick)
-    return {"model": "rbc-suspension", **dataclasses.asdict(cfg), "x0": x0, "kS_list": kS}
+    return {"model": "rbc-suspension", **cfg.as_dict(), "x0": x0, "kS_list": kS}
 
 
 def suspension_point(values: dict, quick: bool = True) -> dict:
     """Four RBCs on the axis (1, 3 soft; 2, 4 stiff) in the walled LBM channel; positions and maxima per period."""
     from softprop.flows.waveforms import RectangularPulse
-    from softprop.hydro.stokesian import DriverOptions
+    from softprop.core.engines import LatticeEngine
+    from softprop.core.loop import run
+    from softprop.core.state import DriverOptions
     from softprop.lbm.channel import Channel, ChannelConfig
-    from softprop.lbm.coupled import Drive, run_lbm
+    from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
     from softprop.particles.suspension import Suspension
@@ -50,8 +51,10 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau))
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
     t0 = time.perf_counter()
-    st = run_lbm(susp, ch, wf, cfg.periods, Drive(cfg.drive), DriverOptions(samples_per_period=cfg.samples_per_period,
-                 snapshot_every=1, check_every=50), ImmersedBoundary(cfg.ny, cfg.kernel), origin=None)
+    opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=1, check_every=50)
+    engine = LatticeEngine(susp, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel), origin=None,
+                           check_every=opts.check_every)
+    st = run(engine, wf, cfg.periods, opts)
     snaps = np.asarray(st.snap_x)
     cen = susp.centres(snaps)[..., 0]  # (S, 4)
     rel = (cen - cen[0]) / susp.d0

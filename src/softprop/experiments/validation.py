@@ -6,23 +6,27 @@
 """
 from __future__ import annotations
 
-from pathlib import Path
+from importlib import resources
 
 import numpy as np
 
+from softprop.analysis.observables import velocity_for_capillary
 from softprop.analysis.shape import taylor_deformation
 from softprop.flows.profiles import SimpleShear
 from softprop.flows.waveforms import Steady
+from softprop.core.engines import StokesianEngine
+from softprop.core.loop import run
+from softprop.core.state import DriverOptions
 from softprop.hydro.mobility import Mobility
-from softprop.hydro.stokesian import DriverOptions, StokesianSystem, run
+from softprop.hydro.stokesian import StokesianSystem
 from softprop.particles.capsule import capsule
-
-DATA = Path(__file__).resolve().parents[3] / "tests" / "data"
 
 
 def load_reference(name: str) -> np.ndarray:
-    """A literature table kept in tests/data (header lines start with '#')."""
-    lines = [ln for ln in (DATA / name).read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+    """A literature table shipped as package data, ``softprop/data/NAME`` (header lines with the source start
+    with '#')."""
+    text = resources.files("softprop.data").joinpath(name).read_text()
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
     names = [c.strip() for c in lines[0].split(",")]
     rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
     return np.rec.fromarrays(rows.T, names=names)
@@ -53,7 +57,7 @@ def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float =
     t_end = relax * t_R + strain / rate
     system = StokesianSystem(p, SimpleShear(), Steady(rate, t_end), Mobility("rpy", eta, p.radius))
     opts = DriverOptions(integrator="dopri5", rtol=rtol, samples_per_period=50, snapshot_every=5)
-    st = run(system, 1, opts)
+    st = run(StokesianEngine.from_options(system, opts), system.waveform, 1, opts)
     D, L, B, ang = taylor_deformation(st.x, p.faces)
     D_early = taylor_deformation(st.snap_x[-2], p.faces)[0] if len(st.snap_x) >= 2 else np.nan
     return {"Ca": Ca, "D": D, "D_earlier": D_early, "L_over_d0": L / p.d0, "B_over_d0": B / p.d0,
@@ -116,9 +120,10 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     Returns the steady v/u~ and Delta y / d0 of both.
     """
     from softprop.flows.profiles import PlanePoiseuille
-    from softprop.hydro.stokesian import RunState
+    from softprop.core.engines import LatticeEngine
+    from softprop.core.state import RunState
     from softprop.lbm.channel import Channel, ChannelConfig
-    from softprop.lbm.coupled import Drive, run_lbm
+    from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.capsule import capsule as make_capsule, edge_for_radius
 
@@ -129,18 +134,20 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     # the paper's capsule ratios: kB / (kS r0^2) = 0.011, kV / kS = 15 (per length)
     p = make_capsule(a=0.2 * b, b=b, kS=kS, kB=0.0114 * kS * r0**2, kV=15.0 * kS, subdivisions=subdivisions)
     w = cfg.w
-    u = C * w * w / (2 * p.r0 * t_R_steps)
+    u = velocity_for_capillary(C, p.r0, t_R_steps, w)
     duration = int(relax * t_R_steps)
     # lattice Boltzmann
     ch = Channel(cfg)
-    st = run_lbm(p, ch, Steady(u, float(duration)), 1, Drive("force"),
-                 DriverOptions(samples_per_period=20, snapshot_every=20, check_every=50), ImmersedBoundary(ny),
-                 origin=(0.5 * Sx, 0.0, 0.5 * Sz))
+    wf = Steady(u, float(duration))
+    lopts = DriverOptions(samples_per_period=20, snapshot_every=20, check_every=50)
+    st = run(LatticeEngine(p, ch, wf, Drive("force"), ImmersedBoundary(ny), origin=(0.5 * Sx, 0.0, 0.5 * Sz)), wf, 1,
+             lopts)
     U = ImmersedBoundary(ny).interpolate(ch.velocity, st.x)
     lbm = {"v_over_u": float(U[0].mean() / u), "dy_over_d0": float((st.x[1].max() - st.x[1].min()) / p.d0)}
     # Stokesian, unbounded, same profile
     system = StokesianSystem(p, PlanePoiseuille(w), Steady(u, float(duration)), Mobility("rpy", eta, p.radius))
-    sst = run(system, 1, DriverOptions(integrator="dopri5", rtol=1e-6, samples_per_period=20, snapshot_every=20),
+    sopts = DriverOptions(integrator="dopri5", rtol=1e-6, samples_per_period=20, snapshot_every=20)
+    sst = run(StokesianEngine.from_options(system, sopts), system.waveform, 1, sopts,
               state=RunState(t=0.0, x=p.instance()))
     v = system.velocity(sst.x, u).mean(axis=1)[0]
     stokes = {"v_over_u": float(v / u), "dy_over_d0": float((sst.x[1].max() - sst.x[1].min()) / p.d0)}
@@ -159,7 +166,7 @@ def drive_switch_profile(ny: int = 47, u1: float = 1.6e-3, A: float = 4.0, T1: i
     """
     from softprop.flows.waveforms import RectangularPulse
     from softprop.lbm.channel import Channel, ChannelConfig, startup_profile
-    from softprop.lbm.coupled import Drive
+    from softprop.lbm.drive import Drive
 
     ch = Channel(ChannelConfig(Sx=Sxz, ny=ny, Sz=Sxz))
     cfg = ch.cfg

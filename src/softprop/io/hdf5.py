@@ -1,7 +1,19 @@
-"""HDF5 trajectory: time, centre, lateral extension, bead snapshots, minima, sections.
+"""Trajectories in the H5MD layout (de Buyl et al., Comput. Phys. Commun. 185, 1546 (2014)), and nested
+figure data.
 
-Every resolved parameter is stored as a root attribute; the summary as a JSON
-string attribute ``summary``.
+A trajectory file holds::
+
+    /h5md                      version [1, 1]; author, creator (softprop and its version)
+    /particles/<group>/box     dimension 3, boundary (none: Stokesian; periodic/none/periodic: lattice)
+    /particles/<group>/position/{step, time, value}   bead snapshots, value (S, N, 3), attribute unit
+    /observables/centre/{step, time, value}            centre samples (T, 3) on the uniform sample grid
+    /observables/lateral_extension/{step, time, value} Delta y (T,)
+    /observables/minima/{time, value}                  local minima of x_c(t)
+    /observables/stroboscopic_x/{step, time, value}    x_c at t = 0, T, 2T, ...
+    /parameters                attributes: every resolved parameter; ``summary`` (the summary JSON)
+    /softprop/sections         one row per section, attribute ``columns``
+
+``step`` counts samples of the uniform grid (``samples_per_period`` per period), not integrator steps.
 """
 from __future__ import annotations
 
@@ -10,41 +22,88 @@ import json
 import h5py
 import numpy as np
 
-from softprop.hydro.stokesian import SECTION_COLUMNS
+from softprop import __version__
+from softprop.core.state import SECTION_COLUMNS
 from softprop.io.atomic import atomic_path
 
+#: default unit labels (simulation units); lattice runs pass dx and dt
+SIM_UNITS = {"length": "simulation length", "time": "simulation time"}
 
-def write_trajectory(path, state, params: dict, summary: dict | None = None) -> None:
+
+def write_trajectory(path, state, params: dict, summary: dict | None = None, *, group: str = "particle",
+                     units: dict | None = None) -> None:
+    """Write the trajectory of ``state`` (a :class:`~softprop.core.state.RunState`) atomically to ``path``."""
     from softprop.io.summary import to_json
 
+    u = {**SIM_UNITS, **(units or {})}
     a = state.to_arrays()
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        h = f.create_group("h5md")
+        h.attrs["version"] = np.array([1, 1], dtype=np.int32)
+        h.create_group("author").attrs["name"] = "softprop user"
+        c = h.create_group("creator")
+        c.attrs["name"] = "softprop"
+        c.attrs["version"] = __version__
+        pg = f.create_group(f"particles/{group}")
+        box = pg.create_group("box")
+        box.attrs["dimension"] = 3
+        periodic = u["length"] == "dx"
+        box.attrs["boundary"] = np.array(["periodic", "none", "periodic"] if periodic else ["none"] * 3,
+                                         dtype=h5py.string_dtype())
+        snaps = np.ascontiguousarray(np.transpose(a["snap_x"], (0, 2, 1)))
+        pos = pg.create_group("position")
+        n_snap = snaps.shape[0]
+        pos["step"] = np.arange(n_snap, dtype=np.int64)
+        pos["time"] = a["snap_t"]
+        pos["value"] = snaps
+        pos["value"].attrs["unit"] = u["length"]
+        pos["time"].attrs["unit"] = u["time"]
+        obs = f.create_group("observables")
+        n = a["sample_t"].size
+        for name, value, unit in (("centre", a["sample_c"], u["length"]),
+                                  ("lateral_extension", a["sample_dy"], u["length"])):
+            g = obs.create_group(name)
+            g["step"] = np.arange(n, dtype=np.int64)
+            g["time"] = a["sample_t"]
+            g["time"].attrs["unit"] = u["time"]
+            g["value"] = value
+            g["value"].attrs["unit"] = unit
+        g = obs.create_group("minima")
+        g["time"] = a["minima_t"]
+        g["time"].attrs["unit"] = u["time"]
+        g["value"] = a["minima_x"]
+        g["value"].attrs["unit"] = u["length"]
+        g = obs.create_group("stroboscopic_x")
+        ns = a["strobe_x"].size
+        period = float(summary["period"]) if summary is not None and "period" in summary else float("nan")
+        g["step"] = np.arange(ns, dtype=np.int64)
+        g["time"] = np.arange(ns) * period
+        g["time"].attrs["unit"] = u["time"]
+        g["value"] = a["strobe_x"]
+        g["value"].attrs["unit"] = u["length"]
+        prm = f.create_group("parameters")
         for k, v in params.items():
-            f.attrs[k] = "none" if v is None else v
+            prm.attrs[k] = "none" if v is None else v
         if summary is not None:
-            f.attrs["summary"] = to_json(summary)
-        f["time"] = a["sample_t"]
-        f["centre"] = a["sample_c"]
-        f["dy"] = a["sample_dy"]
-        f["snapshots/time"] = a["snap_t"]
-        f["snapshots/positions"] = a["snap_x"]
-        f["snapshots/positions"].attrs["layout"] = "(n_snapshots, 3, n_beads)"
-        f["minima/time"] = a["minima_t"]
-        f["minima/x"] = a["minima_x"]
-        f["stroboscopic_x"] = a["strobe_x"]
-        f["sections"] = a["sections"]
-        f["sections"].attrs["columns"] = ",".join(SECTION_COLUMNS)
+            prm.attrs["summary"] = to_json(summary)
+        f["softprop/sections"] = a["sections"]
+        f["softprop/sections"].attrs["columns"] = ",".join(SECTION_COLUMNS)
 
 
-def read_trajectory(path) -> dict:
+def read_trajectory(path, group: str = "particle") -> dict:
+    """The arrays of a trajectory file: ``time, centre (T, 3), dy, stroboscopic_x, sections, snapshot_time,
+    snapshots (S, 3, N)`` (the kernels' layout), ``minima_t, minima_x`` and ``attrs`` (the parameters)."""
     with h5py.File(path, "r") as f:
-        out = {k: np.asarray(f[k]) for k in ("time", "centre", "dy", "stroboscopic_x", "sections")}
-        out["snapshot_time"] = np.asarray(f["snapshots/time"])
-        out["snapshots"] = np.asarray(f["snapshots/positions"])
-        out["minima_t"] = np.asarray(f["minima/time"])
-        out["minima_x"] = np.asarray(f["minima/x"])
-        out["attrs"] = dict(f.attrs)
-    return out
+        obs = f["observables"]
+        pos = f[f"particles/{group}/position"]
+        return {"time": np.asarray(obs["centre/time"]), "centre": np.asarray(obs["centre/value"]),
+                "dy": np.asarray(obs["lateral_extension/value"]),
+                "stroboscopic_x": np.asarray(obs["stroboscopic_x/value"]),
+                "sections": np.asarray(f["softprop/sections"]),
+                "snapshot_time": np.asarray(pos["time"]),
+                "snapshots": np.ascontiguousarray(np.transpose(np.asarray(pos["value"]), (0, 2, 1))),
+                "minima_t": np.asarray(obs["minima/time"]), "minima_x": np.asarray(obs["minima/value"]),
+                "attrs": dict(f["parameters"].attrs)}
 
 
 def write_nested(path, data: dict) -> None:

@@ -15,7 +15,7 @@ def plot_centre(arr: dict, summary: dict, path) -> None:
     from matplotlib.figure import Figure
 
     d0 = summary["d0"]
-    T = summary["params"]["T1"] + summary["params"]["T2"]
+    T = summary["period"]
     t = np.asarray(arr["sample_t"])
     xc = np.asarray(arr["sample_c"])[:, 0]
     fig = Figure(figsize=(6.4, 5.6))

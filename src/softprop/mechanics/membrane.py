@@ -95,7 +95,7 @@ def _strain_density(law, I1, I2, kS, ka):
 
 
 @numba.njit(**_JIT)
-def _strain(x, faces, M, detP2, A0, law, kS, ka, out, dens, want_forces):
+def _strain(x, faces, M, detP2, A0, law, kS, ka, out, dens, want_forces, want_dens):
     e = 0.0
     for f in range(faces.shape[0]):
         a, b, c = faces[f, 0], faces[f, 1], faces[f, 2]
@@ -114,7 +114,8 @@ def _strain(x, faces, M, detP2, A0, law, kS, ka, out, dens, want_forces):
         detC = (g11 * g22 - g12 * g12) / detP2[f]
         w, w1, w2 = _strain_density(law, trC - 2.0, detC - 1.0, kS, ka)
         e += A0[f] * w
-        dens[f] = w
+        if want_dens:
+            dens[f] = w
         if want_forces:
             s2 = w2 / detP2[f]
             # dE/dq1 = A0 [w1 (2 m11 q1 + 2 m12 q2) + w2/detP^2 (2 g22 q1 - 2 g12 q2)]
@@ -137,6 +138,11 @@ def _strain(x, faces, M, detP2, A0, law, kS, ka, out, dens, want_forces):
             out[1, a] -= fby + fcy
             out[2, a] -= fbz + fcz
     return e
+
+
+#: placeholders for the outputs a kernel call does not want (never written: the want_* flags are False)
+_NO_FORCES = np.empty((3, 0))
+_NO_DENSITY = np.empty(0)
 
 
 @register
@@ -177,21 +183,23 @@ class InPlaneStrain(Term):
         self.M = np.ascontiguousarray(np.stack([h22 / det, -h12 / det, h11 / det], 1))
         self.detP2 = np.ascontiguousarray(det)
         self.A0 = np.ascontiguousarray(0.5 * np.sqrt(det))
-        self._dens = np.zeros(self.faces.shape[0])
-        self._dummy = np.zeros((3, X.shape[1]))
+
+    def _kernel(self, x, out, dens, want_forces, want_dens):
+        return _strain(x, self.faces, self.M, self.detP2, self.A0, self.law_id, self.kappa_S, self.kappa_alpha,
+                       out, dens, want_forces, want_dens)
 
     def energy(self, x):
-        return float(_strain(x, self.faces, self.M, self.detP2, self.A0, self.law_id, self.kappa_S,
-                             self.kappa_alpha, self._dummy, self._dens, False))
+        # pure: nothing of the evaluation is kept on the term (the empty arrays are never written)
+        return float(self._kernel(x, _NO_FORCES, _NO_DENSITY, False, False))
 
     def add_forces(self, x, out):
-        _strain(x, self.faces, self.M, self.detP2, self.A0, self.law_id, self.kappa_S, self.kappa_alpha, out,
-                self._dens, True)
+        self._kernel(x, out, _NO_DENSITY, True, False)
 
     def energy_density(self, x) -> np.ndarray:
         """Strain energy per undeformed area of each face, (F,)."""
-        self.energy(x)
-        return self._dens.copy()
+        dens = np.empty(self.faces.shape[0])
+        self._kernel(x, _NO_FORCES, dens, False, True)
+        return dens
 
     def small_strain_moduli(self) -> tuple[float, float]:
         """(shear modulus, area-dilation modulus) of the linearised law."""
@@ -268,12 +276,9 @@ class DihedralBending(Term):
     def __init__(self, dihedral_quads, kappa_B: float):
         self.quads = np.ascontiguousarray(dihedral_quads, dtype=np.int64)
         self.kappa_B = float(kappa_B)
-        self._dummy = None
 
     def energy(self, x):
-        if self._dummy is None or self._dummy.shape != x.shape:
-            self._dummy = np.zeros_like(x)
-        return float(_dihedral(x, self.quads, self.kappa_B, self._dummy, False))
+        return float(_dihedral(x, self.quads, self.kappa_B, _NO_FORCES, False))
 
     def add_forces(self, x, out):
         _dihedral(x, self.quads, self.kappa_B, out, True)
@@ -294,11 +299,6 @@ def _meyer_geometry(x, faces, n_vert):
     cots = np.zeros((faces.shape[0], 3))
     for f in range(faces.shape[0]):
         v = (faces[f, 0], faces[f, 1], faces[f, 2])
-        ex = np.empty((3, 3))  # ex[:, r] = edge opposite corner r: v[r+2] - v[r+1]
-        for r in range(3):
-            p, q = v[(r + 1) % 3], v[(r + 2) % 3]
-            for d in range(3):
-                ex[d, r] = x[d, q] - x[d, p]
         # face normal (unnormalised) = e2 x e0 ... use (v1 - v0) x (v2 - v0)
         ux, uy, uz = x[0, v[1]] - x[0, v[0]], x[1, v[1]] - x[1, v[0]], x[2, v[1]] - x[2, v[0]]
         wx, wy, wz = x[0, v[2]] - x[0, v[0]], x[1, v[2]] - x[1, v[0]], x[2, v[2]] - x[2, v[0]]
@@ -421,23 +421,20 @@ class MeyerBending(Term):
         self.kappa_B = float(kappa_B)
         self.momentum_correction = momentum_correction
         self.lap_sign = 1.0 if literal else -1.0
-        self.H = None
-        self.K = None
 
     def energy(self, x):
         return helfrich_energy(x, self.faces, self.kappa_B)
 
     def add_forces(self, x, out):
         n = x.shape[1]
-        if self.H is None or self.H.size != n:
-            self.H = np.zeros(n)
-            self.K = np.zeros(n)
+        # the kernel's curvature outputs are per call (the term keeps no state of an evaluation)
+        H, K = np.empty(n), np.empty(n)
         if self.momentum_correction:
             F = np.zeros_like(x)
-            _meyer_forces(x, self.faces, self.kappa_B, self.lap_sign, F, self.H, self.K)
+            _meyer_forces(x, self.faces, self.kappa_B, self.lap_sign, F, H, K)
             out += remove_net_force_and_torque(x, F)
         else:
-            _meyer_forces(x, self.faces, self.kappa_B, self.lap_sign, out, self.H, self.K)
+            _meyer_forces(x, self.faces, self.kappa_B, self.lap_sign, out, H, K)
 
     def stiffness(self):
         return 50.0 * self.kappa_B

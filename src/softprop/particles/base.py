@@ -63,7 +63,9 @@ class ParticleType:
     def relaxation_time(self, eta: float) -> float:
         """t_R = zeta / k (zeta = 6 pi eta a) for bead-spring models, eta r0 / kappa_S for membranes."""
         if self.relaxation == "membrane":
-            return eta * self.r0 / self.stiffness
+            from softprop.analysis.observables import membrane_relaxation_time
+
+            return membrane_relaxation_time(eta, self.r0, self.stiffness)
         return 6.0 * math.pi * eta * self.radius / self.stiffness
 
     def check(self, x: np.ndarray) -> str | None:
@@ -77,6 +79,13 @@ class ParticleType:
                 drift = t.volume(x) / t.V0 - 1.0
                 if abs(drift) > 0.05:
                     return f"volume drift {100 * drift:+.1f}% exceeds 5%"
+        return None
+
+    def volume_change(self, x: np.ndarray) -> float | None:
+        """V(x)/V0 - 1 for a particle with a volume term, else None."""
+        for t in self.terms:
+            if t.name == "volume":
+                return float(t.volume(x) / t.V0 - 1.0)
         return None
 
     def instance(self, origin=(0.0, 0.0, 0.0)) -> np.ndarray:

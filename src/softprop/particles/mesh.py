@@ -80,11 +80,8 @@ class MeshTopology:
     ----------
     faces : (F, 3) int
     edges : (E, 2) int, each undirected edge once (i < j)
-    edge_faces : (E, 2) int, the two faces sharing each edge
     dihedral : (E, 4) int, (i, j, k, l): edge (i, j), k opposite in the face where i -> j is
         counter-clockwise, l opposite in the other; normals (j-i)x(k-i) and (i-j)x(l-j) point out
-    vertex_faces : list of int arrays (one-ring faces of each vertex)
-    neighbours : list of int arrays (one-ring vertices)
     """
 
     faces: np.ndarray
@@ -104,34 +101,22 @@ class MeshTopology:
                     raise ParameterError("mesh", f"non-manifold or inconsistently oriented: directed edge "
                                          f"({i}, {j}) appears twice")
                 directed[(i, j)] = (fi, k)
-        edges, ef, dih = [], [], []
+        edges, dih = [], []
         for (i, j), (fi, k) in directed.items():
             if i < j:
                 if (j, i) not in directed:
                     raise ParameterError("mesh", f"not closed: edge ({i}, {j}) has one face")
-                fj, l = directed[(j, i)]
+                _, l = directed[(j, i)]
                 edges.append((i, j))
-                ef.append((fi, fj))
                 dih.append((i, j, k, l))
         for (i, j) in directed:
             if (j, i) not in directed:
                 raise ParameterError("mesh", f"not closed: edge ({min(i, j)}, {max(i, j)}) has one face")
         self.edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
-        self.edge_faces = np.asarray(ef, dtype=np.int64).reshape(-1, 2)
         self.dihedral = np.ascontiguousarray(np.asarray(dih, dtype=np.int64).reshape(-1, 4))
         used = np.unique(f)
         if used.size != self.n_vertices:
             raise ParameterError("mesh", f"{self.n_vertices - used.size} vertices belong to no face")
-        vf = [[] for _ in range(self.n_vertices)]
-        for fi, tri in enumerate(f):
-            for v in tri:
-                vf[v].append(fi)
-        self.vertex_faces = [np.asarray(x, dtype=np.int64) for x in vf]
-        nb = [set() for _ in range(self.n_vertices)]
-        for i, j in self.edges:
-            nb[i].add(j)
-            nb[j].add(i)
-        self.neighbours = [np.asarray(sorted(s), dtype=np.int64) for s in nb]
         chi = self.n_vertices - len(self.edges) + len(f)
         if chi != 2:
             raise ParameterError("mesh", f"Euler characteristic {chi}, a closed genus-0 surface needs 2")

@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 from scipy.optimize import brentq
 
+from softprop.analysis.observables import velocity_for_capillary
 from softprop.errors import ParameterError
 
 
@@ -69,7 +70,7 @@ class MMParams:
             raise ParameterError("u2", f"must be a finite velocity, got {self.u2!r}")
         # the order-1 expansion h^2 = b^2 (1 - eps0(C)) needs eps0(C) < 1, i.e. C < 6 sqrt(3): beyond it the
         # small-deformation picture (and the printed forms built on it) has no meaning
-        u_max = C_MAX * self.w**2 / (2 * self.b * self.t_R)
+        u_max = velocity_for_capillary(C_MAX, self.b, self.t_R, self.w)
         if not self.C1 < C_MAX:
             raise ParameterError("u1", f"gives C1 = {self.C1:.4g}; the closed forms need C < 6 sqrt(3) = "
                                        f"{C_MAX:.4g}, i.e. |u1| < {u_max:.6g}")

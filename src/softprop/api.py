@@ -1,0 +1,62 @@
+"""The Python entry point for one run of any model: ``softprop.api.run(model, params) -> Result``.
+
+>>> from softprop.api import run
+>>> r = run("minimal", {"periods": 2})          # doctest: +SKIP
+>>> r.dx_over_d0, r.trajectory()["centre"].shape  # doctest: +SKIP
+
+The same parameters as ``softprop run MODEL --set KEY=VALUE`` (flat keys, validated by the model's config);
+the same summary keys for every model (:data:`softprop.core.summary.KEYS`).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from softprop.core.result import Result
+from softprop.errors import ParameterError
+
+#: the models of ``softprop run`` (``rbc`` is the walled lattice-Boltzmann channel, ``rbc_stokes`` the RBC in
+#: unbounded Stokesian flow)
+MODELS = ("minimal", "ring", "capsule", "rbc_stokes", "rbc")
+
+
+def resolve(model: str, params: dict | None = None):
+    """The validated config of ``model`` with ``params`` (flat keys) applied."""
+    if model not in MODELS:
+        raise ParameterError("MODEL", f"must be one of {', '.join(MODELS)}, got {model!r}")
+    params = dict(params or {})
+    if model == "rbc":
+        from softprop.lbm.run import resolve as resolve_rbc
+
+        if params.pop("model", "rbc") != "rbc":
+            raise ParameterError("model", "is 'rbc' for this run")
+        return resolve_rbc(params)
+    from softprop.config import RunConfig
+
+    return RunConfig.from_flat(model, params)
+
+
+def run(model: str, params: dict | None = None, out_dir=None, progress=None, restart: bool = False) -> Result:
+    """Run ``model`` with ``params``; the :class:`~softprop.core.result.Result`.
+
+    Parameters
+    ----------
+    model : str
+        One of :data:`MODELS`.
+    params : dict, optional
+        Flat parameters (as ``--set``); the model's defaults otherwise.
+    out_dir : path, optional
+        Checkpoint after every period, resume from the folder's checkpoint, write the standard files.
+    progress : callable(float), optional
+    restart : bool
+        Discard the folder's checkpoint and start afresh.
+    """
+    cfg = resolve(model, params)
+    if model == "rbc":
+        from softprop.lbm.run import execute_rbc
+
+        state, summary = execute_rbc(cfg, out_dir=out_dir, progress=progress, restart=restart)
+    else:
+        from softprop.simulate import execute_config
+
+        state, summary = execute_config(cfg, out_dir=out_dir, progress=progress, restart=restart)
+    return Result(summary=summary, state=state, out_dir=Path(out_dir) if out_dir is not None else None)

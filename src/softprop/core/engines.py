@@ -1,0 +1,259 @@
+"""The engines of the run core: how one step advances the particle (see :mod:`softprop.core.loop`).
+
+:class:`StokesianEngine` integrates the bead equation dx/dt = u(x, t) + H F (paper eq. 4) with a scheme of
+the integrator registry (fixed step or adaptive); :class:`LatticeEngine` advances the lattice-Boltzmann fluid
+and the immersed membrane by one time step. Both keep what a resume needs in :class:`~softprop.core.state.RunState`
+(``save``/``begin``) and, for the lattice, in ``checkpoint_arrays`` (the fluid).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from softprop.errors import ParameterError, SimulationError
+from softprop.hydro.integrators import INTEGRATORS
+from softprop.hydro.stokesian import StokesianSystem, step_stats
+
+
+class StokesianEngine:
+    """Bead dynamics in Stokes flow: one accepted step of the chosen scheme per :meth:`step`.
+
+    Parameters
+    ----------
+    system : StokesianSystem
+    integrator : str
+        A key of ``INTEGRATORS``.
+    dt : float
+        Fixed step (simulation time units); a section of length L takes ceil(L/dt) equal steps.
+    rtol : float
+        Adaptive schemes: local error tolerance per step, in units of d0.
+    fast_forward : float
+        > 0 needs a piecewise-constant waveform.
+    """
+
+    name = "stokesian"
+    switch_resets_minima = True
+
+    def __init__(self, system: StokesianSystem, integrator: str = "euler", dt: float = 1e-3, rtol: float = 1e-7,
+                 fast_forward: float = 0.0, blowup_factor: float = 1e3):
+        if integrator not in INTEGRATORS:
+            raise ParameterError("integrator", f"must be one of {sorted(INTEGRATORS)}, got {integrator!r}")
+        if fast_forward > 0 and any(s.amplitude is None for s in system.waveform.sections()):
+            raise ParameterError("fast_forward", "needs a piecewise-constant waveform (rectangular); set it to 0")
+        self.system = system
+        self.scheme = INTEGRATORS[integrator]
+        self.dt = dt
+        self.rtol = rtol
+        self.blowup_factor = blowup_factor
+        self.particle = system.particle
+        self.t_relax = self.particle.relaxation_time(system.mobility.eta)
+        self._period = system.waveform.period
+        self._h_adapt = None
+        self._amp = None
+        self._f = system.rhs
+        self._k1 = None
+        self._h = 0.0
+        self._h_try = 0.0
+        self._te = 0.0
+        self._state = None
+
+    @classmethod
+    def from_options(cls, system: StokesianSystem, opts) -> "StokesianEngine":
+        """The engine for :class:`~softprop.core.state.DriverOptions` ``opts``."""
+        return cls(system, opts.integrator, opts.dt, opts.rtol, opts.fast_forward, opts.blowup_factor)
+
+    def initial_positions(self) -> np.ndarray:
+        return self.particle.instance()
+
+    def begin(self, state) -> None:
+        # rejected steps are counted into the run's state as they happen (a failed run reports them too)
+        self._state = state
+        self._h_adapt = state.h_adapt if math.isfinite(state.h_adapt) else None
+        self.system.n_eval = state.n_eval
+
+    def save(self, state) -> None:
+        state.h_adapt = math.nan if self._h_adapt is None else self._h_adapt
+        state.n_eval = self.system.n_eval
+
+    def begin_section(self, sec, ts: float, te: float) -> None:
+        amp = sec.amplitude
+        self._amp = amp
+        if amp is None:
+            self._f = self.system.rhs
+        else:
+            velocity = self.system.velocity
+
+            def f(t, xx):
+                return velocity(xx, amp)
+
+            self._f = f
+        self._k1 = None
+        self._te = te
+        if self.scheme.adaptive:
+            self._h = self._h_adapt if self._h_adapt is not None else min(te - ts, 1e-2 * self.t_relax)
+        else:
+            n_steps = max(1, math.ceil((te - ts) / self.dt - 1e-9))
+            self._h = (te - ts) / n_steps
+
+    def step(self, t: float, x: np.ndarray, te: float):
+        from softprop.core.loop import StepFailure
+
+        scheme = self.scheme
+        d0 = self.particle.d0
+        k1 = self._k1
+        while True:
+            h_try = min(self._h, te - t)
+            x_new, err, k1, k_last = scheme.step(self._f, t, x, h_try, k1)
+            if not scheme.adaptive:
+                break
+            en = float(np.max(np.abs(err))) / (self.rtol * d0)
+            if not math.isfinite(en) or en > 1.0:
+                fac = 0.2 if not math.isfinite(en) else max(0.2, 0.9 * en ** (-0.2))
+                self._h = h_try * fac
+                self._state.rejected += 1
+                if self._h < 1e-14 * max(1.0, self._period):
+                    raise StepFailure("adaptive step size underflow")
+                continue
+            fac = 5.0 if en == 0 else min(5.0, max(0.2, 0.9 * en ** (-0.2)))
+            self._h = h_try * fac
+            if h_try < te - t:
+                self._h_adapt = self._h
+            break
+        xc_now, vcx, _, _, spread = step_stats(x, k1, x_new)
+        if not spread <= self.blowup_factor * d0:
+            raise StepFailure(f"non-finite or exploding bead positions at t = {t + h_try:.6g}")
+        self._k1 = k_last
+        self._h_try = h_try
+        return h_try, x_new, xc_now, vcx
+
+    def velocities(self, x: np.ndarray) -> np.ndarray:
+        if self._k1 is None:
+            self._k1 = self.system.velocity(x, self._amp)
+        return self._k1
+
+    def jump(self, t: float, x: np.ndarray, te: float, disp: np.ndarray):
+        self._k1 = None
+        return te, np.ascontiguousarray(x + disp[:, None]), (te - t) / self._h_try
+
+    def end_section(self, te: float, x: np.ndarray) -> float:
+        wf = self.system.waveform
+        amp = wf(te - 1e-12 * wf.period) if self._amp is None else self._amp
+        return float(self.system.velocity(x, amp)[0].mean())
+
+
+class LatticeEngine:
+    """A membrane particle in the lattice-Boltzmann channel (immersed boundary), time step 1.
+
+    Step order (Krüger et al. 2011): (1) membrane forces at the node positions X(t); (2) force field = driving
+    force density f(t) + spread nodal forces; (3) collide and stream (Guo forcing; the fused kernel also outputs
+    the velocity u(t) that entered this collision, half-force shift included); (4) interpolate u(t) to the
+    nodes; (5) move X(t + 1) = X(t) + U. A node moving more than 0.5 dx in a step, NaN or Mach > 0.1 stops the
+    run (last good state written).
+
+    Phase fast-forward: the walled channel is invariant under lattice translations along x, so once the particle
+    (and with it the flow around it) is steady in a constant section, advancing m steps equals shifting the fluid
+    and the particle by an integer n = v m lattice sites. The engine picks n = floor(v * remaining) and
+    m = round(n / v); the position error of a jump is at most v/2 (< 1e-3 dx at the paper's velocities).
+    Steadiness is paced by max(t_R, 5 tau_visc), tau_visc = 4 w^2 / (pi^2 nu).
+
+    Parameters
+    ----------
+    particle : ParticleType or Suspension
+    channel : softprop.lbm.channel.Channel
+    waveform : Waveform
+        Integer section lengths (time steps).
+    drive : softprop.lbm.drive.Drive
+    ib : softprop.lbm.ibm.ImmersedBoundary
+    origin : (3,) or None
+        Where the particle's centre starts (lattice units); None for a suspension (its own placement).
+    check_every : int
+        Steps between the channel's NaN/Mach checks.
+    """
+
+    name = "lbm"
+    switch_resets_minima = False
+
+    def __init__(self, particle, channel, waveform, drive, ib, origin=None, check_every: int = 50):
+        T = waveform.period
+        if abs(T - round(T)) > 1e-9 or any(abs(s.t1 - round(s.t1)) > 1e-9 for s in waveform.sections()):
+            raise ParameterError("T1", "lattice runs need integer section lengths (in time steps)")
+        self.particle = particle
+        self.channel = channel
+        self.waveform = waveform
+        self.drive = drive
+        self.ib = ib
+        self.origin = origin
+        self.check_every = check_every
+        cfg = channel.cfg
+        self.t_relax = max(particle.relaxation_time(cfg.eta), 5 * 4 * cfg.w**2 / (math.pi**2 * cfg.nu))
+        self._F = None
+        self._U = None
+        self._amp = None
+
+    def initial_positions(self) -> np.ndarray:
+        return self.particle.instance(self.origin)
+
+    def begin(self, state) -> None:
+        self.drive.integral = state.drive_integral
+        self._F = np.zeros_like(state.x)
+        self._U = np.zeros_like(state.x)
+
+    def save(self, state) -> None:
+        state.drive_integral = self.drive.integral
+
+    def checkpoint_arrays(self) -> dict:
+        """The fluid part of the state (views of the channel's arrays; the PI drive reads the velocity)."""
+        return {"pdfs": self.channel.dh.cpu_arrays["src"], "velocity": self.channel.dh.cpu_arrays["u"]}
+
+    def restore(self, arrays: dict, t: float) -> None:
+        """Load the fluid part of a checkpoint (``arrays`` as written from :meth:`checkpoint_arrays`)."""
+        mine = self.checkpoint_arrays()
+        for k, dst in mine.items():
+            if arrays[k].shape != dst.shape:
+                raise ValueError(f"lattice array {k} {arrays[k].shape} does not match this run's {dst.shape}")
+        for k, dst in mine.items():
+            dst[...] = arrays[k]
+        self.channel.time = int(t)
+
+    def begin_section(self, sec, ts: float, te: float) -> None:
+        self._amp = sec.amplitude
+
+    def step(self, t: float, x: np.ndarray, te: float):
+        from softprop.core.loop import StepFailure
+
+        n = int(round(t))
+        amp = self._amp if self._amp is not None else self.waveform(n)
+        F, U, ch = self._F, self._U, self.channel
+        self.particle.forces(x, F)
+        ch.force[...] = 0.0
+        ch.force[..., 0] = self.drive.force(ch, amp)
+        self.ib.spread(F, x, ch.force)
+        try:
+            ch.step(1, check_every=self.check_every)
+        except SimulationError as e:
+            raise StepFailure(str(e), last_good=True) from None
+        self.ib.interpolate(ch.velocity, x, U)
+        umax = float(np.abs(U).max())
+        if not umax <= 0.5:
+            raise StepFailure(f"a membrane node moved {umax:.3g} dx (> 0.5) in step {n}", last_good=True)
+        return 1.0, np.ascontiguousarray(x + U), float(x[0].mean()), float(U[0].mean())
+
+    def velocities(self, x: np.ndarray) -> np.ndarray:
+        return self._U
+
+    def jump(self, t: float, x: np.ndarray, te: float, disp: np.ndarray):
+        v = float(self._U[0].mean())
+        if v == 0:
+            return None
+        shift = int(math.floor(abs(v) * (te - t))) * (1 if v > 0 else -1)
+        m = int(round(shift / v)) if shift else 0
+        if not (shift and 0 < m <= te - t):
+            return None
+        self.channel.shift_x(shift)
+        x_new = x.copy()
+        x_new[0] += shift
+        return t + m, np.ascontiguousarray(x_new), float(m)
+
+    def end_section(self, te: float, x: np.ndarray) -> float:
+        return float(self._U[0].mean())

@@ -1,0 +1,82 @@
+"""One run from start (or checkpoint) to summary and files: the resume path of every model and engine.
+
+:func:`execute` loads the output folder's checkpoint (refusing one of another configuration unless
+``restart``), restores the engine from it, runs :func:`softprop.core.loop.run` with the period writers
+(checkpoint), builds the summary (:mod:`softprop.core.summary`) and calls the final writers. Without an output
+folder nothing is written except, on a blow-up, the last good state (working directory, else temp dir).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from softprop.core import writers as W
+from softprop.core.loop import run
+from softprop.core.state import RunState
+from softprop.core.summary import summarise
+from softprop.io import checkpoint as ckpt_io
+
+
+def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, regime, out=None,
+            restart: bool = False, progress=None, writers=None, extras=None, units=None):
+    """Run ``periods`` periods and return ``(state, summary)``.
+
+    Parameters
+    ----------
+    engine : engine of :mod:`softprop.core.engines`
+    waveform : Waveform
+    periods : int
+    opts : DriverOptions
+    model : str
+    params : dict
+        The complete resolved configuration; its hash keys the checkpoint and it is stored with the outputs.
+    regime : softprop.core.summary.Regime
+    out : path, optional
+        Output folder: checkpoint after every period, resume from it, the standard files at the end.
+    restart : bool
+        Discard the folder's checkpoint (also one of another configuration).
+    progress : callable(float), optional
+    writers : list, optional
+        Writers instead of :func:`softprop.core.writers.standard_writers` (needs ``out`` for the defaults).
+    extras : callable(state) -> dict, optional
+        Engine-specific summary values (``volume_change``, ``mlups``) computed from the final state.
+    units : dict, optional
+        Unit labels of length and time for the trajectory file (default: simulation units).
+
+    Raises
+    ------
+    softprop.io.checkpoint.CheckpointMismatch
+        ``out`` holds another configuration's checkpoint.
+    SimulationError
+        The run failed; the message names where the last good state was written.
+    """
+    h = ckpt_io.config_hash(params)
+    out = Path(out) if out is not None else None
+    state = None
+    if writers is None:
+        writers = W.standard_writers(out, params, h, units) if out is not None else []
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        n_beads = engine.particle.n_beads
+
+        def parse(a) -> RunState:
+            st = RunState.from_arrays(a)
+            if st.x.shape != (3, n_beads) or not 0 <= st.period <= periods:
+                raise ValueError(f"state of shape {st.x.shape} at period {st.period}")
+            if hasattr(engine, "restore"):
+                engine.restore(a, st.t)
+            return st
+
+        state = ckpt_io.load(out / W.CHECKPOINT, config_hash=h, engine=engine.name, restart=restart, parse=parse)
+
+    def on_blowup(s: RunState):
+        name = W.LAST_GOOD if out is not None else "softprop-last-good-state.npz"
+        return ckpt_io.save_last_good(out, name, W.checkpoint_arrays(s, engine), config_hash=h, engine=engine.name)
+
+    state = run(engine, waveform, periods, opts, state=state, writers=writers, on_blowup=on_blowup,
+                progress=progress)
+    summary = summarise(model=model, engine=engine, params=params, regime=regime, state=state, periods=periods,
+                        **(extras(state) if extras is not None else {}))
+    for w in writers:
+        if w.trigger(state.period, True):
+            w.write(state, engine, summary)
+    return state, summary

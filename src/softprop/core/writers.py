@@ -1,0 +1,129 @@
+"""Outputs of a run: writer objects with triggers (HOOMD-blue's writers and triggers are the model).
+
+A *trigger* decides when a writer writes: ``trigger(period, final)`` with the number of completed periods and
+whether the run has finished. A *writer* has a ``trigger`` and ``write(state, engine, summary=None)``. The loop
+(:func:`softprop.core.loop.run`) calls the writers whose trigger fires after each period (``final=False``,
+``summary=None``); :func:`softprop.core.execute.execute` calls them once more at the end (``final=True``, with
+the summary). A new output is a new writer, not a branch in the loop.
+
+:func:`standard_writers` is the set ``softprop run --out`` attaches for every model: the checkpoint after every
+period, and at the end the summary (JSON), the trajectory (H5MD), the membrane (VTU + .pvd series, for
+membranes) and the x_c(t) plot.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+#: the file names of the standard writers inside a run's output folder
+CHECKPOINT = "checkpoint.npz"
+LAST_GOOD = "last_good_state.npz"
+SUMMARY = "summary.json"
+TRAJECTORY = "trajectory.h5"
+PLOT = "xc.png"
+MEMBRANE = "membrane.pvd"
+FINAL_SHAPE = "final.vtu"
+
+
+@dataclass(frozen=True)
+class Periodic:
+    """Fires after every ``every``-th completed period (not at the end)."""
+
+    every: int = 1
+
+    def __call__(self, period: int, final: bool) -> bool:
+        return not final and period % self.every == 0
+
+
+@dataclass(frozen=True)
+class AtEnd:
+    """Fires once, when the run has finished."""
+
+    def __call__(self, period: int, final: bool) -> bool:
+        return final
+
+
+def checkpoint_arrays(state, engine) -> dict:
+    """Everything a resume needs: the run state and the engine's own arrays (the lattice fluid)."""
+    extra = engine.checkpoint_arrays() if hasattr(engine, "checkpoint_arrays") else {}
+    return {**extra, **state.to_arrays()}
+
+
+class CheckpointWriter:
+    """The resumable state after every period (:mod:`softprop.io.checkpoint`)."""
+
+    def __init__(self, path, config_hash: str, trigger=Periodic(1)):
+        self.path = Path(path)
+        self.config_hash = config_hash
+        self.trigger = trigger
+
+    def write(self, state, engine, summary=None) -> None:
+        from softprop.io import checkpoint as ckpt_io
+
+        ckpt_io.save(self.path, checkpoint_arrays(state, engine), config_hash=self.config_hash, engine=engine.name)
+
+
+class SummaryWriter:
+    """The summary JSON (strict: NaN and inf as null)."""
+
+    def __init__(self, path, trigger=AtEnd()):
+        self.path = Path(path)
+        self.trigger = trigger
+
+    def write(self, state, engine, summary=None) -> None:
+        from softprop.io.summary import write_summary
+
+        write_summary(self.path, summary)
+
+
+class TrajectoryWriter:
+    """Centre samples, snapshots, minima and sections in the H5MD layout (:mod:`softprop.io.hdf5`)."""
+
+    def __init__(self, path, params: dict, units: dict | None = None, trigger=AtEnd()):
+        self.path = Path(path)
+        self.params = params
+        self.units = units or {}
+        self.trigger = trigger
+
+    def write(self, state, engine, summary=None) -> None:
+        from softprop.io.hdf5 import write_trajectory
+
+        write_trajectory(self.path, state, self.params, summary, units=self.units)
+
+
+class MembraneWriter:
+    """The final shape (VTU) and the snapshot series (.pvd of VTUs) for ParaView; membranes only."""
+
+    def __init__(self, folder, trigger=AtEnd()):
+        self.folder = Path(folder)
+        self.trigger = trigger
+
+    def write(self, state, engine, summary=None) -> None:
+        from softprop.io.vtk import write_membrane_series, write_membrane_vtu
+
+        particle = engine.particle
+        if getattr(particle, "faces", None) is None:
+            return
+        arr = state.to_arrays()
+        write_membrane_vtu(self.folder / FINAL_SHAPE, particle, state.x)
+        write_membrane_series(self.folder / MEMBRANE, particle, arr["snap_t"], arr["snap_x"])
+
+
+class CentrePlotWriter:
+    """x_c(t) with its minima (PNG)."""
+
+    def __init__(self, path, trigger=AtEnd()):
+        self.path = Path(path)
+        self.trigger = trigger
+
+    def write(self, state, engine, summary=None) -> None:
+        from softprop.io.plots import plot_centre
+
+        plot_centre(state.to_arrays(), summary, self.path)
+
+
+def standard_writers(out, params: dict, config_hash: str, units: dict | None = None) -> list:
+    """The writers of ``softprop run --out OUT`` (the same files for every model and engine)."""
+    out = Path(out)
+    return [CheckpointWriter(out / CHECKPOINT, config_hash), SummaryWriter(out / SUMMARY),
+            TrajectoryWriter(out / TRAJECTORY, params, units), MembraneWriter(out), CentrePlotWriter(out / PLOT)]
