@@ -12,7 +12,7 @@ import numpy as np
 
 from softprop.analysis.observables import velocity_for_capillary
 from softprop.config import RunConfig
-from softprop.experiments.common import check, draw_outline, run_figure, save, subplots
+from softprop.experiments.common import check, draw_outline, legend_outside, run_figure, save, subplots
 from softprop.flows.waveforms import Steady
 from softprop.hydro.mobility import Mobility
 from softprop.core.engines import StokesianEngine
@@ -118,7 +118,7 @@ def plot(res: dict, out_dir) -> list[Path]:
                      color="tab:blue" if key == "0.98" else "tab:orange", label=lab)
     ax_a.set_xlabel(r"$t / t_R$")
     ax_a.set_ylabel(r"$\Delta y / d_0$")
-    ax_a.legend(fontsize=8)
+    legend_outside(ax_a)
     ax_b.set_aspect("equal")
     ax_b.set_xlabel(r"$(x - x_c)/d_0$")
     ax_b.set_ylabel(r"$y / d_0$")

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from softprop.analysis.observables import velocity_for_capillary
-from softprop.experiments.common import check, run_figure, save, series_axes, u1_for_C1
+from softprop.experiments.common import check, legend_outside, run_figure, save, series_axes, u1_for_C1
 from softprop.points import model_point
 from softprop.theory.minimal import MMParams, all_forms
 
@@ -98,5 +98,5 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax.plot(C, [t["expansion"] for t in th], color="tab:orange", ls=":", label="MM theory, expansion")
     ax.set_xlabel(r"$C_1$")
     ax.set_title(f"A = {res['A']:g} ({res['preset']} preset)", fontsize=9)
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return save(fig, out_dir, "fig3")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import check, run_figure, save, series_axes, u1_for_C1
+from softprop.experiments.common import check, legend_outside, run_figure, save, series_axes, u1_for_C1
 from softprop.points import model_point
 from softprop.theory.minimal import MMParams, all_forms
 
@@ -75,5 +75,5 @@ def plot(res: dict, out_dir) -> list[Path]:
     th = res["theory_minimal"]
     ax.plot([t["A"] for t in th], [t["quasistatic"] for t in th], color="tab:orange", label="MM theory, quasi-static")
     ax.set_xlabel("A")
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return save(fig, out_dir, "fig4")

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 from softprop.analysis.observables import velocity_for_capillary
-from softprop.experiments.common import check, run_figure, save
+from softprop.experiments.common import check, legend_outside, run_figure, save
 from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
 CAPTION = ("Propulsion step Delta x of a red blood cell in units of d0 against the forward capillary number C1 "
@@ -92,5 +92,5 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax.axhline(0, color="gray", lw=0.5)
     ax.set_xlabel(r"$C_1$")
     ax.set_ylabel(r"$\Delta x / d_0$")
-    ax.legend(fontsize=8)
+    legend_outside(ax)
     return save(fig, out_dir, "fig5")

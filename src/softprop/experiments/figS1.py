@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import check, run_figure, save
+from softprop.experiments.common import check, legend_outside, run_figure, save
 
 CAPTION = ("LBM simulation of four RBCs with two elasticities: a) positions x_c(t), b) their maxima minus the "
            "initial position, in units of d0.")
@@ -117,5 +117,5 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax[0].set_ylabel(r"$(x_c - x_0)/d_0$")
     ax[1].set_xlabel("period")
     ax[1].set_ylabel(r"maximum of $(x_c - x_0)/d_0$")
-    ax[1].legend(fontsize=7)
+    legend_outside(ax[1])
     return save(fig, out_dir, "figS1")

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from softprop.experiments import fig5
-from softprop.experiments.common import check, run_figure, save
+from softprop.experiments.common import check, legend_outside, run_figure, save
 from softprop.sorting import (PAPER_EXAMPLE, PAPER_EXAMPLE_PROGRESS_MM, Study, format_table, plan, regimes,
                               simulation_points, tables_from_records)
 
@@ -103,5 +103,5 @@ def plot(res: dict, out_dir) -> list[Path]:
     if allv and min(allv) > 0:
         ax.set_yscale("log")
     ax.set_ylabel("net progress after 250 s (mm)")
-    ax.legend(fontsize=7)
+    legend_outside(ax)
     return save(fig, out_dir, "sickle")
