@@ -70,6 +70,14 @@ def _range_text(m) -> str:
     return f"in {lb}{lo}, {hi}{rb}"
 
 
+def _finite(v) -> bool:
+    """A finite float, or an int a float can hold."""
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
+
+
 def _short(v) -> str:
     text = repr(v)
     return text if len(text) <= 40 else text[:37] + "..."
@@ -131,8 +139,13 @@ class Validated(BaseModel):
     def _choices_and_rules(self):
         for name, info in type(self).model_fields.items():
             m = field_meta(info)
-            if m and m["choices"] is not None and getattr(self, name) not in choices_of(m):
-                raise ParameterError(name, f"must be {_range_text(m)}, got {_short(getattr(self, name))}")
+            v = getattr(self, name)
+            if m and m["choices"] is not None and v not in choices_of(m):
+                raise ParameterError(name, f"must be {_range_text(m)}, got {_short(v)}")
+            # an int beyond a float's range is out of every range (and would overflow the cross-field rules)
+            if isinstance(v, int) and not isinstance(v, bool) and not _finite(v):
+                raise ParameterError(name, f"must be a finite number{(' ' + _range_text(m)) if m else ''}, got "
+                                           f"{_short(v)}")
         self.check()
         return self
 
@@ -648,7 +661,7 @@ class RbcLbmConfig(Validated):
         if self.r0 * 2 >= self.ny:
             raise ParameterError("r0", f"must be below ny/2 = {self.ny / 2} (the cell must fit the channel)")
         T2 = self.A * self.T1
-        if abs(T2 - round(T2)) > 1e-9:
+        if not math.isfinite(T2) or abs(T2 - round(T2)) > 1e-9:
             raise ParameterError("A", f"A * T1 must be an integer number of steps, got {T2}")
 
     @property

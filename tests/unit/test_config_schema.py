@@ -21,6 +21,8 @@ from softprop.errors import ParameterError
     (FlowConfig, {"waveform": "sawtooth"}, "waveform: must be one of rectangular, smoothed, two_harmonic"),
     (FlowConfig, {"k": 70.0}, "k: unknown parameter of FlowConfig"),
     (CapsuleConfig, {"a": 2.0}, "a: must be below the mean edge length"),
+    # an int no float can hold: refused before the cross-field rules (A * T1) could overflow (found by CI's fuzz)
+    (RbcLbmConfig, {"T1": 10**400}, "T1: must be a finite number in \\[1, inf\\)"),
 ])
 def test_direct_construction_is_strict(cls, kw, match):
     with pytest.raises(ParameterError, match=match):
