@@ -1,4 +1,4 @@
-"""Command-line interface: ``softprop run | config | theory | figure | reproduce | sort | demo``.
+"""Command-line interface: ``softprop run | config | lattice | theory | figure | reproduce | sort | demo``.
 
 Errors in the input are one line on stderr naming the parameter and its valid
 range, exit status 2, no traceback; a numerical blow-up exits with status 3
@@ -267,6 +267,37 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
         typer.echo(f"{n:>7}: claims [{marks}]{fail}{err}")
     typer.echo(f"{rep['points']} points ({rep['computed']} computed, {rep['cached']} cached) in {rep['wall_s']:.0f} s; "
                f"report {out / 'report.md'}")
+
+
+@app.command()
+def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = False,
+            measure: Annotated[bool, typer.Option("--measure/--no-measure", help="time 40 coupled steps of this "
+                                                  "lattice on this machine for the wall-time estimate")] = True):
+    """The lattice values of a walled RBC run (`softprop run rbc` keys, or its dimensionless groups C1, chi, Re,
+    T1_over_tR, ...), its node updates and the estimated wall time at the measured MLUPS."""
+    from softprop.api import resolve
+    from softprop.io.summary import to_json
+    from softprop.lattice import measure_mlups, plan
+
+    try:
+        cfg = resolve("rbc", _gather(config, set_, "rbc"))
+        if cfg.backend == "gpu":
+            raise ParameterError("backend", "the estimate measures the CPU kernels; use backend=cpu")
+        p = plan(cfg, measure_mlups(cfg) if measure else None)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    if json_:
+        typer.echo(to_json(p))
+        return
+    lat, g = p["lattice"], p["groups"]
+    typer.echo(f"lattice {lat['Sx']} x {lat['ny']} x {lat['Sz']}, tau = {lat['tau']:g} ({lat['collision']}), "
+               f"r0 = {lat['r0']:g}: u1 = {lat['u1']:.4g}, kS = {lat['kS']:.4g}, kalpha = {lat['kalpha']:.4g}, "
+               f"kB = {lat['kB']:.4g}, kV = {lat['kV']:.4g}, T1 = {lat['T1']} steps, A = {lat['A']:g}")
+    typer.echo("groups: " + ", ".join(f"{k} = {v:.4g}" for k, v in g.items()) + f"; Mach {p['mach']:.3g}")
+    est = (f"; {p['mlups']:.1f} MLUPS measured -> about {p['wall_s_estimate'] / 3600:.2f} h"
+           if p["mlups"] else "")
+    typer.echo(f"{lat['periods']} periods = {p['steps']:.4g} steps x {p['nodes']} nodes = "
+               f"{p['node_updates']:.3g} node updates{est}")
 
 
 @app.command()

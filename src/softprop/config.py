@@ -19,6 +19,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from softprop.errors import ParameterError
+from softprop.lattice import CS, GROUPS, MACH_MAX, apply_groups
 
 
 #: the samples of a run are kept in memory: at most this many per period, and MAX_SAMPLES in all
@@ -621,9 +622,6 @@ def help_table(model: str) -> str:
 
 
 # the walled lattice-Boltzmann RBC run (``softprop run rbc``), lattice units
-#: lattice speed of sound (D3Q19) and the largest Mach number a run accepts
-CS = 1.0 / math.sqrt(3.0)
-MACH_MAX = 0.1
 
 
 class RbcLbmConfig(Validated):
@@ -643,6 +641,8 @@ class RbcLbmConfig(Validated):
     T1: int = P(200000, "dt", "forward section length (steps)", lo=1, lo_open=False)
     periods: int = P(3, "1", "flow periods", lo=1, lo_open=False)
     kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
+    collision: str = P("bgk", "-", "collision operator: bgk (the paper's) or trt (magic 3/16: the wall at +-w "
+                       "for every tau)", choices=("bgk", "trt"))
     drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
     backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
     samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False, hi=100_000,
@@ -689,11 +689,24 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     preset = values.pop("preset", "paper")
     if not isinstance(preset, str) or preset not in RBC_LBM_PRESETS:
         raise ParameterError("preset", f"must be one of {', '.join(RBC_LBM_PRESETS)}, got {preset!r}")
-    merged = {**RBC_LBM_PRESETS[preset], **values}
     types = {name: info.annotation for name, info in RbcLbmConfig.model_fields.items()}
-    kw = {}
-    for k, v in merged.items():
-        if k not in types:
-            raise ParameterError(k or "''", "unknown parameter for model 'rbc'; valid keys: preset, " + ", ".join(sorted(types)))
-        kw[k] = coerce(k, v, types[k])
-    return RbcLbmConfig(**kw)
+
+    def typed(d: dict) -> dict:
+        kw = {}
+        for k, v in d.items():
+            if k not in types:
+                raise ParameterError(k or "''", "unknown parameter for model 'rbc'; valid keys: preset, "
+                                     + ", ".join(sorted(types)) + "; groups: " + ", ".join(GROUPS))
+            kw[k] = coerce(k, v, types[k])
+        return kw
+
+    given = {k: coerce(k, values.pop(k), float) for k in GROUPS if k in values}
+    explicit = typed(values)
+    if not given:
+        return RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **explicit})
+    # groups given: the preset's (and the explicit lattice values') other groups are kept, and the lattice values
+    # follow from them at this run's resolution r0 and tau (softprop.lattice)
+    base = RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]),
+                           **{k: v for k, v in explicit.items() if k not in ("r0", "tau")}})
+    derived = apply_groups(base, given, explicit)
+    return RbcLbmConfig(**{**base.as_dict(), **explicit, **derived})

@@ -83,3 +83,22 @@ def test_force_drive_switch_follows_the_viscous_series():
     assert r["t63_over_tau1"] == pytest.approx(1.0, abs=0.1)
     pi = drive_switch_profile(ny=16, u1=2e-3, A=2.0, T1=1600, kind="pi")
     assert pi["t90_steps"] < r["t90_steps"]  # the controller sharpens the switch
+
+
+@pytest.mark.parametrize("tau", [0.8, 2.0, 3.5])
+def test_wall_position_bgk_closed_form_and_trt_exact(tau):
+    """Halfway bounce-back: BGK's no-slip plane moves with tau as w_eff^2 = w^2 + (4/3)(tau - 1/2)^2 - 1/4
+    (a closed form checked here against the lattice), TRT with the magic parameter 3/16 keeps it at w."""
+    from softprop.lbm.channel import steady_wall_position
+
+    w = 4.0
+    bgk = steady_wall_position(Channel(ChannelConfig(Sx=2, ny=8, Sz=2, tau=tau)), 1e-6)
+    trt = steady_wall_position(Channel(ChannelConfig(Sx=2, ny=8, Sz=2, tau=tau, collision="trt")), 1e-6)
+    assert bgk**2 == pytest.approx(w**2 + 4.0 / 3.0 * (tau - 0.5) ** 2 - 0.25, rel=1e-9)
+    assert trt == pytest.approx(w, rel=1e-12)
+    assert abs(bgk - w) > 1e-3 * w  # the difference the option is for
+
+
+def test_unknown_collision_refused():
+    with pytest.raises(ParameterError, match="collision"):
+        ChannelConfig(collision="mrt")

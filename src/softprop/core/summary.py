@@ -22,7 +22,7 @@ SCHEMA_VERSION = 2
 KEYS = ("schema_version", "model", "engine", "method", "params", "d0", "r0", "t_R", "C1", "C2", "chi",
         "T1_over_tR", "period", "dx", "dx_minima", "dx_over_d0", "dx_over_d0_mean", "dx_minima_over_d0",
         "minima_t", "v_over_u", "v_mean_over_u", "dy", "dy_over_d0", "volume_change", "steps", "rejected_steps",
-        "rhs_evaluations", "fast_forward", "mlups", "wall_s")
+        "rhs_evaluations", "fast_forward", "mlups", "lattice", "wall_s")
 
 
 @dataclass(frozen=True)
@@ -54,7 +54,7 @@ class Regime:
 
 
 def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunState, periods: int,
-              volume_change: float | None = None, mlups: float | None = None) -> dict:
+              volume_change: float | None = None, mlups: float | None = None, lattice: dict | None = None) -> dict:
     """The summary dict of a finished run (keys :data:`KEYS`).
 
     Parameters
@@ -73,6 +73,8 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
         V/V0 - 1 at the end, for particles with a volume term.
     mlups : float, optional
         Lattice updates per second of wall time (lattice runs).
+    lattice : dict, optional
+        Lattice runs: the dimensionless groups, Mach number and node updates (:func:`softprop.lattice.plan`).
     """
     r = regime
     d0 = r.d0
@@ -117,5 +119,6 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
             "skipped_step_fraction": state.skipped_steps / max(1.0, state.skipped_steps + state.steps),
         },
         "mlups": mlups,
+        "lattice": lattice,
         "wall_s": state.wall_s,
     }

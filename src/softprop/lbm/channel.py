@@ -1,9 +1,15 @@
-r"""D3Q19 BGK lattice Boltzmann channel with Guo forcing and halfway bounce-back walls (supplement eqs.).
+r"""D3Q19 lattice Boltzmann channel (BGK, or TRT) with Guo forcing and halfway bounce-back walls (supplement eqs.).
 
 Lattice units (dx = dt = 1). The fluid occupies ``ny = 2w`` nodes across the channel; the walls sit halfway
 between the outermost fluid nodes and the ghost layers (halfway bounce-back), at y = +-w measured from the
 channel centre, so node j is at y_j = j - (ny - 1)/2. x and z are periodic. Kinematic viscosity
 nu = (tau - 1/2)/3, dynamic eta = rho nu.
+
+Collision: ``bgk`` (the paper's single relaxation time) or ``trt`` (two relaxation times, the odd rate from the
+magic parameter Lambda = 3/16 of Ginzburg et al.). With BGK the no-slip plane of a steady Poiseuille flow moves
+with tau, w_eff^2 = w^2 + (4/3)(tau - 1/2)^2 - 1/4 (exact at tau = 1/2 + sqrt(3/16) = 0.933; +0.26% in w at
+tau = 1 for 2w = 8, +32% at tau = 3.5); with TRT at Lambda = 3/16 it sits at +-w for every tau (measured:
+docs/lbm.md; tested in ``tests/validation/test_lbm_channel.py``).
 
 The kernels are generated once per (shape, tau, target) by lbmpy 2.1 / pystencils 2.1 and compiled with the
 machine's C compiler; the compiled-object cache goes to ``$SOFTPROP_CODEGEN_CACHE`` or, by default, a
@@ -80,7 +86,9 @@ class ChannelConfig:
     ny : int
         Fluid nodes across the channel (= 2w).
     tau : float
-        BGK relaxation time, > 1/2 (tau = 1 is the paper's).
+        Relaxation time of the shear moments, > 1/2 (tau = 1 is the paper's).
+    collision : {'bgk', 'trt'}
+        Collision operator (TRT: the odd moments relax with the magic parameter 3/16).
     rho : float
         Fluid density.
     vectorize : bool or None
@@ -93,6 +101,7 @@ class ChannelConfig:
     tau: float = 1.0
     rho: float = 1.0
     vectorize: bool | None = None
+    collision: str = "bgk"
 
     def __post_init__(self):
         for n in ("Sx", "ny", "Sz"):
@@ -103,6 +112,8 @@ class ChannelConfig:
             raise ParameterError("tau", f"must be in (0.5, inf) for a positive viscosity, got {self.tau}")
         if not self.rho > 0:
             raise ParameterError("rho", f"must be in (0, inf), got {self.rho}")
+        if self.collision not in COLLISIONS:
+            raise ParameterError("collision", f"must be one of {', '.join(COLLISIONS)}, got {self.collision!r}")
 
     @property
     def w(self) -> float:
@@ -130,8 +141,12 @@ def _data_handling(shape):
     return dh
 
 
+#: collision operators of the channel (lbmpy methods)
+COLLISIONS = ("bgk", "trt")
+
+
 @lru_cache(maxsize=16)
-def _kernels(shape, tau, vectorize):
+def _kernels(shape, tau, vectorize, collision="bgk"):
     import pystencils as ps
     from lbmpy import ForceModel, LBMConfig, LBMOptimisation, LBStencil, Method, Stencil, create_lb_update_rule
     from lbmpy.macroscopic_value_kernels import macroscopic_values_setter
@@ -140,7 +155,9 @@ def _kernels(shape, tau, vectorize):
     stencil = LBStencil(Stencil.D3Q19)
     fields = _data_handling(shape).fields
     src, dst, F, u, rho = (fields[n] for n in ("src", "dst", "F", "u", "rho"))
-    cfg = LBMConfig(stencil=stencil, method=Method.SRT, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
+    method = {"bgk": Method.SRT, "trt": Method.TRT}[collision]
+    # TRT: lbmpy sets the odd rate from the magic number 3/16 (relaxation_rate_from_magic_number)
+    cfg = LBMConfig(stencil=stencil, method=method, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
                     force=F.center_vector, output={"velocity": u, "density": rho}, compressible=True)
     rule = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(symbolic_field=src,
                                                                                    symbolic_temporary_field=dst))
@@ -174,7 +191,8 @@ class Channel:
 
         self.cfg = cfg
         shape = (int(cfg.Sx), int(cfg.ny), int(cfg.Sz))
-        self.method, self._update, self._init, self.target = _kernels(shape, float(cfg.tau), cfg.vectorize)
+        self.method, self._update, self._init, self.target = _kernels(shape, float(cfg.tau), cfg.vectorize,
+                                                                      cfg.collision)
         self.dh = dh = _data_handling(shape)
         for name in ("src", "dst", "F", "u", "rho"):
             dh.fill(name, 0.0, ghost_layers=True)
@@ -249,3 +267,21 @@ def startup_profile(y: np.ndarray, t: float, f: float, w: float, eta: float, rho
         n = 2 * k + 1
         s += (-1) ** k / n**3 * np.cos(n * np.pi * y / (2 * w)) * np.exp(-(n * np.pi) ** 2 * nu * t / (4 * w * w))
     return steady - 16 * f * w * w / (eta * np.pi**3) * s
+
+
+def steady_wall_position(channel: "Channel", f: float, tol: float = 1e-13, max_steps: int = 200_000) -> float:
+    """Run the bare channel under body force ``f`` to its steady state and return the half-width w_eff of the
+    parabola u = f/(2 eta) (w_eff^2 - y^2) fitted to the profile (least squares in y^2): the position of the
+    no-slip plane the lattice realises (halfway bounce-back puts it at w = ny/2 ideally)."""
+    channel.set_body_force(f)
+    y2 = channel.y**2
+    prev = None
+    for _ in range(max_steps // 100):
+        channel.step(100)
+        u = channel.velocity[..., 0].mean(axis=(0, 2))
+        if prev is not None and np.abs(u - prev).max() <= tol * np.abs(u).max():
+            break
+        prev = u.copy()
+    # u = a - b y^2 with b = f / (2 eta): w_eff^2 = a / b
+    b, a = np.polyfit(-y2, u, 1)
+    return float(math.sqrt(a / b))

@@ -33,6 +33,7 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     from softprop.flows.waveforms import RectangularPulse
     from softprop.lbm.channel import Channel, ChannelConfig
     from softprop.lbm.drive import Drive
+    from softprop.lattice import plan
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
 
@@ -42,7 +43,7 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
         except ImportError:
             raise ParameterError("backend", "gpu needs cupy and a CUDA GPU; this machine has none (use cpu)") from None
         raise ParameterError("backend", "the GPU lattice kernels are not wired in yet; use backend=cpu")
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau))
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision))
     particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                               subdivisions=cfg.subdivisions)
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
@@ -55,9 +56,12 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
                     T1=float(cfg.T1), period=wf.period)
     nodes = cfg.Sx * cfg.ny * cfg.Sz
 
+    p = plan(cfg)
+    lattice = {k: p[k] for k in ("groups", "mach", "t_R_steps", "nodes", "node_updates")}
+
     def extras(st) -> dict:
         return {"volume_change": particle.volume_change(st.x),
-                "mlups": nodes * st.steps / max(st.wall_s, 1e-9) / 1e6}
+                "mlups": nodes * st.steps / max(st.wall_s, 1e-9) / 1e6, "lattice": lattice}
 
     return execute(engine, wf, cfg.periods, opts, model="rbc", params=cfg.as_dict(), regime=regime,
                    out=out_dir, restart=restart, progress=progress, extras=extras,

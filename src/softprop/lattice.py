@@ -1,0 +1,154 @@
+r"""Lattice units from the physics: the dimensionless groups of a walled RBC run <-> its lattice values.
+
+A point of the walled channel is fixed by its dimensionless groups and a resolution:
+
+==================  =========================================  =====================================
+group               definition (lattice units, rho = 1)        sets
+==================  =========================================  =====================================
+``chi``             d0 / 2w = 2 r0 / ny                        ``ny`` (rounded to whole nodes)
+``Re``              u1 2w / nu (centre-line speed, height)     ``u1``
+``C1``              2 u1 r0 t_R / w^2, t_R = eta r0 / kS        ``kS``
+``T1_over_tR``      T1 / t_R                                   ``T1`` (whole steps, A T1 whole)
+``kalpha_over_kS``  kalpha / kS                                ``kalpha``
+``kB_over_kS_r0sq`` kB / (kS r0^2)                             ``kB``
+``kV_over_kS``      kV / kS                                    ``kV``
+``box_x, box_z``    Sx / d0, Sz / d0                           ``Sx``, ``Sz``
+==================  =========================================  =====================================
+
+plus ``A`` (shared by both descriptions), the resolution ``r0`` (dx) and ``tau`` (nu = (tau - 1/2)/3). At fixed
+groups and resolution, the steps of a period scale as 1/nu (t_R = C1 w^2 / (2 u1 r0) with u1 = Re nu / 2w), and
+the Mach number u1 / c_s as nu: a larger tau is cheaper until Mach or the wall error bites (``collision=trt``
+keeps the wall at +-w for every tau). :func:`groups_of` reads the groups of a lattice config exactly;
+:func:`lattice_values` inverts them (rounding ny, T1, Sx, Sz to whole numbers, so the achieved groups differ
+from the asked ones by the rounding; :func:`plan` reports both).
+"""
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+from softprop.analysis.observables import capillary_number
+from softprop.errors import ParameterError
+
+#: lattice speed of sound (D3Q19) and the largest Mach number a run accepts
+CS = 1.0 / math.sqrt(3.0)
+MACH_MAX = 0.1
+
+#: the groups, and the lattice key each one determines
+GROUP_SETS = {"chi": "ny", "Re": "u1", "C1": "kS", "T1_over_tR": "T1", "kalpha_over_kS": "kalpha",
+              "kB_over_kS_r0sq": "kB", "kV_over_kS": "kV", "box_x": "Sx", "box_z": "Sz"}
+GROUPS = tuple(GROUP_SETS)
+
+
+def _nu(tau: float) -> float:
+    return (tau - 0.5) / 3.0
+
+
+def groups_of(cfg) -> dict[str, float]:
+    """The dimensionless groups of a lattice config (a :class:`~softprop.config.RbcLbmConfig`; exact)."""
+    nu = _nu(cfg.tau)
+    w = 0.5 * cfg.ny
+    t_R = cfg.t_R
+    d0 = 2.0 * cfg.r0
+    return {"chi": d0 / cfg.ny, "Re": abs(cfg.u1) * cfg.ny / nu, "C1": capillary_number(cfg.u1, cfg.r0, t_R, w),
+            "T1_over_tR": cfg.T1 / t_R, "kalpha_over_kS": cfg.kalpha / cfg.kS,
+            "kB_over_kS_r0sq": cfg.kB / (cfg.kS * cfg.r0**2), "kV_over_kS": cfg.kV / cfg.kS,
+            "box_x": cfg.Sx / d0, "box_z": cfg.Sz / d0}
+
+
+def _whole_T1(T1: float, A: float) -> int:
+    """The whole number of steps nearest T1 for which A T1 is whole too."""
+    q = Fraction(A).limit_denominator(10_000).denominator
+    return max(q, int(round(T1 / q)) * q)
+
+
+def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, sign: float = 1.0) -> dict:
+    """The lattice values (Sx, ny, Sz, u1, kS, kalpha, kB, kV, T1) of ``groups`` at resolution r0 and tau.
+
+    Parameters
+    ----------
+    groups : dict
+        Every key of :data:`GROUPS`.
+    A : float
+        Asymmetry T2/T1.
+    r0 : float
+        Resolution: the RBC's large radius in lattice spacings.
+    tau : float
+        Relaxation time (> 1/2).
+    sign : float
+        Direction of the forward flow (+1 or -1).
+    """
+    missing = [g for g in GROUPS if g not in groups]
+    if missing:
+        raise ParameterError(missing[0], "is needed to derive the lattice values (groups: " + ", ".join(GROUPS) + ")")
+    for g in GROUPS:
+        v = groups[g]
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError(g, f"must be a finite number in (0, inf), got {v!r}")
+    if not tau > 0.5:
+        raise ParameterError("tau", f"must be in (0.5, inf), got {tau!r}")
+    nu = _nu(tau)
+    d0 = 2.0 * r0
+    ny = max(4, int(round(d0 / groups["chi"])))
+    w = 0.5 * ny
+    u1 = groups["Re"] * nu / ny
+    t_R = groups["C1"] * w**2 / (2.0 * u1 * r0)
+    kS = nu * r0 / t_R  # eta = rho nu with rho = 1
+    return {"Sx": max(8, int(round(groups["box_x"] * d0))), "ny": ny, "Sz": max(8, int(round(groups["box_z"] * d0))),
+            "tau": float(tau), "r0": float(r0), "u1": math.copysign(u1, sign), "kS": kS,
+            "kalpha": groups["kalpha_over_kS"] * kS, "kB": groups["kB_over_kS_r0sq"] * kS * r0**2,
+            "kV": groups["kV_over_kS"] * kS, "T1": _whole_T1(groups["T1_over_tR"] * t_R, A)}
+
+
+def apply_groups(base, given: dict, explicit: dict) -> dict:
+    """The lattice values of ``base`` with the groups in ``given`` changed (the rest of base's groups kept), at
+    ``explicit``'s r0 and tau if given; refuses a group together with the lattice value it determines."""
+    for g in given:
+        if GROUP_SETS[g] in explicit:
+            raise ParameterError(g, f"and {GROUP_SETS[g]} are both given; {g} determines {GROUP_SETS[g]} "
+                                    "(give the group or the lattice value, not both)")
+    groups = {**groups_of(base), **given}
+    r0 = float(explicit.get("r0", base.r0))
+    tau = float(explicit.get("tau", base.tau))
+    A = float(explicit.get("A", base.A))
+    return lattice_values(groups, A, r0, tau, sign=1.0 if base.u1 > 0 else -1.0)
+
+
+def plan(cfg, mlups: float | None = None) -> dict:
+    """What a run of ``cfg`` is: its lattice values, groups, Mach number, node updates and (with a measured
+    ``mlups``) the estimated wall time."""
+    steps = cfg.periods * cfg.T1 * (1.0 + cfg.A)
+    nodes = cfg.Sx * cfg.ny * cfg.Sz
+    updates = nodes * steps
+    return {"lattice": cfg.as_dict(), "groups": groups_of(cfg), "A": cfg.A, "t_R_steps": cfg.t_R,
+            "mach": abs(cfg.u1) / CS, "nodes": nodes, "steps": steps, "node_updates": updates,
+            "mlups": mlups, "wall_s_estimate": updates / (mlups * 1e6) if mlups else None}
+
+
+def measure_mlups(cfg, steps: int = 40) -> float:
+    """Lattice updates per second of the coupled step (fluid + this config's cell) on this machine: ``steps``
+    steps after one warm-up step (kernel generation and compilation excluded)."""
+    import time
+
+    from softprop.core.engines import LatticeEngine
+    from softprop.core.state import RunState
+    from softprop.flows.waveforms import RectangularPulse
+    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.drive import Drive
+    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.particles.rbc import red_blood_cell
+
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision))
+    cell = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
+                          subdivisions=cfg.subdivisions)
+    wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
+    eng = LatticeEngine(cell, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
+                        origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz))
+    x = eng.initial_positions()
+    eng.begin(RunState(t=0.0, x=x))
+    eng.begin_section(wf.sections()[0], 0.0, float(cfg.T1))
+    _, x, _, _ = eng.step(0.0, x, float(cfg.T1))
+    t0 = time.perf_counter()
+    for n in range(1, steps + 1):
+        _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+    return cfg.Sx * cfg.ny * cfg.Sz * steps / (time.perf_counter() - t0) / 1e6
