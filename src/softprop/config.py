@@ -643,6 +643,8 @@ class RbcLbmConfig(Validated):
     kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
     collision: str = P("bgk", "-", "collision operator: bgk (the paper's) or trt (magic 3/16: the wall at +-w "
                        "for every tau)", choices=("bgk", "trt"))
+    start: str = P("rest", "-", "fluid at t = 0: rest (the paper's) or periodic (the periodic flow of the waveform: "
+                   "no start-up transient)", choices=("rest", "periodic"))
     drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
     backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
     samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False, hi=100_000,

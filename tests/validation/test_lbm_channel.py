@@ -102,3 +102,28 @@ def test_wall_position_bgk_closed_form_and_trt_exact(tau):
 def test_unknown_collision_refused():
     with pytest.raises(ParameterError, match="collision"):
         ChannelConfig(collision="mrt")
+
+
+def test_periodic_start_is_periodic_from_the_first_period():
+    """The bare channel started in periodic_profile repeats itself from the first cycle (to the lattice's
+    discretisation of the series), where a start from rest is still 14% of u1 away after one cycle."""
+    from softprop.lbm.channel import periodic_profile
+
+    cfg = ChannelConfig(Sx=2, ny=12, Sz=2)
+    u1, T1, T2 = 2e-3, 40, 80  # sections comparable to the viscous time 4 w^2/(pi^2 nu) = 88 steps
+    f = [poiseuille_force(u1, cfg.w, cfg.eta), poiseuille_force(-u1 / 2, cfg.w, cfg.eta)]
+    change = {}
+    for start in ("rest", "periodic"):
+        ch = Channel(cfg)
+        if start == "periodic":
+            ch.set_velocity_profile(periodic_profile(ch.y, f, [T1, T2], cfg.w, cfg.eta))
+        u0 = ch.velocity[0, :, 0, 0].copy()
+        for fk, n in zip(f, (T1, T2)):
+            ch.set_body_force(fk)
+            ch.step(n)
+        change[start] = float(np.abs(ch.velocity[0, :, 0, 0] - u0).max() / u1)
+    assert change["periodic"] < 3e-3 and change["rest"] > 0.1, change
+    # and the series' limit of long sections is the steady flow of the last one
+    y = np.linspace(-0.9, 0.9, 5) * cfg.w
+    steady = f[1] / (2 * cfg.eta) * (cfg.w**2 - y**2)
+    assert np.allclose(periodic_profile(y, f, [1e7, 2e7], cfg.w, cfg.eta), steady, rtol=1e-6)

@@ -124,3 +124,15 @@ def test_capsule_lbm_against_stokesian_wide_channel():
     assert r["lbm"]["v_over_u"] == pytest.approx(r["stokes"]["v_over_u"], rel=0.05)
     assert r["lbm"]["v_over_u"] < r["stokes"]["v_over_u"]
     assert r["lbm"]["dy_over_d0"] == pytest.approx(r["stokes"]["dy_over_d0"], rel=0.06)
+
+
+def test_periodic_fluid_start_removes_the_start_up_shift():
+    """A stiff cell (20x the moduli) hardly deforms, so it should not progress; started in a fluid at rest it is
+    shifted forward by the fluid's start-up (~(5/12)|u2| w^2/nu = 0.015 d0 here) in the first period, started in
+    the periodic flow it is not."""
+    from softprop.api import run
+
+    base = {"preset": "quick", "Sx": 24, "ny": 12, "Sz": 24, "r0": 3.0, "subdivisions": 1, "T1": 300, "periods": 1,
+            "u1": 4e-3, "kS": 20 * 6.51879e-4, "kalpha": 20 * 6.51879e-2}
+    first = {s: run("rbc", dict(base, start=s))["dx"][0] / (2 * 3.0) for s in ("rest", "periodic")}
+    assert first["rest"] > 0.005 and abs(first["periodic"]) < 0.15 * first["rest"], first

@@ -169,12 +169,17 @@ class LatticeEngine:
         Where the particle's centre starts (lattice units); None for a suspension (its own placement).
     check_every : int
         Steps between the channel's NaN/Mach checks.
+    start : {'rest', 'periodic'}
+        The fluid at t = 0: at rest (the paper's), or in the periodic flow of the waveform
+        (:func:`softprop.lbm.channel.periodic_profile` of the drive's body forces), which removes the start-up
+        transient of the fluid (a one-off forward shift of the cell in the first period).
     """
 
     name = "lbm"
     switch_resets_minima = False
 
-    def __init__(self, particle, channel, waveform, drive, ib, origin=None, check_every: int = 50):
+    def __init__(self, particle, channel, waveform, drive, ib, origin=None, check_every: int = 50,
+                 start: str = "rest"):
         T = waveform.period
         if abs(T - round(T)) > 1e-9 or any(abs(s.t1 - round(s.t1)) > 1e-9 for s in waveform.sections()):
             raise ParameterError("T1", "lattice runs need integer section lengths (in time steps)")
@@ -185,6 +190,11 @@ class LatticeEngine:
         self.ib = ib
         self.origin = origin
         self.check_every = check_every
+        if start not in ("rest", "periodic"):
+            raise ParameterError("start", f"must be 'rest' or 'periodic', got {start!r}")
+        if start == "periodic" and any(s.amplitude is None for s in waveform.sections()):
+            raise ParameterError("start", "periodic needs a piecewise-constant waveform (rectangular)")
+        self.start = start
         cfg = channel.cfg
         self.t_relax = max(particle.relaxation_time(cfg.eta), 5 * 4 * cfg.w**2 / (math.pi**2 * cfg.nu))
         self._F = None
@@ -192,6 +202,15 @@ class LatticeEngine:
         self._amp = None
 
     def initial_positions(self) -> np.ndarray:
+        # called once, for a fresh run: the fluid's initial state belongs to the same moment
+        if self.start == "periodic":
+            from softprop.lbm.channel import periodic_profile, poiseuille_force
+
+            cfg = self.channel.cfg
+            secs = self.waveform.sections()
+            forces = [poiseuille_force(s.amplitude, cfg.w, cfg.eta) for s in secs]
+            self.channel.set_velocity_profile(periodic_profile(self.channel.y, forces, [s.t1 - s.t0 for s in secs],
+                                                               cfg.w, cfg.eta, cfg.rho))
         return self.particle.instance(self.origin)
 
     def begin(self, state) -> None:

@@ -227,6 +227,25 @@ class Channel:
             a = self.dh.cpu_arrays[name]
             a[inner] = np.roll(a[inner], n, axis=0)
 
+    def set_velocity_profile(self, ux: np.ndarray) -> None:
+        """Put the fluid in the equilibrium of u = (ux(y), 0, 0) at density 1 everywhere (ghost layers included).
+
+        ``ux`` is (ny,). The PDFs are stored zero-centred (f_i - w_i, lbmpy's default), so the equilibrium is
+        w_i (3 c.u + 9/2 (c.u)^2 - 3/2 u^2).
+        """
+        ux = np.asarray(ux, float)
+        if ux.shape != (self.cfg.ny,):
+            raise ParameterError("ux", f"must have shape ({self.cfg.ny},), got {ux.shape}")
+        c = np.asarray(self.method.stencil, float)  # (19, 3)
+        wts = np.asarray([float(x) for x in self.method.weights])
+        cu = ux[:, None] * c[None, :, 0]  # (ny, 19)
+        feq = wts[None, :] * (3.0 * cu + 4.5 * cu**2 - 1.5 * (ux**2)[:, None])
+        src = self.dh.cpu_arrays["src"]
+        gl = self.dh.ghost_layers_of_field("src")
+        src[:, gl:-gl, :, :] = feq[None, :, None, :]
+        self.velocity[...] = 0.0
+        self.velocity[..., 0] = ux[None, :, None]
+
     def set_body_force(self, fx: float) -> None:
         """Uniform force density fx along x (zeroes the other components)."""
         self.force[...] = 0.0
@@ -285,3 +304,37 @@ def steady_wall_position(channel: "Channel", f: float, tol: float = 1e-13, max_s
     # u = a - b y^2 with b = f / (2 eta): w_eff^2 = a / b
     b, a = np.polyfit(-y2, u, 1)
     return float(math.sqrt(a / b))
+
+
+def periodic_profile(y: np.ndarray, forces, durations, w: float, eta: float, rho: float = 1.0,
+                     terms: int = 400) -> np.ndarray:
+    """The periodic plane-Poiseuille flow u(y) at the start of a cycle of piecewise-constant body forces.
+
+    The channel flow obeys du/dt = nu u'' + f(t)/rho with u(+-w) = 0; in the modes cos(q_k y),
+    q_k = (2k + 1) pi / 2w, each amplitude relaxes at lambda_k = nu q_k^2 towards f b_k with
+    b_k = 16 w^2 (-1)^k / (eta pi^3 (2k + 1)^3) (the steady profile f (w^2 - y^2) / 2 eta). Over the cycle of
+    sections (f_i, T_i) the periodic amplitude at its start is
+    a_k = sum_i f_i b_k (1 - e^{-lambda T_i}) e^{-lambda S_i} / (1 - e^{-lambda T}), S_i the time after
+    section i. With every T_i long against the viscous time 4 w^2 / (pi^2 nu) this is the steady flow of the last
+    section.
+
+    Parameters
+    ----------
+    y : (n,) positions across the channel (0 on the centre line, walls at +-w)
+    forces, durations : sequences of the sections' body-force densities and lengths (time)
+    w, eta, rho : half-width, dynamic viscosity, density
+    """
+    nu = eta / rho
+    forces = np.asarray(forces, float)
+    durations = np.asarray(durations, float)
+    after = np.concatenate([np.cumsum(durations[::-1])[::-1][1:], [0.0]])
+    T = durations.sum()
+    u = np.zeros_like(np.asarray(y, float))
+    for k in range(terms):
+        n = 2 * k + 1
+        q = n * np.pi / (2 * w)
+        lam = nu * q * q
+        b = 16 * w * w * (-1) ** k / (eta * np.pi**3 * n**3)
+        a = (forces * b * -np.expm1(-lam * durations) * np.exp(-lam * after)).sum() / -np.expm1(-lam * T)
+        u += a * np.cos(q * y)
+    return u

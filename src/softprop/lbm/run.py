@@ -50,7 +50,7 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
                          check_every=50, fast_forward=cfg.fast_forward)
     engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
-                           origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), check_every=opts.check_every)
+                           origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), check_every=opts.check_every, start=cfg.start)
     w = 0.5 * cfg.ny
     regime = Regime(d0=particle.d0, r0=cfg.r0, t_R=cfg.t_R, w=w, u1=abs(cfg.u1), u2=abs(cfg.u1 / cfg.A),
                     T1=float(cfg.T1), period=wf.period)
