@@ -10,11 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import tempfile
 import time
 from pathlib import Path
 
 from softprop.api import run
 from softprop.config import resolve_rbc_lbm
+from softprop.errors import SimulationError
 from softprop.lattice import groups_of
 
 
@@ -30,7 +32,14 @@ def main() -> None:
     for coll, tau in cases:
         params = {"preset": "quick", "periods": args.periods, "tau": tau, "collision": coll, "C1": g["C1"]}
         t0 = time.perf_counter()
-        r = run("rbc", params)
+        try:
+            # in a scratch folder: a failed run writes its last good state there, not into the working directory
+            with tempfile.TemporaryDirectory() as scratch:
+                r = run("rbc", params, out_dir=scratch)
+        except SimulationError as e:  # a tau the explicit membrane coupling cannot take: a result too
+            rows.append({"collision": coll, "tau": tau, "failed": str(e), "wall_s": time.perf_counter() - t0})
+            print(f"{coll} tau={tau:g}: failed: {e}", flush=True)
+            continue
         rows.append({"collision": coll, "tau": tau, "T1": r["params"]["T1"], "u1": r["params"]["u1"],
                      "dx_over_d0": [d / r.d0 for d in r["dx"]], "v_over_u": r["v_over_u"],
                      "dy_over_d0": r["dy_over_d0"], "wall_s": time.perf_counter() - t0, "mlups": r["mlups"],

@@ -327,15 +327,13 @@ class RbcStokesConfig(Validated):
 PARTICLE_CONFIGS = {"minimal": MinimalConfig, "ring": RingConfig, "capsule": CapsuleConfig,
                     "rbc_stokes": RbcStokesConfig}
 
-#: paper defaults (parameter list `all_parameters` of the seed paper); the MM's
-#: "d = 3" is read as the half-width w = 3 (docs/decisions.md)
+#: the paper's values (parameter list `all_parameters` of the seed paper) where a model differs from the fields'
+#: defaults: every particle config's own defaults are its paper values, and the shared flow, fluid and numerics
+#: defaults are the minimal model's (its "d = 3" is read as the half-width w = 3, docs/decisions.md)
 MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
-    "minimal": dict(eta=1.0, u1=40.0, A=2.0, T1=0.6, w=3.0, a=0.1, b=2.0, k=60.0, dt=2e-5, periods=10,
-                    mobility="oseen", integrator="euler"),
-    "ring": dict(eta=1.0, u1=30.0, A=2.0, T1=10.0, w=6.0, a=0.1, r0=3.0, k=10.0, kappa=50.0, N=10,
-                 dt=2e-4, periods=5, mobility="oseen", integrator="euler"),
-    "capsule": dict(eta=1.0, u1=1.5, A=2.0, T1=1250.0, w=20.0, a=0.2, b=1.0, kS=0.2, kB=0.1, kV=3.0,
-                    subdivisions=3, dt=0.05, periods=10, mobility="rpy", integrator="euler"),
+    "minimal": {},
+    "ring": dict(u1=30.0, T1=10.0, w=6.0, dt=2e-4, periods=5),
+    "capsule": dict(u1=1.5, T1=1250.0, w=20.0, dt=0.05, mobility="rpy"),
     # the lattice RBC run's parameters (eta = 1/6 at tau = 1, 2w = 47) in the unbounded Stokesian flow
     "rbc_stokes": dict(eta=1.0 / 6.0, u1=1.6e-3, A=4.0, T1=2e5, w=23.5, dt=1.0, periods=3, mobility="rpy",
                        integrator="dopri5", rtol=1e-6),
@@ -706,9 +704,9 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     explicit = typed(values)
     if not given:
         return RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **explicit})
-    # groups given: the preset's (and the explicit lattice values') other groups are kept, and the lattice values
-    # follow from them at this run's resolution r0 and tau (softprop.lattice)
-    base = RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]),
-                           **{k: v for k, v in explicit.items() if k not in ("r0", "tau")}})
+    # groups given: the other groups are those of the preset with the explicit lattice values applied (at the
+    # preset's tau), and the lattice values follow from the groups at this run's tau (softprop.lattice): tau is
+    # the knob that rescales a run at fixed physics
+    base = RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **{k: v for k, v in explicit.items() if k != "tau"}})
     derived = apply_groups(base, given, explicit)
     return RbcLbmConfig(**{**base.as_dict(), **explicit, **derived})

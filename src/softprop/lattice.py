@@ -102,7 +102,8 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
 
 def apply_groups(base, given: dict, explicit: dict) -> dict:
     """The lattice values of ``base`` with the groups in ``given`` changed (the rest of base's groups kept), at
-    ``explicit``'s r0 and tau if given; refuses a group together with the lattice value it determines."""
+    base's resolution r0 and at ``explicit``'s tau if given; refuses a group together with the lattice value it
+    determines."""
     for g in given:
         if GROUP_SETS[g] in explicit:
             raise ParameterError(g, f"and {GROUP_SETS[g]} are both given; {g} determines {GROUP_SETS[g]} "

@@ -220,3 +220,19 @@ def test_outlines_of_a_sphere():
         ends = np.round(segs.reshape(-1, 2), 9)
         _, counts = np.unique(ends, axis=0, return_counts=True)
         assert np.all(counts == 2)
+
+
+def test_shape_change_speed_ignores_tank_treading():
+    """Nodes sliding along a steady surface do not change the shape; an inflation does, at its radial speed."""
+    from softprop.analysis.shape import shape_change_speed
+
+    v, f = icosphere(3)
+    R = 3.0
+    x = np.ascontiguousarray(R * v + np.array([[5.0], [1.0], [2.0]]))
+    r = x - x.mean(axis=1, keepdims=True)
+    spin = np.cross(np.array([0.0, 0.0, 0.7])[:, None], r, axis=0) + np.array([[0.2], [0.0], [0.0]])
+    rel = np.abs(spin - spin.mean(axis=1, keepdims=True)).max()  # large relative node speeds ...
+    # ... that do not change the shape: what remains is the mesh normals' error (~1 degree on 642 nodes)
+    assert shape_change_speed(x, spin, f) < 0.03 * rel
+    grow = 0.05 * r / R
+    assert shape_change_speed(x, grow, f) == pytest.approx(0.05, rel=1e-3)

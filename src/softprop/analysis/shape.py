@@ -94,3 +94,24 @@ def silhouette_segments(x: np.ndarray, faces: np.ndarray, view_axis: int = 2) ->
     keep = [d for d in range(3) if d != view_axis]
     a, b = x[keep][:, i[on]], x[keep][:, j[on]]
     return np.stack([a.T, b.T], axis=1)
+
+
+def vertex_normals(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Unit outward normals (3, N) at the nodes of a closed oriented mesh (area-weighted face normals)."""
+    a, b, c = (x[:, faces[:, r]] for r in range(3))
+    fn = np.cross(b - a, c - a, axis=0)  # twice the area times the unit normal
+    n = np.zeros_like(x)
+    for r in range(3):
+        np.add.at(n, (slice(None), faces[:, r]), fn)
+    return n / np.linalg.norm(n, axis=0, keepdims=True)
+
+
+def shape_change_speed(x: np.ndarray, v: np.ndarray, faces: np.ndarray) -> float:
+    """The largest normal speed of the membrane relative to its centre, max_i |(v_i - v_c) . n_i| (length/time).
+
+    A closed surface changes its shape only through the normal component of its velocity: nodes sliding along
+    a steady surface (tank-treading) leave it unchanged and give 0 here, where the full relative velocity would
+    not. (A rotation of a non-spherical shape is a change here too, as it should be for the fast-forward.)
+    """
+    rel = v - v.mean(axis=1, keepdims=True)
+    return float(np.abs((rel * vertex_normals(x, faces)).sum(axis=0)).max())

@@ -132,6 +132,10 @@ class StokesianEngine:
             self._k1 = self.system.velocity(x, self._amp)
         return self._k1
 
+    def deformation(self, x: np.ndarray, v: np.ndarray, t_skip: float) -> float:
+        # every bead's velocity relative to the centre (beads have no surface to slide along), over t_relax
+        return float(np.abs(v - v.mean(axis=1, keepdims=True)).max()) * self.t_relax
+
     def jump(self, t: float, x: np.ndarray, te: float, disp: np.ndarray):
         self._k1 = None
         return te, np.ascontiguousarray(x + disp[:, None]), (te - t) / self._h_try
@@ -260,6 +264,20 @@ class LatticeEngine:
 
     def velocities(self, x: np.ndarray) -> np.ndarray:
         return self._U
+
+    def deformation(self, x: np.ndarray, v: np.ndarray, t_skip: float) -> float:
+        # a membrane's shape changes only through the normal velocity of its surface relative to the centre:
+        # tank-treading (nodes sliding along a steady surface, which the flow past a walled cell keeps up) is
+        # steady; without faces every relative velocity counts. Over the whole skip: the walled cell's shape
+        # relaxes over tens of t_R (docs/lbm.md), and a drift that is small over t_relax adds up over the skip
+        faces = getattr(self.particle, "faces", None)
+        if faces is None:
+            speed = float(np.abs(v - v.mean(axis=1, keepdims=True)).max())
+        else:
+            from softprop.analysis.shape import shape_change_speed
+
+            speed = shape_change_speed(x, v, faces)
+        return speed * max(t_skip, self.t_relax)
 
     def jump(self, t: float, x: np.ndarray, te: float, disp: np.ndarray):
         v = float(self._U[0].mean())

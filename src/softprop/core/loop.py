@@ -27,6 +27,12 @@ Engine protocol
     (t, x). Raises :class:`StepFailure` when it cannot step.
 ``velocities(x)``
     (3, N) bead velocities at the current state (for the fast-forward's steadiness test).
+``deformation(x, v, t_skip)``
+    how much the shape would still change (a length) if the section's remaining time ``t_skip`` were skipped now:
+    the Stokesian engine takes every bead velocity relative to the centre over t_relax (the criterion the
+    Stokesian results were made with); the lattice engine only the membrane's normal velocity (tank-treading --
+    nodes sliding along a steady surface -- is steady), over the whole skipped time (a walled cell's shape relaxes
+    over tens of t_R, so a change that is small over t_relax still adds up over the skip).
 ``jump(t, x, te, disp) -> (t_new, x_new, skipped_steps) | None``
     the fast-forward: move by the steady displacement ``disp`` (3,) over [t, te] (or the engine's exact
     equivalent), None to decline.
@@ -37,7 +43,6 @@ from __future__ import annotations
 
 import time
 
-import numpy as np
 
 from softprop.core.state import DriverOptions, RunState, close_period, close_section, record_samples, steady_jump
 from softprop.errors import SimulationError
@@ -167,7 +172,7 @@ def run(engine, waveform, periods: int, opts: DriverOptions, state: RunState | N
                     # the shape must be steady too: the beads' velocities relative to the centre would deform
                     # the particle by more than tol * d0 within t_relax otherwise (a transient such as the
                     # flip of the MM can hold the centre velocity momentarily stationary)
-                    if np.abs(v - vnow[:, None]).max() * t_relax > opts.fast_forward * d0:
+                    if engine.deformation(x, v, te - t) > opts.fast_forward * d0:
                         ff_hist = []
                     else:
                         ff_hist.append(vnow)
