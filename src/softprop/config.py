@@ -616,6 +616,12 @@ def help_table(model: str) -> str:
             out.append(f"  [{table}]")
         default = "none" if r["default"] is None else _toml_value(r["default"])
         out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
+    if model == "rbc":
+        from softprop.lattice import GROUP_SETS
+
+        out.append("  dimensionless groups (instead of the lattice value each sets; the others are kept, and tau "
+                   "then rescales the run at fixed physics, see `softprop lattice`):")
+        out.append("    " + ", ".join(f"{g} -> {k}" for g, k in GROUP_SETS.items()))
     return "\n".join(out)
 
 
