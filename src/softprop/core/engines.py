@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from softprop.core.loop import StepFailure
 from softprop.errors import ParameterError, SimulationError
 from softprop.hydro.integrators import INTEGRATORS
 from softprop.hydro.stokesian import StokesianSystem, step_stats
@@ -97,8 +98,6 @@ class StokesianEngine:
             self._h = (te - ts) / n_steps
 
     def step(self, t: float, x: np.ndarray, te: float):
-        from softprop.core.loop import StepFailure
-
         scheme = self.scheme
         d0 = self.particle.d0
         k1 = self._k1
@@ -243,8 +242,6 @@ class LatticeEngine:
         self._amp = sec.amplitude
 
     def step(self, t: float, x: np.ndarray, te: float):
-        from softprop.core.loop import StepFailure
-
         n = int(round(t))
         amp = self._amp if self._amp is not None else self.waveform(n)
         F, U, ch = self._F, self._U, self.channel
