@@ -327,40 +327,14 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
     """Plan a sorting experiment in SI units: each cell type's drift, progress, and pairwise separation."""
     from softprop.config import parse_set, read_toml
     from softprop.io.summary import to_json
-    from softprop.sorting import Study, format_table, plan, tables_from_records
+    from softprop.sorting import SortJob, format_table, plan, tables_from_records
 
     try:
-        v = read_toml(config) if config is not None else {}
-        v = v.get("sort", v)
-        if not isinstance(v, dict):
-            raise ParameterError("sort", "must be a table of the sorting study's keys")
-        v = dict(v)
         cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
                "viscosity": viscosity, "distance": distance}
-        v.update({k: x for k, x in cli.items() if x is not None})
-        file_sim = v.pop("sim", {})
-        if not isinstance(file_sim, dict):
-            raise ParameterError("sim", f"must be a table of simulation parameters ([sort.sim]), got {file_sim!r}")
-        sim_over = {**file_sim, **parse_set(sim or [])}
-        method = method or v.pop("method", "stokes")  # the command line wins over the config file
-        v.pop("method", None)
-        file_sweep = v.pop("sweep", None)
-        if file_sweep is not None and not isinstance(file_sweep, str):
-            raise ParameterError("sweep", f"must be a directory name, got {file_sweep!r}")
-        sweep_dir = sweep_dir or (Path(file_sweep) if file_sweep else None)
-        allowed = {"cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance"}
-        if method not in ("stokes", "lbm"):
-            raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
-        bad = set(v) - allowed
-        if bad:
-            raise ParameterError(sorted(bad)[0], "unknown key in the sorting study; valid: " + ", ".join(sorted(allowed)))
-        for req in ("cells", "height", "u1"):
-            if v.get(req) is None:
-                raise ParameterError(req, "is required (e.g. --cell healthy:d0=8um,kS=7uN/m --height 21um "
-                                          "--u1 4.8mm/s --time 250s)")
-        if v.get("time") is None and v.get("cycles") is None:
-            raise ParameterError("time", "give --time (e.g. 250s) or --cycles N")
-        study = Study.from_inputs(**{k: x for k, x in v.items() if x is not None})
+        job = SortJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
+                                  method, sweep_dir)
+        study, method, sweep_dir, sim_over = job.study, job.method, job.sweep_dir, job.sim_overrides
         tables = None
         if sweep_dir is not None:
             if not sweep_dir.is_dir():

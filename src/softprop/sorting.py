@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -477,3 +478,53 @@ def format_table(p: Plan) -> str:
 PAPER_EXAMPLE = {"cells": ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"], "height": "21 um",
                  "u1": "4.8 mm/s", "A": 4.0, "time": "250 s"}
 PAPER_EXAMPLE_PROGRESS_MM = {"healthy": 3.6, "sickle": 1.3}
+
+
+@dataclass(frozen=True)
+class SortJob:
+    """What ``softprop sort`` was asked: the study, the method, where to interpolate from, simulation overrides.
+
+    :meth:`from_inputs` merges a config file's ``[sort]`` table (or top level) with the command line (which wins)
+    and validates the keys, so that the CLI only parses and prints.
+    """
+
+    study: Study
+    method: str
+    sweep_dir: Path | None
+    sim_overrides: dict
+
+    #: the keys of a sorting study
+    KEYS = ("cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance")
+
+    @classmethod
+    def from_inputs(cls, file_data: dict, cli: dict, sim_sets: dict, method: str | None = None,
+                    sweep_dir=None) -> "SortJob":
+        """``file_data``: the parsed TOML; ``cli``: the command-line values (None = not given); ``sim_sets``: the
+        ``--sim KEY=VALUE`` overrides; ``method``/``sweep_dir``: the command line's, if given."""
+        v = file_data.get("sort", file_data)
+        if not isinstance(v, dict):
+            raise ParameterError("sort", "must be a table of the sorting study's keys")
+        v = dict(v)
+        v.update({k: x for k, x in cli.items() if x is not None})
+        file_sim = v.pop("sim", {})
+        if not isinstance(file_sim, dict):
+            raise ParameterError("sim", f"must be a table of simulation parameters ([sort.sim]), got {file_sim!r}")
+        method = method or v.pop("method", "stokes")  # the command line wins over the config file
+        v.pop("method", None)
+        file_sweep = v.pop("sweep", None)
+        if file_sweep is not None and not isinstance(file_sweep, str):
+            raise ParameterError("sweep", f"must be a directory name, got {file_sweep!r}")
+        sweep_dir = sweep_dir or (Path(file_sweep) if file_sweep else None)
+        if method not in ("stokes", "lbm"):
+            raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
+        bad = set(v) - set(cls.KEYS)
+        if bad:
+            raise ParameterError(sorted(bad)[0], "unknown key in the sorting study; valid: " + ", ".join(sorted(cls.KEYS)))
+        for req in ("cells", "height", "u1"):
+            if v.get(req) is None:
+                raise ParameterError(req, "is required (e.g. --cell healthy:d0=8um,kS=7uN/m --height 21um "
+                                          "--u1 4.8mm/s --time 250s)")
+        if v.get("time") is None and v.get("cycles") is None:
+            raise ParameterError("time", "give --time (e.g. 250s) or --cycles N")
+        study = Study.from_inputs(**{k: x for k, x in v.items() if x is not None})
+        return cls(study=study, method=method, sweep_dir=sweep_dir, sim_overrides={**file_sim, **sim_sets})
