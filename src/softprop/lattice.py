@@ -134,12 +134,13 @@ def measure_mlups(cfg, steps: int = 40) -> float:
     from softprop.core.engines import LatticeEngine
     from softprop.core.state import RunState
     from softprop.flows.waveforms import RectangularPulse
-    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
 
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision))
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
+                               threads=lbm_threads()))
     cell = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                           subdivisions=cfg.subdivisions)
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))

@@ -127,3 +127,18 @@ def test_periodic_start_is_periodic_from_the_first_period():
     y = np.linspace(-0.9, 0.9, 5) * cfg.w
     steady = f[1] / (2 * cfg.eta) * (cfg.w**2 - y**2)
     assert np.allclose(periodic_profile(y, f, [1e7, 2e7], cfg.w, cfg.eta), steady, rtol=1e-6)
+
+
+def test_openmp_threads_give_the_same_fluid_bit_for_bit():
+    """threads is a runtime setting: every node is updated independently, so 2 threads give the serial result."""
+    out = []
+    for threads in (1, 2):
+        cfg = ChannelConfig(Sx=8, ny=6, Sz=8, threads=threads)
+        ch = Channel(cfg)
+        rng = np.random.default_rng(3)
+        ch.force[...] = 1e-6 * rng.normal(size=ch.force.shape)
+        ch.step(25)
+        out.append(ch.dh.cpu_arrays["src"].copy())
+    assert np.array_equal(out[0], out[1])
+    with pytest.raises(ParameterError, match="threads"):
+        ChannelConfig(threads=0)

@@ -89,6 +89,9 @@ class ChannelConfig:
         Relaxation time of the shear moments, > 1/2 (tau = 1 is the paper's).
     collision : {'bgk', 'trt'}
         Collision operator (TRT: the odd moments relax with the magic parameter 3/16).
+    threads : int
+        OpenMP threads of the collide-stream kernel (1: serial). Every node is updated independently, so the
+        result does not depend on it (tested bit for bit); 2 threads measured 1.2x on this 2-core machine.
     rho : float
         Fluid density.
     vectorize : bool or None
@@ -102,6 +105,7 @@ class ChannelConfig:
     rho: float = 1.0
     vectorize: bool | None = None
     collision: str = "bgk"
+    threads: int = 1
 
     def __post_init__(self):
         for n in ("Sx", "ny", "Sz"):
@@ -112,6 +116,8 @@ class ChannelConfig:
             raise ParameterError("tau", f"must be in (0.5, inf) for a positive viscosity, got {self.tau}")
         if not self.rho > 0:
             raise ParameterError("rho", f"must be in (0, inf), got {self.rho}")
+        if not (isinstance(self.threads, (int, np.integer)) and 1 <= self.threads <= 1024):
+            raise ParameterError("threads", f"must be an integer in [1, 1024], got {self.threads!r}")
         if self.collision not in COLLISIONS:
             raise ParameterError("collision", f"must be one of {', '.join(COLLISIONS)}, got {self.collision!r}")
 
@@ -146,7 +152,7 @@ COLLISIONS = ("bgk", "trt")
 
 
 @lru_cache(maxsize=16)
-def _kernels(shape, tau, vectorize, collision="bgk"):
+def _kernels(shape, tau, vectorize, collision="bgk", threads=1):
     import pystencils as ps
     from lbmpy import ForceModel, LBMConfig, LBMOptimisation, LBStencil, Method, Stencil, create_lb_update_rule
     from lbmpy.macroscopic_value_kernels import macroscopic_values_setter
@@ -167,6 +173,10 @@ def _kernels(shape, tau, vectorize, collision="bgk"):
     if target != ps.Target.GenericCPU:
         kc.cpu.vectorize.enable = True
         kc.cpu.vectorize.assume_inner_stride_one = True
+    if threads > 1:
+        # the waits are passive by default (softprop sets OMP_WAIT_POLICY=PASSIVE): no busy-waiting threads
+        kc.cpu.openmp.enable = True
+        kc.cpu.openmp.num_threads = int(threads)
     try:
         update = ps.create_kernel(rule, config=kc).compile()
     except Exception:
@@ -192,7 +202,7 @@ class Channel:
         self.cfg = cfg
         shape = (int(cfg.Sx), int(cfg.ny), int(cfg.Sz))
         self.method, self._update, self._init, self.target = _kernels(shape, float(cfg.tau), cfg.vectorize,
-                                                                      cfg.collision)
+                                                                      cfg.collision, int(cfg.threads))
         self.dh = dh = _data_handling(shape)
         for name in ("src", "dst", "F", "u", "rho"):
             dh.fill(name, 0.0, ghost_layers=True)
@@ -338,3 +348,15 @@ def periodic_profile(y: np.ndarray, forces, durations, w: float, eta: float, rho
         a = (forces * b * -np.expm1(-lam * durations) * np.exp(-lam * after)).sum() / -np.expm1(-lam * T)
         u += a * np.cos(q * y)
     return u
+
+
+def lbm_threads() -> int:
+    """OpenMP threads of the lattice kernels: ``$SOFTPROP_LBM_THREADS`` (default 1).
+
+    A runtime setting, not part of a run's configuration (nor of its checkpoint hash): the result does not depend
+    on it, and a run resumed with another thread count is the same run.
+    """
+    v = os.environ.get("SOFTPROP_LBM_THREADS", "1").strip()
+    if not v.isdigit() or not 1 <= int(v) <= 1024:
+        raise ParameterError("SOFTPROP_LBM_THREADS", f"must be an integer in [1, 1024], got {v!r}")
+    return int(v)

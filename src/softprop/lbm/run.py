@@ -31,7 +31,7 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     from softprop.core.state import DriverOptions
     from softprop.core.summary import Regime
     from softprop.flows.waveforms import RectangularPulse
-    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lattice import plan
     from softprop.lbm.ibm import ImmersedBoundary
@@ -43,7 +43,8 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
         except ImportError:
             raise ParameterError("backend", "gpu needs cupy and a CUDA GPU; this machine has none (use cpu)") from None
         raise ParameterError("backend", "the GPU lattice kernels are not wired in yet; use backend=cpu")
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision))
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
+                               threads=lbm_threads()))
     particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                               subdivisions=cfg.subdivisions)
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
