@@ -277,7 +277,8 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
     T1_over_tR, ...), its node updates and the estimated wall time at the measured MLUPS."""
     from softprop.api import resolve
     from softprop.io.summary import to_json
-    from softprop.lattice import measure_mlups, plan
+    from softprop.lattice import plan
+    from softprop.lbm.run import measure_mlups
 
     try:
         cfg = resolve("rbc", _gather(config, set_, "rbc"))

@@ -19,7 +19,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from softprop.errors import ParameterError
-from softprop.lattice import CS, GROUPS, MACH_MAX, apply_groups
+from softprop.lattice import CS, GROUP_SETS, GROUPS, MACH_MAX, apply_groups
 
 
 #: the samples of a run are kept in memory: at most this many per period, and MAX_SAMPLES in all
@@ -116,7 +116,7 @@ def _message(cls, err: dict, data: dict) -> ParameterError:
     if typ is float:
         return ParameterError(name, f"must be a finite number{rng}, got {got}")
     if typ is str:
-        return ParameterError(name, f"must be a name{(' ' + _range_text(m)) if m else ''}, got {got}")
+        return ParameterError(name, f"must be a name{rng}, got {got}")
     return ParameterError(name, f"is invalid ({err.get('msg', err['type'])}), got {got}")
 
 
@@ -145,8 +145,8 @@ class Validated(BaseModel):
                 raise ParameterError(name, f"must be {_range_text(m)}, got {_short(v)}")
             # an int beyond a float's range is out of every range (and would overflow the cross-field rules)
             if isinstance(v, int) and not isinstance(v, bool) and not _finite(v):
-                raise ParameterError(name, f"must be a finite number{(' ' + _range_text(m)) if m else ''}, got "
-                                           f"{_short(v)}")
+                rng = f" {_range_text(m)}" if m else ""
+                raise ParameterError(name, f"must be a finite number{rng}, got {_short(v)}")
         self.check()
         return self
 
@@ -617,8 +617,6 @@ def help_table(model: str) -> str:
         default = "none" if r["default"] is None else _toml_value(r["default"])
         out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
     if model == "rbc":
-        from softprop.lattice import GROUP_SETS
-
         out.append("  dimensionless groups (instead of the lattice value each sets; the others are kept, and tau "
                    "then rescales the run at fixed physics, see `softprop lattice`):")
         out.append("    " + ", ".join(f"{g} -> {k}" for g, k in GROUP_SETS.items()))

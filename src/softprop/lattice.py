@@ -124,33 +124,3 @@ def plan(cfg, mlups: float | None = None) -> dict:
     return {"lattice": cfg.as_dict(), "groups": groups_of(cfg), "A": cfg.A, "t_R_steps": cfg.t_R,
             "mach": abs(cfg.u1) / CS, "nodes": nodes, "steps": steps, "node_updates": updates,
             "mlups": mlups, "wall_s_estimate": updates / (mlups * 1e6) if mlups else None}
-
-
-def measure_mlups(cfg, steps: int = 40) -> float:
-    """Lattice updates per second of the coupled step (fluid + this config's cell) on this machine: ``steps``
-    steps after one warm-up step (kernel generation and compilation excluded)."""
-    import time
-
-    from softprop.core.engines import LatticeEngine
-    from softprop.core.state import RunState
-    from softprop.flows.waveforms import RectangularPulse
-    from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
-    from softprop.lbm.drive import Drive
-    from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.particles.rbc import red_blood_cell
-
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
-                               threads=lbm_threads()))
-    cell = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
-                          subdivisions=cfg.subdivisions)
-    wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
-    eng = LatticeEngine(cell, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
-                        origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz))
-    x = eng.initial_positions()
-    eng.begin(RunState(t=0.0, x=x))
-    eng.begin_section(wf.sections()[0], 0.0, float(cfg.T1))
-    _, x, _, _ = eng.step(0.0, x, float(cfg.T1))
-    t0 = time.perf_counter()
-    for n in range(1, steps + 1):
-        _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
-    return cfg.Sx * cfg.ny * cfg.Sz * steps / (time.perf_counter() - t0) / 1e6

@@ -17,6 +17,11 @@ from softprop.hydro.integrators import INTEGRATORS
 from softprop.hydro.stokesian import StokesianSystem, step_stats
 
 
+def relative_speed(v: np.ndarray) -> float:
+    """The largest component of the bead velocities v (3, N) relative to their mean (length/time)."""
+    return float(np.abs(v - v.mean(axis=1, keepdims=True)).max())
+
+
 class StokesianEngine:
     """Bead dynamics in Stokes flow: one accepted step of the chosen scheme per :meth:`step`.
 
@@ -35,6 +40,8 @@ class StokesianEngine:
 
     name = "stokesian"
     switch_resets_minima = True
+    #: the flow domain per axis (H5MD box boundary): the unbounded (or walled) Stokesian flow is not periodic
+    boundary = ("none", "none", "none")
 
     def __init__(self, system: StokesianSystem, integrator: str = "euler", dt: float = 1e-3, rtol: float = 1e-7,
                  fast_forward: float = 0.0, blowup_factor: float = 1e3):
@@ -56,7 +63,6 @@ class StokesianEngine:
         self._k1 = None
         self._h = 0.0
         self._h_try = 0.0
-        self._te = 0.0
         self._state = None
 
     @classmethod
@@ -90,7 +96,6 @@ class StokesianEngine:
 
             self._f = f
         self._k1 = None
-        self._te = te
         if self.scheme.adaptive:
             self._h = self._h_adapt if self._h_adapt is not None else min(te - ts, 1e-2 * self.t_relax)
         else:
@@ -133,7 +138,7 @@ class StokesianEngine:
 
     def deformation(self, x: np.ndarray, v: np.ndarray, t_skip: float) -> float:
         # every bead's velocity relative to the centre (beads have no surface to slide along), over t_relax
-        return float(np.abs(v - v.mean(axis=1, keepdims=True)).max()) * self.t_relax
+        return relative_speed(v) * self.t_relax
 
     def jump(self, t: float, x: np.ndarray, te: float, disp: np.ndarray):
         self._k1 = None
@@ -180,6 +185,8 @@ class LatticeEngine:
 
     name = "lbm"
     switch_resets_minima = False
+    #: periodic along x and z, walls in y
+    boundary = ("periodic", "none", "periodic")
 
     def __init__(self, particle, channel, waveform, drive, ib, origin=None, check_every: int = 50,
                  start: str = "rest"):
@@ -269,7 +276,7 @@ class LatticeEngine:
         # relaxes over tens of t_R (docs/lbm.md), and a drift that is small over t_relax adds up over the skip
         faces = getattr(self.particle, "faces", None)
         if faces is None:
-            speed = float(np.abs(v - v.mean(axis=1, keepdims=True)).max())
+            speed = relative_speed(v)
         else:
             from softprop.analysis.shape import shape_change_speed
 

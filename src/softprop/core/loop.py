@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import time
 
-
 from softprop.core.state import DriverOptions, RunState, close_period, close_section, record_samples, steady_jump
 from softprop.errors import SimulationError
 
@@ -169,9 +168,8 @@ def run(engine, waveform, periods: int, opts: DriverOptions, state: RunState | N
                     ff_next = t + 0.25 * t_relax
                     v = engine.velocities(x)
                     vnow = v.mean(axis=1)
-                    # the shape must be steady too: the beads' velocities relative to the centre would deform
-                    # the particle by more than tol * d0 within t_relax otherwise (a transient such as the
-                    # flip of the MM can hold the centre velocity momentarily stationary)
+                    # the shape must be steady too (the engine's deformation estimate below tol * d0): a
+                    # transient such as the flip of the MM can hold the centre velocity momentarily stationary
                     if engine.deformation(x, v, te - t) > opts.fast_forward * d0:
                         ff_hist = []
                     else:

@@ -88,7 +88,7 @@ class TrajectoryWriter:
     def write(self, state, engine, summary=None) -> None:
         from softprop.io.hdf5 import write_trajectory
 
-        write_trajectory(self.path, state, self.params, summary, units=self.units)
+        write_trajectory(self.path, state, self.params, summary, units=self.units, boundary=engine.boundary)
 
 
 class MembraneWriter:

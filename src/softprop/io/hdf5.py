@@ -30,12 +30,30 @@ from softprop.io.atomic import atomic_path
 SIM_UNITS = {"length": "simulation length", "time": "simulation time"}
 
 
+def _series(g, name: str, time, value, length_unit: str, time_unit: str, step=True):
+    """An H5MD time series ``name/{step, time, value}`` in group g (``step`` counts the samples)."""
+    sub = g.create_group(name)
+    time = np.asarray(time, float)
+    if step:
+        sub["step"] = np.arange(time.size, dtype=np.int64)
+    sub["time"] = time
+    sub["time"].attrs["unit"] = time_unit
+    sub["value"] = np.asarray(value)
+    sub["value"].attrs["unit"] = length_unit
+    return sub
+
+
 def write_trajectory(path, state, params: dict, summary: dict | None = None, *, group: str = "particle",
-                     units: dict | None = None) -> None:
-    """Write the trajectory of ``state`` (a :class:`~softprop.core.state.RunState`) atomically to ``path``."""
+                     units: dict | None = None, boundary=("none", "none", "none")) -> None:
+    """Write the trajectory of ``state`` (a :class:`~softprop.core.state.RunState`) atomically to ``path``.
+
+    ``units``: labels of ``length`` and ``time``; ``boundary``: the H5MD box boundary per axis (``none`` or
+    ``periodic``).
+    """
     from softprop.io.summary import to_json
 
     u = {**SIM_UNITS, **(units or {})}
+    L, T = u["length"], u["time"]
     a = state.to_arrays()
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         h = f.create_group("h5md")
@@ -47,40 +65,15 @@ def write_trajectory(path, state, params: dict, summary: dict | None = None, *, 
         pg = f.create_group(f"particles/{group}")
         box = pg.create_group("box")
         box.attrs["dimension"] = 3
-        periodic = u["length"] == "dx"
-        box.attrs["boundary"] = np.array(["periodic", "none", "periodic"] if periodic else ["none"] * 3,
-                                         dtype=h5py.string_dtype())
-        snaps = np.ascontiguousarray(np.transpose(a["snap_x"], (0, 2, 1)))
-        pos = pg.create_group("position")
-        n_snap = snaps.shape[0]
-        pos["step"] = np.arange(n_snap, dtype=np.int64)
-        pos["time"] = a["snap_t"]
-        pos["value"] = snaps
-        pos["value"].attrs["unit"] = u["length"]
-        pos["time"].attrs["unit"] = u["time"]
+        box.attrs["boundary"] = np.array(list(boundary), dtype=h5py.string_dtype())
+        # H5MD positions are (S, N, 3); the kernels' snapshots are (S, 3, N)
+        _series(pg, "position", a["snap_t"], np.ascontiguousarray(np.transpose(a["snap_x"], (0, 2, 1))), L, T)
         obs = f.create_group("observables")
-        n = a["sample_t"].size
-        for name, value, unit in (("centre", a["sample_c"], u["length"]),
-                                  ("lateral_extension", a["sample_dy"], u["length"])):
-            g = obs.create_group(name)
-            g["step"] = np.arange(n, dtype=np.int64)
-            g["time"] = a["sample_t"]
-            g["time"].attrs["unit"] = u["time"]
-            g["value"] = value
-            g["value"].attrs["unit"] = unit
-        g = obs.create_group("minima")
-        g["time"] = a["minima_t"]
-        g["time"].attrs["unit"] = u["time"]
-        g["value"] = a["minima_x"]
-        g["value"].attrs["unit"] = u["length"]
-        g = obs.create_group("stroboscopic_x")
-        ns = a["strobe_x"].size
+        _series(obs, "centre", a["sample_t"], a["sample_c"], L, T)
+        _series(obs, "lateral_extension", a["sample_t"], a["sample_dy"], L, T)
+        _series(obs, "minima", a["minima_t"], a["minima_x"], L, T, step=False)
         period = float(summary["period"]) if summary is not None and "period" in summary else float("nan")
-        g["step"] = np.arange(ns, dtype=np.int64)
-        g["time"] = np.arange(ns) * period
-        g["time"].attrs["unit"] = u["time"]
-        g["value"] = a["strobe_x"]
-        g["value"].attrs["unit"] = u["length"]
+        _series(obs, "stroboscopic_x", np.arange(a["strobe_x"].size) * period, a["strobe_x"], L, T)
         prm = f.create_group("parameters")
         for k, v in params.items():
             prm.attrs[k] = "none" if v is None else v

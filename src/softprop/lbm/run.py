@@ -11,7 +11,8 @@ from __future__ import annotations
 from softprop.config import CS, MACH_MAX, RBC_LBM_PRESETS as PRESETS, RbcLbmConfig, resolve_rbc_lbm as resolve
 from softprop.errors import ParameterError
 
-__all__ = ["CS", "MACH_MAX", "PRESETS", "RbcLbmConfig", "resolve", "simulate_rbc", "execute_rbc"]
+__all__ = ["CS", "MACH_MAX", "PRESETS", "RbcLbmConfig", "resolve", "simulate_rbc", "execute_rbc", "build_engine",
+           "measure_mlups"]
 
 
 def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False) -> dict:
@@ -19,21 +20,17 @@ def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool =
     return execute_rbc(cfg, out_dir, progress, restart)[1]
 
 
-def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False):
-    """Run one RBC in the walled channel; its final state and summary dict (``softprop run rbc --json``).
+#: steps between the fluid's NaN/Mach checks and the membrane checks of a walled run
+CHECK_EVERY = 50
 
-    With ``out_dir`` the run checkpoints after every period (fluid PDFs, velocity field, cell, detector and
-    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint. The
-    files are those of every model (:func:`softprop.core.writers.standard_writers`).
-    """
+
+def build_engine(cfg: RbcLbmConfig):
+    """The lattice engine of ``cfg`` (channel, RBC, rectangular waveform, drive, immersed boundary) and its
+    waveform; the one place a walled RBC run is assembled (the run and the MLUPS measurement use it)."""
     from softprop.core.engines import LatticeEngine
-    from softprop.core.execute import execute
-    from softprop.core.state import DriverOptions
-    from softprop.core.summary import Regime
     from softprop.flows.waveforms import RectangularPulse
     from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
     from softprop.lbm.drive import Drive
-    from softprop.lattice import plan
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
 
@@ -48,10 +45,28 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                               subdivisions=cfg.subdivisions)
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
-    opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
-                         check_every=50, fast_forward=cfg.fast_forward)
     engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
-                           origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), check_every=opts.check_every, start=cfg.start)
+                           origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), check_every=CHECK_EVERY, start=cfg.start)
+    return engine, wf
+
+
+
+def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False):
+    """Run one RBC in the walled channel; its final state and summary dict (``softprop run rbc --json``).
+
+    With ``out_dir`` the run checkpoints after every period (fluid PDFs, velocity field, cell, detector and
+    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint. The
+    files are those of every model (:func:`softprop.core.writers.standard_writers`).
+    """
+    from softprop.core.execute import execute
+    from softprop.core.state import DriverOptions
+    from softprop.core.summary import Regime
+    from softprop.lattice import plan
+
+    engine, wf = build_engine(cfg)
+    particle = engine.particle
+    opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
+                         check_every=CHECK_EVERY, fast_forward=cfg.fast_forward)
     w = 0.5 * cfg.ny
     regime = Regime(d0=particle.d0, r0=cfg.r0, t_R=cfg.t_R, w=w, u1=abs(cfg.u1), u2=abs(cfg.u1 / cfg.A),
                     T1=float(cfg.T1), period=wf.period)
@@ -67,3 +82,21 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     return execute(engine, wf, cfg.periods, opts, model="rbc", params=cfg.as_dict(), regime=regime,
                    out=out_dir, restart=restart, progress=progress, extras=extras,
                    units={"length": "dx", "time": "dt"})
+
+
+def measure_mlups(cfg: RbcLbmConfig, steps: int = 40) -> float:
+    """Lattice updates per second of the coupled step (fluid + this config's cell) on this machine: ``steps``
+    steps after one warm-up step (kernel generation and compilation excluded)."""
+    import time
+
+    from softprop.core.state import RunState
+
+    eng, wf = build_engine(cfg)
+    x = eng.initial_positions()
+    eng.begin(RunState(t=0.0, x=x))
+    eng.begin_section(wf.sections()[0], 0.0, float(cfg.T1))
+    _, x, _, _ = eng.step(0.0, x, float(cfg.T1))
+    t0 = time.perf_counter()
+    for n in range(1, steps + 1):
+        _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+    return cfg.Sx * cfg.ny * cfg.Sz * steps / (time.perf_counter() - t0) / 1e6
