@@ -1,4 +1,5 @@
-"""Command-line interface: ``softprop run | config | lattice | theory | figure | reproduce | sort | demo``.
+"""Command-line interface: ``softprop run | config | lattice | theory | quasistatic | figure | reproduce | sort |
+design | demo``.
 
 Errors in the input are one line on stderr naming the parameter and its valid
 range, exit status 2, no traceback; a numerical blow-up exits with status 3
@@ -324,6 +325,8 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
                                                           "parameters (softprop run rbc_stokes / rbc keys)")] = None,
          cache: Annotated[Path, typer.Option("--cache", help="point cache of the simulations")] = Path("softprop-cache"),
          workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes")] = None,
+         table: Annotated[Optional[str], typer.Option("--table", help="a CSV pump trace ('t [ms], u [mm/s]' or "
+                                                      "'t/T1, u/u1') instead of the rectangular pulse")] = None,
          config: ConfigOpt = None, json_: JsonOpt = False):
     """Plan a sorting experiment in SI units: each cell type's drift, progress, and pairwise separation."""
     from softprop.config import parse_set, read_toml
@@ -332,9 +335,9 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
 
     try:
         cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
-               "viscosity": viscosity, "distance": distance}
+               "viscosity": viscosity, "distance": distance, "table": table}
         job = SortJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
-                                  method, sweep_dir)
+                                  method, sweep_dir, base_dir=config.parent if config is not None else None)
         study, method, sweep_dir, sim_over = job.study, job.method, job.sweep_dir, job.sim_overrides
         tables = None
         if sweep_dir is not None:
@@ -355,6 +358,90 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", help="NAME:
         typer.echo(to_json(p.as_dict()))
     else:
         typer.echo(format_table(p))
+
+
+@app.command()
+def design(config: ConfigOpt = None,
+           out: Annotated[Path, typer.Option("--out", help="output folder (design.json, best_waveform.toml, "
+                                             "sort.toml, plots, the optuna study design.db)")] = Path("softprop-design"),
+           quick: Annotated[bool, typer.Option("--quick/--full", help="coarse settings (<= 5 min on 2 cores): fewer "
+                                               "g(C) samples, shorter steady runs, 2 periods, no refine trials")] = False,
+           set_: SetOpt = None,
+           sim: Annotated[Optional[list[str]], typer.Option("--sim", help="KEY=VALUE override of the RBC "
+                                                            "simulations (softprop run rbc_stokes keys)")] = None,
+           cache: Annotated[Optional[Path], typer.Option("--cache", help="point cache (default: OUT/cache)")] = None,
+           workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes")] = None,
+           scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address "
+                                                            "tcp://HOST:PORT")] = None,
+           json_: JsonOpt = False):
+    """Design the zero-mean waveform that separates two cell types fastest under the given limits (SI inputs:
+    a [design] table, or --set KEY=VALUE), verified by simulation and compared with the paper's waveform."""
+    from softprop.config import parse_set, read_toml
+    from softprop.design import DesignJob, design as run_design, format_report
+    from softprop.io.summary import to_json
+
+    try:
+        cli = {}
+        for k, v in parse_set(set_ or []).items():
+            cli[k] = _design_value(k, v)
+        job = DesignJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
+                                    quick=quick)
+        check_out_dir(out)
+        client = check_scheduler(scheduler) if scheduler else None
+        log = None if json_ else (lambda m: typer.echo(m, err=True))
+        res = run_design(job, out, cache_dir=cache, client=client, workers=workers, log=log)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
+    if json_:
+        typer.echo(to_json(res))
+    else:
+        typer.echo(format_report(res))
+
+
+def _design_value(key: str, text: str):
+    """A --set value of the design: lists as comma-separated names, numbers as numbers, quantities as text."""
+    if key in ("cells", "pair"):
+        return [x.strip() for x in text.split(";" if key == "cells" else ",") if x.strip()]
+    try:
+        return int(text) if text.lstrip("+-").isdigit() else float(text)
+    except ValueError:
+        return text
+
+
+@app.command()
+def quasistatic(model: Annotated[str, typer.Argument(help="minimal | capsule | rbc_stokes")],
+                T1_tR: Annotated[Optional[list[float]], typer.Option("--T1-tR", help="T1/t_R of the direct runs "
+                                                                     "(repeatable; default 10 30 100)")] = None,
+                set_: SetOpt = None, config: ConfigOpt = None,
+                cache: Annotated[Path, typer.Option("--cache", help="point cache")] = Path("softprop-cache"),
+                workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes")] = None,
+                json_: JsonOpt = False):
+    """The quasi-static waveform theory against direct runs: g(C) from steady runs, the predicted step per
+    period, and the direct step at several T1/t_R (the transient error)."""
+    from softprop.io.summary import to_json
+    from softprop.quasistatic import theory_check
+
+    try:
+        values = _gather(config, set_, model if model in ("minimal", "capsule", "rbc_stokes") else None)
+        res = theory_check(model, values, tuple(T1_tR or (10.0, 30.0, 100.0)), cache_dir=cache, workers=workers)
+    except ParameterError as e:
+        _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
+    if json_:
+        typer.echo(to_json(res))
+        return
+    typer.echo(f"{model}: g(C) = " + ", ".join(f"{k}: {v:.8g}" for k, v in res["g"].items())
+               + f"; predicted q = dx/(u1 T1) = {res['q_predicted']:.6g}")
+    typer.echo(f"{'T1/t_R':>8} {'predicted dx/d0':>16} {'direct dx/d0':>14} {'rel. error':>11} {'lag [t_R]':>10}")
+    for r in res["rows"]:
+        if r["direct_dx_over_d0"] is None:
+            typer.echo(f"{r['T1_over_tR']:8.4g} {r['predicted_dx_over_d0']:16.6g}   (direct run failed)")
+            continue
+        typer.echo(f"{r['T1_over_tR']:8.4g} {r['predicted_dx_over_d0']:16.6g} {r['direct_dx_over_d0']:14.6g} "
+                   f"{r['rel_error']:11.3g} {r['lag_tR']:10.3g}")
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):

@@ -183,46 +183,69 @@ class FluidConfig(Validated):
 
 
 class FlowConfig(Validated):
-    u1: float = P(40.0, "length/time", "forward centre-line velocity; its sign sets the direction")
-    A: float = P(2.0, "1", "oscillation asymmetry T2/T1 = -u1/u2", lo=0)
-    T1: float = P(0.6, "time", "duration of the forward section", lo=0)
+    u1: float = P(40.0, "length/time", "forward centre-line velocity (the velocity scale of piecewise/table); its "
+                  "sign sets the direction")
+    A: float = P(2.0, "1", "oscillation asymmetry T2/T1 = -u1/u2 (rectangular, smoothed, two_harmonic)", lo=0)
+    T1: float = P(0.6, "time", "duration of the forward section (the time scale of piecewise/table)", lo=0)
     w: float = P(3.0, "length", "channel half-width (walls at y = +-w; unbounded flow otherwise)", lo=0)
     waveform: str = P("rectangular", "-", "time dependence of the amplitude", choices="waveforms")
     tau_s: float = P(0.0, "time", "switch width of the 'smoothed' waveform", lo=0, lo_open=False)
     u2: float | None = P(None, "length/time", "backward velocity; default -u1/A (non-progressing)")
+    levels: tuple[float, ...] | None = P(None, "u1", "piecewise: section amplitudes in units of u1")
+    durations: tuple[float, ...] | None = P(None, "T1", "piecewise: section lengths in units of T1")
+    table_t: tuple[float, ...] | None = P(None, "T1", "table: sample times in units of T1 from 0 to the period "
+                                          "(or table = 'trace.csv' with columns t/T1, u/u1)")
+    table_u: tuple[float, ...] | None = P(None, "u1", "table: centre-line velocities in units of u1")
     allow_net_flow: bool = Field(False, description="allow a waveform with a net flow (no zero-mean check)")
 
     def check(self) -> None:
         if self.u1 == 0:
             raise ParameterError("u1", "must be a finite non-zero velocity, got 0")
-        if self.u2 is not None and not self.allow_net_flow:
+        if self.u2 is not None and not self.allow_net_flow and self.waveform == "rectangular":
             if not math.isclose(self.u2, -self.u1 / self.A, rel_tol=1e-12):
                 raise ParameterError("u2", f"conflicts with u1 and A: a zero-mean flow needs u2 = -u1/A = "
                                      f"{-self.u1 / self.A:.6g}; set allow_net_flow=true for a net flow")
+        if self.waveform != "smoothed" or self.tau_s > 0:
+            self.make_waveform()  # refuses parameters of another waveform, a net flow, bad levels or samples
+
+    def make_waveform(self):
+        from softprop.flows.waveforms import make_waveform
+
+        kw = dict(u2=self.u2, levels=self.levels, durations=self.durations, table_t=self.table_t,
+                  table_u=self.table_u, allow_net_flow=self.allow_net_flow)
+        if self.waveform in ("rectangular", "smoothed", "two_harmonic"):
+            kw["A"] = self.A
+        if self.waveform == "smoothed" or self.tau_s > 0:
+            kw["tau_s"] = self.tau_s
+        return make_waveform(self.waveform, self.u1, self.T1, **kw)
 
     @property
     def T2(self) -> float:
-        return self.A * self.T1
+        """Duration of everything after the forward section (A T1 for the rectangular pulse)."""
+        return self.period - self.T1
 
     @property
     def period(self) -> float:
-        return self.T1 + self.T2
+        if self.waveform in ("piecewise", "table"):
+            return self.make_waveform().period
+        return self.T1 * (1 + self.A)
 
     @property
     def U2(self) -> float:
+        """Backward velocity: -u1/A, u2, or the strongest backward level of a piecewise/table waveform."""
+        if self.waveform in ("piecewise", "table"):
+            vals = self.levels if self.waveform == "piecewise" else self.table_u
+            back = [v for v in vals if v < 0]
+            return self.u1 * (min(back) if back else 0.0)
         return -self.u1 / self.A if self.u2 is None else self.u2
 
-    def make_waveform(self):
-        from softprop.flows.waveforms import RectangularPulse, SmoothedPulse, TwoHarmonic
-
-        if self.waveform == "rectangular":
-            return RectangularPulse(self.u1, self.A, self.T1, self.u2, self.allow_net_flow)
-        if self.waveform == "smoothed":
-            if self.tau_s <= 0:
-                raise ParameterError("tau_s", f"must be in (0, T1/2 = {0.5 * self.T1}) for waveform=smoothed")
-            return SmoothedPulse(self.u1, self.A, self.T1, self.tau_s)
-        # two_harmonic with the same period and peak scale as the rectangular pulse
-        return TwoHarmonic(self.u1, self.period)
+    @property
+    def U1(self) -> float:
+        """Forward velocity: u1, or the strongest forward level of a piecewise/table waveform."""
+        if self.waveform in ("piecewise", "table"):
+            vals = self.levels if self.waveform == "piecewise" else self.table_u
+            return self.u1 * max(v for v in vals)
+        return self.u1
 
     def make_profile(self):
         from softprop.flows.profiles import PlanePoiseuille
@@ -366,6 +389,14 @@ def coerce(name: str, value: Any, typ) -> Any:
         if isinstance(value, str):
             return value.strip()
         raise ParameterError(name, f"must be a name, got {_short(value)}")
+    if base == "tuple":
+        items = value
+        if isinstance(value, str):
+            text = value.strip().removeprefix("[").removesuffix("]").strip()
+            items = [x for x in (t.strip() for t in text.split(",")) if x] if text else []
+        if not isinstance(items, (list, tuple)):
+            raise ParameterError(name, f"must be a list of numbers (e.g. [1, -0.25] or 1,-0.25), got {_short(value)}")
+        return tuple(coerce(f"{name}[{i}]", x, float) for i, x in enumerate(items))
     if base not in ("int", "float"):
         return value
     kind = "a whole number" if base == "int" else "a finite number"
@@ -393,6 +424,32 @@ def coerce(name: str, value: Any, typ) -> Any:
     return v
 
 
+def expand_table(values: dict[str, Any] | None) -> dict[str, Any]:
+    """``table = "trace.csv"`` (a relative trace, columns ``t/T1, u/u1``) read into ``table_t``/``table_u``.
+
+    A trace in physical units needs the SI scales of ``softprop sort``/``softprop design``; a run config is in
+    simulation units, so there it is refused with a pointer.
+    """
+    values = dict(values or {})
+    path = values.pop("table", None)
+    if path is None:
+        return values
+    if not isinstance(path, str):
+        raise ParameterError("table", f"must be the path of a CSV file, got {_short(path)}")
+    if "table_t" in values or "table_u" in values:
+        raise ParameterError("table", "give either table (a CSV file) or table_t and table_u, not both")
+    from softprop.flows.waveforms import read_trace
+
+    t, u, tu, uu = read_trace(path)
+    if (tu, uu) != ("T1", "u1"):
+        raise ParameterError("table", f"{path} is in physical units ({tu}, {uu}); a run config is in simulation "
+                                      "units: give the columns as t/T1, u/u1, or use softprop sort/design, which "
+                                      "convert SI traces")
+    values.setdefault("waveform", "table")
+    values["table_t"], values["table_u"] = tuple(map(float, t)), tuple(map(float, u))
+    return values
+
+
 class RunConfig(BaseModel):
     """A complete, resolved run description for one model (its concerns, each validated)."""
 
@@ -417,6 +474,14 @@ class RunConfig(BaseModel):
         if model not in PARTICLE_CONFIGS:
             raise ParameterError("MODEL", f"must be one of {', '.join(PARTICLE_CONFIGS)}, got {model!r}")
         merged = dict(MODEL_DEFAULTS[model])
+        values = expand_table(values)
+        shaped = (values or {}).get("waveform") in ("piecewise", "table")
+        for k in ("A", "u2", "tau_s"):
+            if shaped and k in values:
+                raise ParameterError(k, f"is not used by waveform={values['waveform']} (its levels/samples and "
+                                        "durations set the shape); remove it")
+        if shaped:
+            merged.pop("A", None)
         for k, v in (values or {}).items():
             if k == "model":
                 if v != model:
@@ -492,6 +557,7 @@ def table_keys(model: str) -> dict[str, set[str]]:
     if model == "rbc":
         return {"rbc": set(RbcLbmConfig.model_fields) | {"preset"}}
     tables = {name: set(c.model_fields) for name, c in _CONCERNS.items()}
+    tables["flow"].add("table")  # a CSV trace, read into table_t / table_u (expand_table)
     tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
     return tables
 
@@ -533,6 +599,11 @@ def load_toml(path, model: str | None = None) -> dict[str, Any]:
                 put(kk, vv, f"[{k}]")
         else:
             put(k, v, "the top level")
+    if isinstance(flat.get("table"), str):  # a trace file named in a config is found beside the config
+        from pathlib import Path
+
+        t = Path(flat["table"]).expanduser()
+        flat["table"] = str(t if t.is_absolute() else Path(path).parent / t)
     return flat
 
 
@@ -549,7 +620,8 @@ def parse_set(items: list[str]) -> dict[str, str]:
 
 def _type_name(typ) -> str:
     t, optional = base_type(typ)
-    return getattr(t, "__name__", str(t)) + (" or none" if optional else "")
+    name = "list of floats" if typing.get_origin(t) is tuple else getattr(t, "__name__", str(t))
+    return name + (" or none" if optional else "")
 
 
 def describe(model: str) -> list[dict[str, Any]]:
@@ -576,11 +648,13 @@ def describe(model: str) -> list[dict[str, Any]]:
     return rows
 
 
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     return repr(v)
 
 
@@ -600,7 +674,7 @@ def template_toml(model: str) -> str:
         if r["default"] is None:
             lines.append(f"# {r['key']} =")
         else:
-            lines.append(f"{r['key']} = {_toml_value(r['default'])}")
+            lines.append(f"{r['key']} = {toml_value(r['default'])}")
     return "\n".join(lines) + "\n"
 
 
@@ -614,7 +688,7 @@ def help_table(model: str) -> str:
         if r["table"] != table:
             table = r["table"]
             out.append(f"  [{table}]")
-        default = "none" if r["default"] is None else _toml_value(r["default"])
+        default = "none" if r["default"] is None else toml_value(r["default"])
         out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
     if model == "rbc":
         out.append("  dimensionless groups (instead of the lattice value each sets; the others are kept, and tau "
@@ -639,8 +713,12 @@ class RbcLbmConfig(Validated):
     subdivisions: int = P(3, "1", "icosphere subdivisions of the mesh (3: 642 nodes)", lo=0, lo_open=False, hi=4,
                           hi_open=False)
     u1: float = P(1.6e-3, "dx/dt", "forward centre-line velocity amplitude")
-    A: float = P(4.0, "1", "asymmetry T2/T1 = -u1/u2", lo=0)
-    T1: int = P(200000, "dt", "forward section length (steps)", lo=1, lo_open=False)
+    A: float = P(4.0, "1", "asymmetry T2/T1 = -u1/u2 (rectangular)", lo=0)
+    T1: int = P(200000, "dt", "forward section length (steps); the time scale of piecewise", lo=1, lo_open=False)
+    waveform: str = P("rectangular", "-", "rectangular (the paper's) or piecewise (levels, durations)",
+                      choices=("rectangular", "piecewise"))
+    levels: tuple[float, ...] | None = P(None, "u1", "piecewise: section amplitudes in units of u1")
+    durations: tuple[float, ...] | None = P(None, "T1", "piecewise: section lengths in units of T1 (whole steps)")
     periods: int = P(3, "1", "flow periods", lo=1, lo_open=False)
     kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
     collision: str = P("bgk", "-", "collision operator: bgk (the paper's) or trt (magic 3/16: the wall at +-w "
@@ -664,9 +742,29 @@ class RbcLbmConfig(Validated):
                                        f"(lattice units), got {self.u1!r}")
         if self.r0 * 2 >= self.ny:
             raise ParameterError("r0", f"must be below ny/2 = {self.ny / 2} (the cell must fit the channel)")
-        T2 = self.A * self.T1
-        if not math.isfinite(T2) or abs(T2 - round(T2)) > 1e-9:
-            raise ParameterError("A", f"A * T1 must be an integer number of steps, got {T2}")
+        wf = self.make_waveform()
+        if wf.peak() >= MACH_MAX * CS:
+            raise ParameterError("levels", f"the largest section velocity {wf.peak():.4g} must stay below Mach "
+                                           f"{MACH_MAX} ({MACH_MAX * CS:.4g} lattice units)")
+        for sec in wf.sections():
+            if abs(sec.t1 - round(sec.t1)) > 1e-6:
+                name = "A" if self.waveform == "rectangular" else "durations"
+                what = "A * T1" if self.waveform == "rectangular" else "every section end T1 * sum(durations[:i])"
+                raise ParameterError(name, f"{what} must be an integer number of steps, got {sec.t1}")
+
+    def make_waveform(self):
+        """The rectangular pulse (u1, A, T1), or the piecewise waveform (levels, durations relative to u1, T1)."""
+        from softprop.flows.waveforms import make_waveform
+
+        if self.waveform == "rectangular":
+            return make_waveform("rectangular", self.u1, float(self.T1), A=self.A, levels=self.levels,
+                                 durations=self.durations)
+        return make_waveform("piecewise", self.u1, float(self.T1), levels=self.levels, durations=self.durations)
+
+    @property
+    def period(self) -> float:
+        """Steps per period."""
+        return self.make_waveform().period
 
     @property
     def eta(self) -> float:

@@ -118,7 +118,7 @@ def apply_groups(base, given: dict, explicit: dict) -> dict:
 def plan(cfg, mlups: float | None = None) -> dict:
     """What a run of ``cfg`` is: its lattice values, groups, Mach number, node updates and (with a measured
     ``mlups``) the estimated wall time."""
-    steps = cfg.periods * cfg.T1 * (1.0 + cfg.A)
+    steps = cfg.periods * cfg.period
     nodes = cfg.Sx * cfg.ny * cfg.Sz
     updates = nodes * steps
     return {"lattice": cfg.as_dict(), "groups": groups_of(cfg), "A": cfg.A, "t_R_steps": cfg.t_R,

@@ -163,7 +163,7 @@ def rbc_lbm_row(values: dict, work_dir: str | None = None) -> dict:
         out = Path(work_dir) if work_dir else Path(tmp)
         s = simulate_rbc(cfg, out_dir=out)
         tr = read_trajectory(out / "trajectory.h5")
-    T = cfg.T1 * (1 + cfg.A)
+    T = cfg.period
     T1 = cfg.T1
     snaps, st = tr["snapshots"], tr["snapshot_time"]
     last = cfg.periods - 1

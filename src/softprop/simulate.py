@@ -49,7 +49,7 @@ def regime(cfg: RunConfig, system: StokesianSystem) -> Regime:
     """The dimensionless regime of ``cfg`` (capillary numbers from the peak centre-line velocities)."""
     particle = system.particle
     return Regime(d0=particle.d0, r0=particle.r0, t_R=particle.relaxation_time(cfg.fluid.eta), w=cfg.flow.w,
-                  u1=abs(cfg.flow.u1), u2=abs(cfg.flow.U2), T1=cfg.flow.T1, period=cfg.flow.period)
+                  u1=abs(cfg.flow.U1), u2=abs(cfg.flow.U2), T1=cfg.flow.T1, period=cfg.flow.period)
 
 
 def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=None, resume: bool = True,

@@ -31,7 +31,7 @@ import numpy as np
 
 from softprop.analysis.observables import membrane_relaxation_time, velocity_for_capillary
 from softprop.errors import ParameterError
-from softprop.units import UnitSystem, quantity
+from softprop.units import UnitSystem, quantity, si_value
 
 #: the paper's lattice run: T1 = 2e5 steps at t_R = eta r0 / kS = (1/6) 9 / 6.51879e-4 = 2301.3 steps
 PAPER_T1_OVER_TR = 2e5 / ((1.0 / 6.0) * 9.0 / 6.51879e-4)
@@ -84,7 +84,7 @@ class CellType:
 
 def _si(value, dimension: str, name: str) -> float:
     """A quantity in SI base units (checks the dimension through the units module)."""
-    return UnitSystem(1.0, 1.0, 1.0).to_sim(value, dimension, name)
+    return si_value(value, dimension, name)
 
 
 @dataclass(frozen=True)
@@ -104,6 +104,12 @@ class Study:
     cycles: float | None = None
     T1_s: float | None = None
     distance_m: float = 100e-6
+    #: a piecewise-constant waveform instead of the rectangular pulse: levels in units of u1, durations in units
+    #: of T1 (A is then not used); or a trace (``table_t`` in units of T1, ``table_u`` in units of u1)
+    levels: tuple[float, ...] | None = None
+    durations: tuple[float, ...] | None = None
+    table_t: tuple[float, ...] | None = None
+    table_u: tuple[float, ...] | None = None
 
     def __post_init__(self):
         if len(self.cells) < 1:
@@ -122,29 +128,115 @@ class Study:
         for n, v in (("time", self.time_s), ("cycles", self.cycles), ("T1", self.T1_s)):
             if v is not None and not (v > 0 and math.isfinite(v)):
                 raise ParameterError(n, f"must be in (0, inf), got {v}")
+        if self.shape:
+            from softprop.flows.waveforms import make_waveform
+
+            make_waveform(self.waveform, 1.0, 1.0, **self.shape)  # zero mean, one duration per level, ...
         for c in self.cells:
             if c.d0_m >= self.height_m:
                 raise ParameterError("height", f"must exceed every cell's d0 (chi = d0/2w < 1); {c.name} has "
                                                f"d0 = {c.d0_m * 1e6:.3g} um, height {self.height_m * 1e6:.3g} um")
 
     @classmethod
-    def from_inputs(cls, cells: list[str] | list[CellType], height, u1, A=4.0, viscosity="1 mPa*s", time=None,
-                    cycles=None, T1=None, distance="100 um") -> "Study":
-        """From strings or pint quantities (``height="21 um"``, ``u1="4.8 mm/s"``, ``time="250 s"``)."""
+    def from_inputs(cls, cells: list[str] | list[CellType], height, u1=None, A=None, viscosity="1 mPa*s",
+                    time=None, cycles=None, T1=None, distance="100 um", levels=None, durations=None,
+                    table=None) -> "Study":
+        """From strings or pint quantities (``height="21 um"``, ``u1="4.8 mm/s"``, ``time="250 s"``).
+
+        ``levels``/``durations`` (units of u1 and T1) give a piecewise-constant waveform, ``table`` a CSV trace:
+        relative (``t/T1, u/u1``; u1 and T1 as usual) or in physical units (``t [ms], u [mm/s]``; then u1 is its
+        peak forward velocity and T1 its period, and neither may be given). A is the rectangular pulse's only.
+        """
         if isinstance(cells, (str, CellType)) or not isinstance(cells, (list, tuple)) or \
                 not all(isinstance(c, (str, CellType)) for c in cells):
             raise ParameterError("cells", "must be a list of NAME:d0=8um,kS=7uN/m[,kB=2e-19J] strings, "
                                           f"got {cells!r}")
         cts = tuple(c if isinstance(c, CellType) else CellType.parse(c) for c in cells)
-        return cls(cells=cts, height_m=_si(height, "length", "height"), u1_mps=_si(u1, "velocity", "u1"),
-                   A=_float(A, "A"), viscosity_pas=_si(viscosity, "viscosity", "viscosity"),
+        shape: dict = {}
+        if table is not None or levels is not None or durations is not None:
+            if A is not None:
+                raise ParameterError("A", "is the rectangular pulse's asymmetry; a piecewise or tabulated waveform "
+                                          "sets its own shape (remove A)")
+        if table is not None:
+            if levels is not None or durations is not None:
+                raise ParameterError("table", "give either a trace (table) or levels and durations, not both")
+            u1, T1, shape = _trace_shape(table, u1, T1)
+        elif levels is not None or durations is not None:
+            shape = {"levels": _floats(levels, "levels"), "durations": _floats(durations, "durations")}
+        if u1 is None:
+            raise ParameterError("u1", "is required (e.g. --u1 4.8mm/s)")
+        return cls(cells=cts, height_m=_si(height, "length", "height"),
+                   u1_mps=u1 if isinstance(u1, float) and table is not None else _si(u1, "velocity", "u1"),
+                   A=_float(4.0 if A is None else A, "A"), viscosity_pas=_si(viscosity, "viscosity", "viscosity"),
                    time_s=_si(time, "time", "time") if time is not None else None,
                    cycles=_float(cycles, "cycles") if cycles is not None else None,
-                   T1_s=_si(T1, "time", "T1") if T1 is not None else None,
-                   distance_m=_si(distance, "length", "distance"))
+                   T1_s=(T1 if isinstance(T1, float) and table is not None else _si(T1, "time", "T1"))
+                   if T1 is not None else None,
+                   distance_m=_si(distance, "length", "distance"), **shape)
 
     def units(self) -> UnitSystem:
         return UnitSystem.from_strings(_LENGTH, _TIME, f"{self.viscosity_pas} Pa*s")
+
+    @property
+    def waveform(self) -> str:
+        return "piecewise" if self.levels is not None else "table" if self.table_t is not None else "rectangular"
+
+    @property
+    def shape(self) -> dict:
+        """The waveform's shape parameters (``softprop run`` keys), {} for the rectangular pulse."""
+        if self.levels is not None or self.durations is not None:
+            return {"levels": self.levels, "durations": self.durations}
+        if self.table_t is not None or self.table_u is not None:
+            return {"table_t": self.table_t, "table_u": self.table_u}
+        return {}
+
+    @property
+    def period_over_T1(self) -> float:
+        """T / T1: 1 + A for the rectangular pulse, the sum of the durations, or the trace's last time."""
+        if self.levels is not None:
+            return float(sum(self.durations))
+        if self.table_t is not None:
+            return float(self.table_t[-1])
+        return 1.0 + self.A
+
+    @property
+    def backward_level(self) -> float:
+        """|strongest backward level| / u1 (1/A for the rectangular pulse): gives C2."""
+        vals = self.levels if self.levels is not None else self.table_u
+        if vals is None:
+            return 1.0 / self.A
+        return abs(min(min(vals), 0.0))
+
+
+def _floats(v, name: str) -> tuple[float, ...] | None:
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)):
+        raise ParameterError(name, f"must be a list of numbers, got {v!r}")
+    return tuple(_float(x, name) for x in v)
+
+
+def _trace_shape(path, u1, T1):
+    """(u1, T1, shape) of a CSV trace: relative columns keep the given u1, T1; physical ones set them (SI floats):
+    u1 = the peak forward velocity, T1 = the period (the trace's time span)."""
+    from softprop.flows.waveforms import read_trace
+
+    if not isinstance(path, (str, Path)):
+        raise ParameterError("table", f"must be the path of a CSV file, got {path!r}")
+    t, u, tu, uu = read_trace(path)
+    if (tu, uu) == ("T1", "u1"):
+        return u1, T1, {"table_t": tuple(map(float, t - t[0])), "table_u": tuple(map(float, u))}
+    for name, given in (("u1", u1), ("T1", T1)):
+        if given is not None:
+            raise ParameterError(name, f"is set by the trace {path} (its peak forward velocity and its period); "
+                                       "remove it, or give the trace relative (t/T1, u/u1)")
+    t_s = (t - t[0]) * _si(f"1 {tu}", "time", "table time unit")
+    u_mps = u * _si(f"1 {uu}", "velocity", "table velocity unit")
+    peak = float(u_mps.max())
+    if not peak > 0:
+        raise ParameterError("table", f"{path}: the trace has no forward (positive) velocity")
+    period = float(t_s[-1])
+    return peak, period, {"table_t": tuple(map(float, t_s / period)), "table_u": tuple(map(float, u_mps / peak))}
 
 
 def _float(v, name: str) -> float:
@@ -172,6 +264,8 @@ class Regime:
     t_R_s: float
     kB_over_kS_r0sq: float | None = None
     sim: dict = field(default_factory=dict)
+    #: the waveform's shape (``levels``/``durations`` or ``table_t``/``table_u``), {} for the rectangular pulse
+    shape: dict = field(default_factory=dict)
 
 
 def regimes(study: Study) -> tuple[list[Regime], float]:
@@ -194,9 +288,10 @@ def regimes(study: Study) -> tuple[list[Regime], float]:
             T1 = sim(study.T1_s, "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R
         C1 = 2 * u1 * r0 * t_R / w**2
         kB = c.kB_J / (c.kS_Npm * (0.5 * c.d0_m) ** 2) if c.kB_J is not None else None
-        out.append(Regime(c.name, C1, C1 / study.A, 2 * r0 / (2 * w), study.A, T1 / t_R,
+        out.append(Regime(c.name, C1, C1 * study.backward_level, 2 * r0 / (2 * w), study.A, T1 / t_R,
                           float(u.to_si(t_R, "time").magnitude), kB,
-                          sim={"eta": eta, "w": w, "u1": u1, "r0": r0, "kS": kS, "t_R": t_R, "T1": T1}))
+                          sim={"eta": eta, "w": w, "u1": u1, "r0": r0, "kS": kS, "t_R": t_R, "T1": T1},
+                          shape=study.shape))
     return out, float(u.to_si(T1, "time").magnitude)
 
 
@@ -268,6 +363,9 @@ def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = 
     """
     from softprop.lbm.run import resolve
 
+    if "table_t" in reg.shape:
+        raise ParameterError("method", "the walled lattice channel runs rectangular and piecewise waveforms; use "
+                                       "method = stokes for a tabulated one")
     base = {"preset": preset, **(overrides or {})}
     ref = resolve(base)
     ny = int(round(2 * ref.r0 / reg.chi))
@@ -275,14 +373,36 @@ def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = 
         raise ParameterError("height", f"chi = {reg.chi:.3g} leaves no room for the cell on the lattice")
     w = 0.5 * ny
     u1 = velocity_for_capillary(reg.C1, ref.r0, ref.t_R, w)
-    T2 = reg.A * ref.T1
-    if abs(T2 - round(T2)) > 1e-9:
-        raise ParameterError("A", f"A * T1 = {T2} must be a whole number of lattice steps (T1 = {ref.T1})")
-    vals = {**base, "ny": ny, "u1": u1, "A": reg.A}
+    if reg.shape:
+        vals = {**base, "ny": ny, "u1": u1, "waveform": "piecewise",
+                **lattice_shape(reg.shape["levels"], reg.shape["durations"], ref.T1)}
+    else:
+        T2 = reg.A * ref.T1
+        if abs(T2 - round(T2)) > 1e-9:
+            raise ParameterError("A", f"A * T1 = {T2} must be a whole number of lattice steps (T1 = {ref.T1})")
+        vals = {**base, "ny": ny, "u1": u1, "A": reg.A}
     if reg.kB_over_kS_r0sq is not None:  # same bending-to-shear ratio as the cell (else the preset's)
         vals["kB"] = reg.kB_over_kS_r0sq * ref.kS * ref.r0**2
     resolve(vals)  # refuses a lattice velocity beyond the Mach limit and similar
     return vals
+
+
+def lattice_shape(levels, durations, T1: int) -> dict:
+    """A piecewise shape on whole lattice steps: each section end rounded to a step of T1 (the first section
+    stays T1 long), the last level rescaled to keep the mean zero (a change of at most 1/T1 relative)."""
+    du = np.asarray(durations, float)
+    from softprop.flows.waveforms import PiecewiseConstant
+
+    PiecewiseConstant(1.0, 1.0, tuple(levels), tuple(durations))  # a zero-mean shape to begin with
+    ends = np.maximum(np.round(np.cumsum(du) * T1), np.arange(1, du.size + 1))
+    ends[0] = round(du[0] * T1)
+    steps = np.diff(np.concatenate([[0.0], ends]))
+    if np.any(steps < 1):
+        raise ParameterError("durations", f"a section is shorter than one lattice step at T1 = {T1}")
+    lv = np.asarray(levels, float).copy()
+    dd = steps / T1
+    lv[-1] = -float(np.sum(lv[:-1] * dd[:-1])) / dd[-1]
+    return {"levels": [float(x) for x in lv], "durations": [float(x) for x in dd]}
 
 
 def stokes_values(reg: Regime, preset: str = "quick", overrides: dict | None = None) -> dict:
@@ -301,6 +421,10 @@ def stokes_values(reg: Regime, preset: str = "quick", overrides: dict | None = N
         vals["kB"] = reg.kB_over_kS_r0sq * p.kS * p.r0**2
     if overrides and "T1" in overrides:  # an explicit T1 (simulation units) wins over the study's T1/t_R
         vals["T1"] = overrides["T1"]
+    if reg.shape:  # the same relative shape: levels in units of u1, durations in units of T1
+        vals.pop("A")
+        vals.update({"waveform": "table" if "table_t" in reg.shape else "piecewise",
+                     **{k: list(v) for k, v in reg.shape.items()}})
     RunConfig.from_flat("rbc_stokes", vals)
     return vals
 
@@ -347,16 +471,17 @@ class Plan:
 
     def as_dict(self) -> dict:
         st = self.study
-        return {"inputs": {"height_m": st.height_m, "u1_m_per_s": st.u1_mps, "A": st.A,
+        return {"inputs": {"height_m": st.height_m, "u1_m_per_s": st.u1_mps, "A": st.A if not st.shape else None,
+                           "waveform": st.waveform, **{k: list(v) for k, v in st.shape.items()},
                            "viscosity_Pa_s": st.viscosity_pas, "time_s": self.duration_s, "cycles": self.cycles,
-                           "T1_s": self.T1_s, "T_s": self.T1_s * (1 + st.A), "distance_m": st.distance_m,
+                           "T1_s": self.T1_s, "T_s": self.period_s, "distance_m": st.distance_m,
                            "cells": [{"name": c.name, "d0_m": c.d0_m, "kS_N_per_m": c.kS_Npm, "kB_J": c.kB_J}
                                      for c in st.cells]},
                 "source": self.source, "cells": self.cells, "pairs": self.pairs, "notes": self.notes}
 
     @property
     def period_s(self) -> float:
-        return self.T1_s * (1 + self.study.A)
+        return self.T1_s * self.study.period_over_T1
 
     @property
     def duration_s(self) -> float:
@@ -384,6 +509,9 @@ def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True,
     """
     regs, T1_s = regimes(study)
     notes = []
+    if tables and study.shape:
+        raise ParameterError("sweep", "cached RBC points are rectangular-pulse runs; a piecewise or tabulated "
+                                      "waveform needs simulations (drop --sweep)")
     if tables:
         source = "interpolated from cached RBC points"
         rows = []
@@ -425,16 +553,17 @@ def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True,
 
 def _assemble_plan(study: Study, regs: list[Regime], T1_s: float, rows: list[dict], source: str,
                    notes: list[str]) -> Plan:
-    dur = study.time_s if study.time_s is not None else study.cycles * T1_s * (1 + study.A)
+    Tf = study.period_over_T1
+    dur = study.time_s if study.time_s is not None else study.cycles * T1_s * Tf
     cells = []
     for reg, ct, row in zip(regs, study.cells, rows):
-        v = row["q"] * study.u1_mps / (1 + study.A)
+        v = row["q"] * study.u1_mps / Tf
         step = row["q"] * study.u1_mps * T1_s
         cells.append({"name": reg.name, "C1": reg.C1, "C2": reg.C2, "chi": reg.chi, "A": reg.A,
                       "t_R_s": reg.t_R_s, "T1_over_tR": reg.T1_over_tR, "q": row["q"], "q_error": row["q_error"],
                       "drift_m_per_s": v, "step_per_period_m": step, "step_per_period_over_d0": step / ct.d0_m,
                       "progress_m": v * dur,
-                      "progress_error_m": abs(row["q_error"]) * study.u1_mps / (1 + study.A) * dur,
+                      "progress_error_m": abs(row["q_error"]) * study.u1_mps / Tf * dur,
                       **{k: row[k] for k in row if k not in ("q", "q_error")}})
         if reg.T1_over_tR < 5:
             notes.append(f"{reg.name}: T1 = {reg.T1_over_tR:.2g} t_R is not >> t_R; the T1-independent drift "
@@ -448,7 +577,7 @@ def _assemble_plan(study: Study, regs: list[Regime], T1_s: float, rows: list[dic
             t_sep = study.distance_m / dv if dv > 0 else math.inf
             fastest = max(abs(a["drift_m_per_s"]), abs(b["drift_m_per_s"]))
             pairs.append({"pair": [a["name"], b["name"]], "separation_m": dv * dur,
-                          "time_to_separate_s": t_sep, "cycles_to_separate": t_sep / (T1_s * (1 + study.A)),
+                          "time_to_separate_s": t_sep, "cycles_to_separate": t_sep / (T1_s * Tf),
                           # the cells travel the forward stroke back and forth and drift on top of it
                           "channel_length_m": stroke + fastest * t_sep})
     return Plan(study, T1_s, cells, pairs, source, notes)
@@ -457,7 +586,9 @@ def _assemble_plan(study: Study, regs: list[Regime], T1_s: float, rows: list[dic
 def format_table(p: Plan) -> str:
     """Plain-text report of a plan (the CLI prints it; --json gives the dict)."""
     st = p.study
-    lines = [f"channel 2w = {st.height_m * 1e6:.4g} um, u1 = {st.u1_mps * 1e3:.4g} mm/s, A = {st.A:g}, "
+    shape = (f"A = {st.A:g}" if not st.shape else
+             f"{st.waveform} waveform ({len(next(iter(st.shape.values())))} samples, T = {st.period_over_T1:.4g} T1)")
+    lines = [f"channel 2w = {st.height_m * 1e6:.4g} um, u1 = {st.u1_mps * 1e3:.4g} mm/s, {shape}, "
              f"eta = {st.viscosity_pas * 1e3:.3g} mPa s, T1 = {p.T1_s * 1e3:.4g} ms (T = {p.period_s * 1e3:.4g} ms), "
              f"{p.duration_s:.4g} s = {p.cycles:.4g} cycles; q from: {p.source}",
              f"{'cell':>10} {'C1':>7} {'chi':>6} {'T1/tR':>7} {'q=dx/u1T1':>11} {'drift um/s':>11} "
@@ -494,17 +625,21 @@ class SortJob:
     sim_overrides: dict
 
     #: the keys of a sorting study
-    KEYS = ("cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance")
+    KEYS = ("cells", "height", "u1", "A", "time", "cycles", "T1", "viscosity", "distance", "levels", "durations",
+            "table")
 
     @classmethod
     def from_inputs(cls, file_data: dict, cli: dict, sim_sets: dict, method: str | None = None,
-                    sweep_dir=None) -> "SortJob":
+                    sweep_dir=None, base_dir=None) -> "SortJob":
         """``file_data``: the parsed TOML; ``cli``: the command-line values (None = not given); ``sim_sets``: the
-        ``--sim KEY=VALUE`` overrides; ``method``/``sweep_dir``: the command line's, if given."""
+        ``--sim KEY=VALUE`` overrides; ``method``/``sweep_dir``: the command line's, if given; ``base_dir``: the
+        config file's folder (a relative ``table`` path in the file is found there)."""
         v = file_data.get("sort", file_data)
         if not isinstance(v, dict):
             raise ParameterError("sort", "must be a table of the sorting study's keys")
         v = dict(v)
+        if base_dir is not None and isinstance(v.get("table"), str) and not Path(v["table"]).is_absolute():
+            v["table"] = str(Path(base_dir) / v["table"])
         v.update({k: x for k, x in cli.items() if x is not None})
         file_sim = v.pop("sim", {})
         if not isinstance(file_sim, dict):
@@ -520,7 +655,7 @@ class SortJob:
         bad = set(v) - set(cls.KEYS)
         if bad:
             raise ParameterError(sorted(bad)[0], "unknown key in the sorting study; valid: " + ", ".join(sorted(cls.KEYS)))
-        for req in ("cells", "height", "u1"):
+        for req in ("cells", "height") + (() if v.get("table") is not None else ("u1",)):
             if v.get(req) is None:
                 raise ParameterError(req, "is required (e.g. --cell healthy:d0=8um,kS=7uN/m --height 21um "
                                           "--u1 4.8mm/s --time 250s)")

@@ -35,6 +35,7 @@ DIMENSIONS = {
     "viscosity": ((0, 0, 1), "Pa*s"),
     "velocity": ((1, -1, 0), "m/s"),
     "rate": ((0, -1, 0), "1/s"),
+    "stress": ((0, -1, 1), "Pa"),
     "force": ((2, -1, 1), "N"),
     "energy": ((3, -1, 1), "J"),
     "spring_constant": ((1, -1, 1), "N/m"),
@@ -118,3 +119,9 @@ class UnitSystem:
     def to_si(self, number: float, dimension: str):
         """Convert a number in simulation units to a pint quantity in SI."""
         return ureg().Quantity(number * self.scale(dimension), DIMENSIONS[dimension][1])
+
+
+def si_value(value, dimension: str, name: str | None = None) -> float:
+    """A quantity (pint or a string such as ``"1.2 Pa"``) as a float in SI base units, its dimension checked."""
+    return UnitSystem(1.0, 1.0, 1.0).to_sim(value, dimension, name)
+

@@ -15,6 +15,7 @@ EXAMPLES = sorted((Path(__file__).parents[2] / "examples").glob("*.toml"))
 RUNS = [p for p in EXAMPLES if "model" in read_toml(p)]
 FIGURES = [p for p in EXAMPLES if "reproduce" in read_toml(p)]
 SORTS = [p for p in EXAMPLES if "sort" in read_toml(p)]
+DESIGNS = [p for p in EXAMPLES if "design" in read_toml(p)]
 
 #: a lattice small enough for the default suite (seconds per RBC point); physics presets stay as configured
 TINY_LBM = {"Sx": 16, "ny": 12, "Sz": 16, "subdivisions": 1, "T1": 200, "periods": 2, "samples_per_period": 40,
@@ -31,7 +32,19 @@ def test_every_example_is_one_kind():
     assert len(RUNS) >= 3 and len(SORTS) >= 1
     assert {read_toml(p)["reproduce"]["only"][0] for p in FIGURES} == {"fig1", "fig2", "fig3", "fig4", "fig5", "fig5u",
                                                                        "figS1", "sickle"}
-    assert len(RUNS) + len(FIGURES) + len(SORTS) == len(EXAMPLES)
+    assert len(RUNS) + len(FIGURES) + len(SORTS) + len(DESIGNS) == len(EXAMPLES)
+
+
+@pytest.mark.parametrize("path", DESIGNS, ids=lambda p: p.stem)
+def test_design_example_parses_and_the_paper_respects_its_caps(path):
+    """The design runs themselves are tests/unit/test_design_run.py (tiny) and the slow test (this file)."""
+    from softprop.design import DesignJob, cell_regimes, wall_shear
+
+    for quick in (False, True):
+        job = DesignJob.from_inputs(read_toml(path), quick=quick)
+        assert len(job.pair) == 2 and job.u_max > 0
+        assert wall_shear(job.paper_u1_mps, job.height_m, job.viscosity_pas) <= job.constraints.max_wall_shear_Pa
+        assert set(cell_regimes(job)) == set(job.pair)
 
 
 @pytest.mark.parametrize("path", RUNS, ids=lambda p: p.stem)

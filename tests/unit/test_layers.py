@@ -19,7 +19,7 @@ LAYERS = {
         "softprop.lbm.ibm", "softprop.lbm.drive", "softprop.lbm", "softprop.analysis", "softprop.theory"),
     2: ("softprop.core", "softprop.io", "softprop.config", "softprop.simulate", "softprop.lbm.run", "softprop.sweep",
         "softprop.points", "softprop.api", "softprop.lattice"),
-    3: ("softprop.experiments", "softprop.sorting", "softprop.reproduce"),
+    3: ("softprop.experiments", "softprop.sorting", "softprop.quasistatic", "softprop.design", "softprop.reproduce"),
     4: ("softprop.cli", "softprop.__main__"),
 }
 

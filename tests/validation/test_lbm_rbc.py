@@ -136,3 +136,21 @@ def test_periodic_fluid_start_removes_the_start_up_shift():
             "u1": 4e-3, "kS": 20 * 6.51879e-4, "kalpha": 20 * 6.51879e-2}
     first = {s: run("rbc", dict(base, start=s))["dx"][0] / (2 * 3.0) for s in ("rest", "periodic")}
     assert first["rest"] > 0.005 and abs(first["periodic"]) < 0.15 * first["rest"], first
+
+
+def test_two_level_piecewise_lattice_run_is_the_rectangular_pulse_and_four_levels_run():
+    """The walled run takes piecewise waveforms: (1, -1/A) for (1, A) is the rectangular pulse step for step;
+    a four-level waveform runs its four sections per period (starting in the periodic flow of its sections)."""
+    rect = simulate_rbc(resolve(TINY))
+    pw = simulate_rbc(resolve({**{k: v for k, v in TINY.items() if k != "A"}, "waveform": "piecewise",
+                               "levels": "1,-0.5", "durations": "1,2"}))
+    assert pw["dx"] == rect["dx"] and pw["steps"] == rect["steps"]
+    four = simulate_rbc(resolve({**{k: v for k, v in TINY.items() if k != "A"}, "waveform": "piecewise",
+                                 "levels": "1,-0.5,0.5,-0.25", "durations": "1,2,1,2", "start": "periodic"}))
+    assert four["steps"] == 6 * 300 and len(four["v_over_u"]) == 4
+    with pytest.raises(ParameterError, match="^durations"):
+        resolve({**{k: v for k, v in TINY.items() if k != "A"}, "waveform": "piecewise", "levels": "1,-0.7",
+                 "durations": "1,1.4285714285714286"})
+    with pytest.raises(ParameterError, match="^levels"):
+        resolve({**{k: v for k, v in TINY.items() if k != "A"}, "waveform": "piecewise", "levels": "30,-10",
+                 "durations": "1,3"})

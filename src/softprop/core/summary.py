@@ -82,7 +82,7 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
     dx = net_steps_stroboscopic(arr["strobe_x"])
     dxm = net_steps_minima(arr["minima_x"], x_start=float(arr["strobe_x"][0]))
     secs = arr["sections"]
-    last = secs[-2:] if len(secs) >= 2 else secs
+    last = secs[secs[:, 0] == secs[-1, 0]] if len(secs) else secs  # the last period's sections
     T_total = periods * r.period
     return {
         "schema_version": SCHEMA_VERSION,

@@ -233,7 +233,200 @@ class TwoHarmonic(Waveform):
         return [Section(0.0, self.period_, None, 0)]
 
 
+def _net_flow_error(name: str, mean: float, allow_net_flow: bool, scale: float) -> None:
+    if not allow_net_flow and abs(mean) > 1e-9 * scale:
+        raise ParameterError(name, f"has a net flow: its mean centre-line velocity over a period is {mean:.6g} "
+                                   "(not zero); set allow_net_flow=true to simulate a progressing flow on purpose")
 
+
+@dataclass(frozen=True)
+class PiecewiseConstant(Waveform):
+    r"""K constant sections: :math:`\tilde u = u_1 \ell_i` for a time :math:`T_1 \tau_i`, repeating.
+
+    Levels and durations are relative to the scales ``u1`` and ``T1`` (so that a waveform designed for one cell
+    type maps onto another model by its capillary number and T1/t_R); the rectangular pulse is
+    ``levels = (1, -1/A)``, ``durations = (1, A)``.
+
+    Parameters
+    ----------
+    u1 : float
+        Velocity scale (sim. units, non-zero): level 1 is the centre-line velocity u1.
+    T1 : float
+        Time scale (sim. units, > 0).
+    levels : tuple of float, shape (K,)
+        Section amplitudes in units of u1 (K >= 2, finite).
+    durations : tuple of float, shape (K,)
+        Section lengths in units of T1 (> 0).
+    allow_net_flow : bool
+        Accept sum(levels * durations) != 0.
+    """
+
+    u1: float
+    T1: float
+    levels: tuple[float, ...]
+    durations: tuple[float, ...]
+    allow_net_flow: bool = False
+    name = "piecewise"
+
+    def __post_init__(self):
+        if not (self.u1 != 0 and math.isfinite(self.u1)):
+            raise ParameterError("u1", f"must be a finite non-zero velocity, got {self.u1}")
+        if not (self.T1 > 0 and math.isfinite(self.T1)):
+            raise ParameterError("T1", f"must be in (0, inf), got {self.T1}")
+        lv, du = tuple(map(float, self.levels)), tuple(map(float, self.durations))
+        if len(lv) < 2:
+            raise ParameterError("levels", f"needs at least 2 sections (forward and back), got {len(lv)}")
+        if len(du) != len(lv):
+            raise ParameterError("durations", f"must have one entry per level ({len(lv)}), got {len(du)}")
+        if not all(math.isfinite(x) for x in lv) or not any(x != 0 for x in lv):
+            raise ParameterError("levels", f"must be finite numbers, not all zero, got {list(lv)}")
+        if not all(x > 0 and math.isfinite(x) for x in du):
+            raise ParameterError("durations", f"must be in (0, inf) (units of T1), got {list(du)}")
+        object.__setattr__(self, "levels", lv)
+        object.__setattr__(self, "durations", du)
+        _net_flow_error("levels", self.mean(), self.allow_net_flow, abs(self.u1) * max(map(abs, lv)))
+
+    @property
+    def period(self) -> float:
+        return self.T1 * sum(self.durations)
+
+    def sections(self) -> list[Section]:
+        out, t = [], 0.0
+        for i, (lv, du) in enumerate(zip(self.levels, self.durations)):
+            t1 = self.period if i == len(self.levels) - 1 else t + du * self.T1
+            out.append(Section(t, t1, self.u1 * lv, i))
+            t = t1
+        return out
+
+    def __call__(self, t: float) -> float:
+        tau = t % self.period
+        for s in self.sections():
+            if tau < s.t1:
+                return s.amplitude
+        return self.sections()[-1].amplitude
+
+    def mean(self, n: int = 0) -> float:
+        return self.u1 * sum(lv * du for lv, du in zip(self.levels, self.durations)) / sum(self.durations)
+
+    def peak(self) -> float:
+        return abs(self.u1) * max(abs(x) for x in self.levels)
+
+
+@dataclass(frozen=True)
+class Tabulated(Waveform):
+    r"""A measured trace, linear between samples and periodic: :math:`\tilde u(T_1 \tau_k) = u_1 \ell_k`.
+
+    Parameters
+    ----------
+    u1, T1 : float
+        Velocity and time scales (sim. units).
+    times : tuple of float, shape (M,)
+        Sample times in units of T1, strictly increasing from 0; the last one is the period (its value must
+        equal the first one's: the trace is periodic).
+    values : tuple of float, shape (M,)
+        Centre-line velocities in units of u1.
+    allow_net_flow : bool
+        Accept a trace whose mean (trapezoidal, exact for the linear interpolant) is not zero.
+
+    Each interval between samples is one section (``amplitude`` None, or its value where both ends agree), so
+    integrators never step across a kink of the trace.
+    """
+
+    u1: float
+    T1: float
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+    allow_net_flow: bool = False
+    name = "table"
+
+    def __post_init__(self):
+        if not (self.u1 != 0 and math.isfinite(self.u1)):
+            raise ParameterError("u1", f"must be a finite non-zero velocity, got {self.u1}")
+        if not (self.T1 > 0 and math.isfinite(self.T1)):
+            raise ParameterError("T1", f"must be in (0, inf), got {self.T1}")
+        t, v = tuple(map(float, self.times)), tuple(map(float, self.values))
+        if len(t) < 3 or len(v) != len(t):
+            raise ParameterError("table", f"needs at least 3 samples with one value each, got {len(t)} times and "
+                                          f"{len(v)} values")
+        if not all(math.isfinite(x) for x in t + v):
+            raise ParameterError("table", "times and values must be finite numbers")
+        if t[0] != 0.0 or not all(b > a for a, b in zip(t, t[1:])):
+            raise ParameterError("table", f"times must start at 0 and increase strictly, got {t[0]}, {t[1]}, ...")
+        if not math.isclose(v[0], v[-1], rel_tol=1e-9, abs_tol=1e-12 * max(map(abs, v))):
+            raise ParameterError("table", f"must be periodic: the last value ({v[-1]:.6g}) must equal the first "
+                                          f"({v[0]:.6g}); the last time is the period")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "values", v)
+        _net_flow_error("table", self.mean(), self.allow_net_flow, self.peak())
+
+    @property
+    def period(self) -> float:
+        return self.T1 * self.times[-1]
+
+    def sections(self) -> list[Section]:
+        out = []
+        for i in range(len(self.times) - 1):
+            a, b = self.values[i], self.values[i + 1]
+            t1 = self.period if i == len(self.times) - 2 else self.T1 * self.times[i + 1]
+            out.append(Section(self.T1 * self.times[i], t1, self.u1 * a if a == b else None, i))
+        return out
+
+    def __call__(self, t: float) -> float:
+        tau = (t % self.period) / self.T1
+        return self.u1 * float(np.interp(tau, self.times, self.values))
+
+    def mean(self, n: int = 0) -> float:
+        return self.u1 * float(np.trapezoid(self.values, self.times)) / self.times[-1]
+
+    def peak(self) -> float:
+        return abs(self.u1) * max(abs(x) for x in self.values)
+
+
+def read_trace(path) -> tuple[np.ndarray, np.ndarray, str, str]:
+    """A pump trace from a CSV file: time and centre-line velocity columns, with their units.
+
+    The header names both columns with a unit in brackets, ``t [ms], u [mm/s]`` (any pint unit of time and
+    velocity), or ``t/T1, u/u1`` for a trace already relative to the scales; ``#`` lines are comments.
+
+    Returns
+    -------
+    t, u : ndarray, shape (M,)
+        The columns as given.
+    t_unit, u_unit : str
+        The units in the header ("T1" and "u1" for a relative trace).
+    """
+    import csv
+    import re
+
+    try:
+        with open(path, newline="") as fh:
+            rows = [r for r in csv.reader(line for line in fh if line.strip() and not line.lstrip().startswith("#"))]
+    except OSError as e:
+        raise ParameterError("table", f"cannot read {path} ({e.strerror})") from None
+    if len(rows) < 4:
+        raise ParameterError("table", f"{path}: needs a header and at least 3 rows of time, velocity")
+    head = [h.strip() for h in rows[0]]
+    if len(head) != 2:
+        raise ParameterError("table", f"{path}: the header must name 2 columns (e.g. 't [ms], u [mm/s]'), got {head}")
+    units = []
+    for h, rel in zip(head, ("T1", "u1")):
+        m = re.fullmatch(r"[^\[\]/]*\[(.+)\]", h)
+        if m:
+            units.append(m.group(1).strip())
+        elif h.replace(" ", "").endswith("/" + rel):
+            units.append(rel)
+        else:
+            raise ParameterError("table", f"{path}: column {h!r} needs a unit, e.g. 't [ms]' and 'u [mm/s]', or "
+                                          "'t/T1' and 'u/u1' for a relative trace")
+    if (units[0] == "T1") != (units[1] == "u1"):
+        raise ParameterError("table", f"{path}: give both columns relative (t/T1, u/u1) or both with units")
+    try:
+        data = np.array([[float(x) for x in r] for r in rows[1:]])
+    except ValueError:
+        raise ParameterError("table", f"{path}: every row must hold two numbers") from None
+    if data.ndim != 2 or data.shape[1] != 2:
+        raise ParameterError("table", f"{path}: every row must hold two numbers")
+    return data[:, 0], data[:, 1], units[0], units[1]
 
 
 @dataclass(frozen=True)
@@ -261,4 +454,49 @@ class Steady(Waveform):
 
     def sections(self) -> list[Section]:
         return [Section(0.0, self.duration, self.amplitude, 0)]
-WAVEFORMS = {"rectangular": RectangularPulse, "smoothed": SmoothedPulse, "two_harmonic": TwoHarmonic, "steady": Steady}
+
+
+WAVEFORMS = {"rectangular": RectangularPulse, "smoothed": SmoothedPulse, "two_harmonic": TwoHarmonic,
+             "piecewise": PiecewiseConstant, "table": Tabulated, "steady": Steady}
+
+
+#: the waveforms a run config can name, and the parameters each one uses (beside u1 and T1)
+WAVEFORM_PARAMS = {"rectangular": ("A", "u2"), "smoothed": ("A", "tau_s"), "two_harmonic": ("A",),
+                   "piecewise": ("levels", "durations"), "table": ("table_t", "table_u")}
+
+
+def make_waveform(kind: str, u1: float, T1: float, *, A: float | None = None, u2: float | None = None,
+                  tau_s: float | None = None, levels=None, durations=None, table_t=None, table_u=None,
+                  allow_net_flow: bool = False) -> Waveform:
+    """The waveform ``kind`` from the parameters it uses (:data:`WAVEFORM_PARAMS`); a parameter of another kind
+    that is given (not None) is refused, so that conflicting options never pass silently.
+
+    ``two_harmonic`` has the rectangular pulse's period T1 (1 + A) and amplitude u1.
+    """
+    given = {"A": A, "u2": u2, "tau_s": tau_s, "levels": levels, "durations": durations, "table_t": table_t,
+             "table_u": table_u}
+    if kind not in WAVEFORM_PARAMS:
+        raise ParameterError("waveform", f"must be one of {', '.join(WAVEFORM_PARAMS)}, got {kind!r}")
+    for k, v in given.items():
+        if v is not None and k not in WAVEFORM_PARAMS[kind]:
+            users = [w for w, ks in WAVEFORM_PARAMS.items() if k in ks]
+            raise ParameterError(k, f"is not used by waveform={kind} (only by {', '.join(users)}); remove it")
+    if kind == "rectangular":
+        return RectangularPulse(u1, 2.0 if A is None else A, T1, u2, allow_net_flow)
+    if kind == "smoothed":
+        if not tau_s:
+            raise ParameterError("tau_s", f"must be in (0, T1/2 = {0.5 * T1}) for waveform=smoothed")
+        return SmoothedPulse(u1, 2.0 if A is None else A, T1, tau_s)
+    if kind == "two_harmonic":
+        return TwoHarmonic(u1, T1 * (1 + (2.0 if A is None else A)))
+    if kind == "piecewise":
+        if levels is None or durations is None:
+            raise ParameterError("levels" if levels is None else "durations",
+                                 "is required for waveform=piecewise (levels in units of u1, durations in units of "
+                                 "T1, one per section)")
+        return PiecewiseConstant(u1, T1, tuple(levels), tuple(durations), allow_net_flow)
+    if table_t is None or table_u is None:
+        raise ParameterError("table", "is required for waveform=table (a CSV file 't/T1, u/u1', or table_t and "
+                                      "table_u)")
+    return Tabulated(u1, T1, tuple(table_t), tuple(table_u), allow_net_flow)
+

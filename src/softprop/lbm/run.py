@@ -25,10 +25,9 @@ CHECK_EVERY = 50
 
 
 def build_engine(cfg: RbcLbmConfig):
-    """The lattice engine of ``cfg`` (channel, RBC, rectangular waveform, drive, immersed boundary) and its
+    """The lattice engine of ``cfg`` (channel, RBC, waveform, drive, immersed boundary) and its
     waveform; the one place a walled RBC run is assembled (the run and the MLUPS measurement use it)."""
     from softprop.core.engines import LatticeEngine
-    from softprop.flows.waveforms import RectangularPulse
     from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
@@ -44,7 +43,7 @@ def build_engine(cfg: RbcLbmConfig):
                                threads=lbm_threads()))
     particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                               subdivisions=cfg.subdivisions)
-    wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
+    wf = cfg.make_waveform()
     engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
                            origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), check_every=CHECK_EVERY, start=cfg.start)
     return engine, wf
@@ -68,8 +67,10 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
                          check_every=CHECK_EVERY, fast_forward=cfg.fast_forward)
     w = 0.5 * cfg.ny
-    regime = Regime(d0=particle.d0, r0=cfg.r0, t_R=cfg.t_R, w=w, u1=abs(cfg.u1), u2=abs(cfg.u1 / cfg.A),
-                    T1=float(cfg.T1), period=wf.period)
+    amps = [sec.amplitude for sec in wf.sections()]
+    regime = Regime(d0=particle.d0, r0=cfg.r0, t_R=cfg.t_R, w=w, u1=max(abs(a) for a in amps if a * cfg.u1 > 0),
+                    u2=max((abs(a) for a in amps if a * cfg.u1 < 0), default=0.0), T1=float(cfg.T1),
+                    period=wf.period)
     nodes = cfg.Sx * cfg.ny * cfg.Sz
 
     p = plan(cfg)
