@@ -217,21 +217,10 @@ def quasistatic_step(waveform, capillary, g, n: int = 2001) -> float:
     n : int
         Simpson points on a section on which the amplitude varies.
     """
-    total = 0.0
-    for s in waveform.sections():
-        if s.amplitude is not None:
-            total += s.amplitude * (s.t1 - s.t0) * float(np.ravel(g(capillary(s.amplitude)))[0])
-            continue
-        m = n if n % 2 == 1 else n + 1
-        t = np.linspace(s.t0, s.t1, m)
-        eps = 1e-12 * (s.t1 - s.t0)
-        t[0] += eps
-        t[-1] -= eps
-        u = np.array([waveform(ti) for ti in t])
-        y = u * np.asarray(g(np.array([capillary(ui) for ui in u])), float)
-        h = (s.t1 - s.t0) / (m - 1)
-        total += h / 3.0 * (y[0] + y[-1] + 4 * y[1:-1:2].sum() + 2 * y[2:-1:2].sum())
-    return total
+    def f(u):
+        return u * np.asarray(g(np.array([capillary(ui) for ui in u])), float)
+
+    return waveform.integrate(f, n)
 
 
 def relative_step(levels, durations, C_ref: float, g) -> float:

@@ -5,16 +5,18 @@ must reproduce its g(C) = 1 - (2/3) h(C)^2 / w^2, the predicted step its v_p T, 
 prediction as the sections grow, with an error that falls as 1/T (a fixed transient per period).
 """
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from softprop.api import run
 from softprop.errors import ParameterError
-from softprop.flows.waveforms import PiecewiseConstant, RectangularPulse, Tabulated, TwoHarmonic
+from softprop.flows.waveforms import RectangularPulse
 from softprop.quasistatic import (GCurve, default_samples, g_curve, quasistatic_step, relative_step, steady_row,
                                   theory_check)
 from softprop.theory.minimal import MMParams, half_height, quasistatic
+from tests.unit.test_flows import all_waveforms
 
 MM = {"mobility": "none", "integrator": "dopri5", "rtol": 1e-9}
 B, W = 2.0, 3.0
@@ -42,19 +44,15 @@ def test_prediction_is_the_exact_quasistatic_step_of_the_minimal_model():
     assert q * p.u1 * p.T1 == pytest.approx(step, rel=1e-12)
 
 
-@pytest.mark.parametrize("wf", [
-    RectangularPulse(40.0, 3.0, 0.6),
-    PiecewiseConstant(40.0, 0.6, (1.0, -0.25, 0.5, -0.125), (1.0, 4.0, 1.0, 4.0)),
-    Tabulated(40.0, 0.6, (0.0, 0.2, 0.4, 0.6, 1.9, 2.3), (0.0, 1.0, 1.0, -0.25, -0.25, 0.0)),
-    TwoHarmonic(40.0, 1.8),
-], ids=lambda w: w.name)
+@pytest.mark.parametrize("wf", all_waveforms(), ids=lambda w: w.name)
 def test_rigid_particle_does_not_progress_and_reversal_reverses(wf):
+    """Over the whole waveform registry (tests/unit/test_flows.all_waveforms)."""
     p = MMParams()
     flat = quasistatic_step(wf, p.C, lambda C: np.full(np.shape(C), 0.83))
     assert abs(flat) < 1e-9 * wf.peak() * wf.period
     g = np.vectorize(g_exact)
     fwd = quasistatic_step(wf, p.C, g)
-    mirrored = type(wf)(**{**wf.__dict__, **({"u1": -wf.u1} if hasattr(wf, "u1") else {"U": -wf.U})})
+    mirrored = replace(wf, **({"U": -wf.U} if hasattr(wf, "U") else {"u1": -wf.u1}))
     assert quasistatic_step(mirrored, p.C, g) == pytest.approx(-fwd, rel=1e-12, abs=1e-14)
 
 

@@ -122,3 +122,26 @@ def test_a_trace_named_in_a_config_is_found_beside_it(tmp_path, monkeypatch):
 
     job = SortJob.from_inputs(read_toml(tmp_path / "s.toml"), {}, {}, base_dir=tmp_path)
     assert job.study.waveform == "table"
+
+
+def test_sort_drift_of_a_piecewise_waveform_is_the_step_over_its_period():
+    """plan() with simulation results handed in: drift = step / period, for a four-level waveform."""
+    from softprop.sorting import plan
+
+    levels, durations = [1.0, -0.25, 0.5, -0.125], [1.0, 4.0, 1.0, 4.0]
+    st = Study.from_inputs(CELLS, "21 um", "4.8 mm/s", levels=levels, durations=durations, T1="50 ms",
+                           time="100 s")
+    regs, T1_s = regimes(st)
+    fake = []
+    for i, r in enumerate(regs):
+        v = simulation_points([r], "stokes")[0].kwargs["values"]
+        d0 = 18.0
+        fake.append({"dx_over_d0": 0.1 * (i + 1), "d0": d0, "chi": r.chi, "T1_over_tR": r.T1_over_tR,
+                     "dx": [0.1 * (i + 1) * d0], "params": {"u1": v["u1"], "T1": v["T1"], "A": None}})
+    p = plan(st, results=fake)
+    T = 10 * 0.05
+    assert p.period_s == pytest.approx(T)
+    for i, c in enumerate(p.cells):
+        assert c["drift_m_per_s"] == pytest.approx(0.1 * (i + 1) * 8e-6 / T, rel=1e-9)
+        assert c["step_per_period_over_d0"] == pytest.approx(0.1 * (i + 1), rel=1e-9)
+    assert p.as_dict()["inputs"]["waveform"] == "piecewise" and p.as_dict()["inputs"]["levels"] == levels

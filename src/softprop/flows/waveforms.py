@@ -54,12 +54,14 @@ class Waveform:
     def sections(self) -> list[Section]:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def mean(self, n: int = 20001) -> float:
-        """Mean amplitude over one period (composite Simpson on each section)."""
+    def integrate(self, f=None, n: int = 20001) -> float:
+        """The integral over one period of ``f(u~(t))`` (``f`` maps an array of amplitudes to an array; the
+        amplitude itself by default): exact on constant sections, composite Simpson on the others."""
+        f = f or (lambda u: u)
         total = 0.0
         for s in self.sections():
             if s.amplitude is not None:
-                total += s.amplitude * (s.t1 - s.t0)
+                total += float(np.ravel(f(np.array([s.amplitude])))[0]) * (s.t1 - s.t0)
                 continue
             m = n if n % 2 == 1 else n + 1
             t = np.linspace(s.t0, s.t1, m)
@@ -67,10 +69,14 @@ class Waveform:
             eps = 1e-12 * (s.t1 - s.t0)
             t[0] += eps
             t[-1] -= eps
-            y = np.array([self(ti) for ti in t])
+            y = np.asarray(f(np.array([self(ti) for ti in t])), float)
             h = (s.t1 - s.t0) / (m - 1)
             total += h / 3.0 * (y[0] + y[-1] + 4 * y[1:-1:2].sum() + 2 * y[2:-1:2].sum())
-        return total / self.period
+        return total
+
+    def mean(self, n: int = 20001) -> float:
+        """Mean amplitude over one period (:meth:`integrate`)."""
+        return self.integrate(n=n) / self.period
 
     def peak(self) -> float:
         """Largest |amplitude| (used for capillary numbers and Mach checks)."""
