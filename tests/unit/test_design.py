@@ -160,3 +160,17 @@ def test_lattice_verification_points_keep_each_cells_regime():
         assert cfg.waveform == "piecewise" and cfg.make_waveform().mean() == pytest.approx(0, abs=1e-15)
         assert cfg.levels[:3] == (1.0, -0.3, 0.5) and cfg.levels[3] == pytest.approx(-0.2, rel=5 / cfg.T1)
         assert all(abs(s.t1 - round(s.t1)) < 1e-6 for s in cfg.make_waveform().sections())
+
+
+def test_length_objective_minimises_the_channel_length():
+    """objective = length: the channel needed to separate by `distance` (stroke + the faster cell's drift over the
+    separation time) is no longer than for the rate optimum; objective = time is the rate optimum."""
+    rate_job = DesignJob.from_inputs({"design": {**BASE, "sections": 2}})
+    models = synthetic_models(rate_job, quadratic)
+    by_rate = search(rate_job, models)["best"]
+    len_job = DesignJob.from_inputs({"design": {**BASE, "sections": 2, "objective": "length", "distance": "20 um"}})
+    by_len = search(len_job, models)["best"]
+    L = evaluate(len_job, models, by_len)["channel_length_m"]
+    assert L <= evaluate(len_job, models, by_rate)["channel_length_m"] * (1 + 1e-9)
+    time_job = DesignJob.from_inputs({"design": {**BASE, "sections": 2, "objective": "time"}})
+    assert search(time_job, models)["best"] == by_rate

@@ -80,9 +80,14 @@ def test_design_resumes_after_a_kill_to_the_same_answer(reference, tmp_path):
     assert p.returncode == 0, p.stderr[-2000:]
     res = json.loads(p.stdout)
     assert res["best"]["levels"] == ref["best"]["levels"] and res["best"]["section_s"] == ref["best"]["section_s"]
-    assert res["verified"]["rate_m_per_s"] == ref["verified"]["rate_m_per_s"]
-    assert res["paper"]["verified"] == ref["paper"]["verified"]
+    def physics(d):  # everything but the wall time of the runs
+        return {k: v for k, v in d.items() if k != "sim_wall_s"}
+
+    assert physics(res["verified"]) == physics(ref["verified"])
+    assert physics(res["paper"]["verified"]) == physics(ref["paper"]["verified"])
+    assert res["paper"]["predicted"] == ref["paper"]["predicted"]
     assert res["ratio_verified"] == ref["ratio_verified"]
+    assert res["shape_lag_tau_over_tR"] == ref["shape_lag_tau_over_tR"]
 
 
 def test_capsule_theory_error_falls_with_T_and_the_lag_model_predicts_it():
@@ -95,3 +100,20 @@ def test_capsule_theory_error_falls_with_T_and_the_lag_model_predicts_it():
     assert abs(rows[1]["lagged_dx_over_d0"] / rows[1]["direct_dx_over_d0"] - 1) < 0.06
     assert 5 < res["lag_tau_over_tR"] < 15
     assert max(res["steady_settle"]) < 1e-6
+
+
+def test_design_verifies_in_the_walled_lattice(tmp_path):
+    """method = lbm: the verification runs the walled channel (a small box, coarse mesh, short sections)."""
+    from softprop.design import DesignJob, design
+
+    tiny = {"cells": ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"], "height": "21 um",
+            "max_wall_shear": "1 Pa", "min_section_tR": 2, "paper_T1": "2 ms", "curve_points": 3, "steady_tR": 5,
+            "sections": 2, "channel_length": "1 mm", "method": "lbm"}
+    job = DesignJob.from_inputs({"design": tiny, "sim": {"Sx": 16, "Sz": 16, "subdivisions": 1}}, quick=True)
+    res = design(job, tmp_path, workers=2)
+    assert {t["role"] for t in res["trials"]} == {"paper", "lag-corrected optimum"}
+    recs = [json.loads(p.read_text()) for p in (tmp_path / "cache").glob("*.json")]
+    lattice = [r for r in recs if r["fn"].endswith("rbc_lbm_row")]
+    assert len(lattice) == 4 and all(r["status"] == "ok" for r in lattice)
+    assert all(r["result"]["method"] == "lbm" for r in lattice)
+    assert math.isfinite(res["ratio_verified"]) and res["ratio_verified"] >= 1.0
