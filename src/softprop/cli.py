@@ -373,6 +373,8 @@ def design(config: ConfigOpt = None,
            workers: Annotated[Optional[int], typer.Option("--workers", help="local worker processes")] = None,
            scheduler: Annotated[Optional[str], typer.Option("--scheduler", help="Dask scheduler address "
                                                             "tcp://HOST:PORT")] = None,
+           storage: Annotated[Optional[str], typer.Option("--storage", help="optuna storage URL (default "
+                                                          "sqlite:///OUT/design.db)")] = None,
            json_: JsonOpt = False):
     """Design the zero-mean waveform that separates two cell types fastest under the given limits (SI inputs:
     a [design] table, or --set KEY=VALUE), verified by simulation and compared with the paper's waveform."""
@@ -389,7 +391,10 @@ def design(config: ConfigOpt = None,
         check_out_dir(out)
         client = check_scheduler(scheduler) if scheduler else None
         log = None if json_ else (lambda m: typer.echo(m, err=True))
-        res = run_design(job, out, cache_dir=cache, client=client, workers=workers, log=log)
+        if storage is not None and "://" not in storage:
+            raise ParameterError("storage", f"must be a database URL such as sqlite:///design.db or "
+                                            f"postgresql://HOST/DB, got {storage!r}")
+        res = run_design(job, out, cache_dir=cache, client=client, workers=workers, log=log, storage=storage)
     except ParameterError as e:
         _fail(str(e), 2)
     except SimulationError as e:

@@ -577,14 +577,16 @@ class Verification:
     simulations come from the cache).
     """
 
-    def __init__(self, job: DesignJob, models: dict, out: Path, cache_dir, client=None, workers=None, log=None):
+    def __init__(self, job: DesignJob, models: dict, out: Path, cache_dir, client=None, workers=None, log=None,
+                 storage: str | None = None):
         import optuna
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         self.optuna = optuna
         self.job, self.models, self.cache_dir, self.client, self.workers = job, models, cache_dir, client, workers
         self.log = log or (lambda m: None)
-        self.study = optuna.create_study(study_name=f"design-{job.key()}", storage=_study_storage(out),
+        self.storage = storage or _study_storage(out)
+        self.study = optuna.create_study(study_name=f"design-{job.key()}", storage=self.storage,
                                          direction="maximize", sampler=optuna.samplers.TPESampler(seed=job.seed),
                                          load_if_exists=True)
         self.cost_cap = math.inf
@@ -663,10 +665,14 @@ def _candidate_of(d: dict, source: str) -> Candidate:
     return Candidate(d["u_s_m_per_s"], d["T_s_s"], tuple(d["levels"]), tuple(d["durations"]), source)
 
 
-def design(job: DesignJob, out: Path, cache_dir=None, client=None, workers=None, log=None) -> dict:
+def design(job: DesignJob, out: Path, cache_dir=None, client=None, workers=None, log=None,
+           storage: str | None = None) -> dict:
     """Run the design: curves, quasi-static search, verification of the paper's waveform (which calibrates each
     cell's shape lag), the lag-corrected search and its verification, refine trials, files. Returns the JSON
-    dict (keys ``best``, ``predicted``, ``verified``, ``paper``, ``ratio_verified``, ...)."""
+    dict (keys ``best``, ``predicted``, ``verified``, ``paper``, ``ratio_verified``, ...).
+
+    ``storage`` is optuna's storage URL (default: ``sqlite:///OUT/design.db``; a server database lets processes on
+    several machines share the study)."""
     import time
 
     t0 = time.perf_counter()
@@ -679,7 +685,7 @@ def design(job: DesignJob, out: Path, cache_dir=None, client=None, workers=None,
     qs = search(job, models)
     qs_best = replace(qs["best"], source="quasi-static optimum")
     paper, notes = paper_candidate(job, models)
-    ver = Verification(job, models, out, cache_dir, client, workers, say)
+    ver = Verification(job, models, out, cache_dir, client, workers, say, storage)
     # stage 1: the paper's waveform (and, in full runs, the quasi-static optimum) by simulation
     stage1 = [("paper", paper)] + ([] if job.quick else [("quasi-static optimum", qs_best)])
     ver.run(stage1)
@@ -734,7 +740,7 @@ def design(job: DesignJob, out: Path, cache_dir=None, client=None, workers=None,
         "prediction_error": {f"{t['role']} #{t['number']}": {"quasi_static": err(t, "predicted_quasistatic"),
                                                              "lag_corrected": err(t, "predicted")} for t in trials},
         "trials": trials,
-        "optuna": {"study": ver.study.study_name, "storage": _study_storage(out)},
+        "optuna": {"study": ver.study.study_name, "storage": ver.storage},
         "pareto": pareto(job, lag_models, 5 if job.quick else 9, budget),
         "verification_budget_period_s": budget,
         "cells": {n: {"t_R_s": m.t_R_s, "chi": m.chi, "C_at_u_max": float(m.C(job.u_max)),
