@@ -101,6 +101,14 @@ class Waveform:
             )
 
 
+def _check_scales(u1: float, T1: float) -> None:
+    """The velocity and time scale of a waveform: a finite non-zero u1, a finite positive T1."""
+    if not (u1 != 0 and math.isfinite(u1)):
+        raise ParameterError("u1", f"must be a finite non-zero velocity, got {u1}")
+    if not (T1 > 0 and math.isfinite(T1)):
+        raise ParameterError("T1", f"must be in (0, inf), got {T1}")
+
+
 @dataclass(frozen=True)
 class RectangularPulse(Waveform):
     r"""The paper's non-progressing rectangular pulse (eqs. 2-3).
@@ -275,10 +283,7 @@ class PiecewiseConstant(Waveform):
     name = "piecewise"
 
     def __post_init__(self):
-        if not (self.u1 != 0 and math.isfinite(self.u1)):
-            raise ParameterError("u1", f"must be a finite non-zero velocity, got {self.u1}")
-        if not (self.T1 > 0 and math.isfinite(self.T1)):
-            raise ParameterError("T1", f"must be in (0, inf), got {self.T1}")
+        _check_scales(self.u1, self.T1)
         lv, du = tuple(map(float, self.levels)), tuple(map(float, self.durations))
         if len(lv) < 2:
             raise ParameterError("levels", f"needs at least 2 sections (forward and back), got {len(lv)}")
@@ -346,10 +351,7 @@ class Tabulated(Waveform):
     name = "table"
 
     def __post_init__(self):
-        if not (self.u1 != 0 and math.isfinite(self.u1)):
-            raise ParameterError("u1", f"must be a finite non-zero velocity, got {self.u1}")
-        if not (self.T1 > 0 and math.isfinite(self.T1)):
-            raise ParameterError("T1", f"must be in (0, inf), got {self.T1}")
+        _check_scales(self.u1, self.T1)
         t, v = tuple(map(float, self.times)), tuple(map(float, self.values))
         if len(t) < 3 or len(v) != len(t):
             raise ParameterError("table", f"needs at least 3 samples with one value each, got {len(t)} times and "
