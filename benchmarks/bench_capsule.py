@@ -1,5 +1,7 @@
 """Capsule step (all membrane forces + RPY product + flow) with numba against plain numpy, same state,
-same process; the RPY product against pystokes 2.3.2 (no overlap correction) if it is installed.
+same process; the RPY product against pystokes 2.3.2 (no overlap correction) if it is installed; and the RBC's
+force evaluation (Skalak + Meyer bending with its rigid-body projection + volume) with the projection in numba
+against the same projection in numpy (the implementation before 2026-12-16), at 162 and 642 nodes.
 
     python benchmarks/bench_capsule.py [--out FILE]
 """
@@ -16,7 +18,8 @@ import numpy as np
 from benchmarks.bench_step import bench
 from softprop.flows.profiles import PlanePoiseuille
 from softprop.hydro.mobility import Mobility, apply_numpy
-from softprop.particles import capsule
+from softprop.mechanics.membrane import MeyerBending
+from softprop.particles import capsule, red_blood_cell
 
 
 def np_strain(x, t):
@@ -86,6 +89,47 @@ def np_volume(x, t):
     return out
 
 
+def np_remove_rigid(x, F):
+    """Numpy projection of the rigid-body part of F (net force, torque about the centre), in place."""
+    F -= F.mean(axis=1, keepdims=True)
+    r = x - x.mean(axis=1, keepdims=True)
+    tau = np.cross(r.T, F.T).sum(0)
+    I = (r * r).sum() * np.eye(3) - r @ r.T
+    F -= np.cross(np.linalg.solve(I, tau), r.T).T
+    return F
+
+
+def rbc_case(subdivisions):
+    """RBC force evaluation with the numba projection against the numpy one (same state, same process)."""
+    p = red_blood_cell(subdivisions=subdivisions)
+    rng = np.random.default_rng(3)
+    x0 = p.instance()
+    x = np.ascontiguousarray(x0 * np.array([[1.03], [0.98], [1.0]]) + 0.05 * rng.normal(size=x0.shape))
+    strain, bend, vol = p.terms
+    F = np.zeros_like(x)
+    raw = MeyerBending(bend.faces, bend.kappa_B, momentum_correction=False)
+
+    def numpy_forces():
+        F[:] = 0.0
+        strain.add_forces(x, F)
+        vol.add_forces(x, F)
+        G = np.zeros_like(x)
+        raw.add_forces(x, G)
+        F[:] += np_remove_rigid(x, G)
+
+    numpy_forces()
+    ref = F.copy()
+    p.forces(x, F)
+    diff = float(np.abs(F - ref).max() / np.abs(ref).max())
+    t_nb = bench(lambda: p.forces(x, F), 5)
+    t_np = bench(numpy_forces, 5)
+    n = x.shape[1]
+    print(f"RBC forces ({n} nodes, Skalak + Meyer + volume): numba projection {t_nb * 1e6:.1f} us, numpy "
+          f"projection {t_np * 1e6:.1f} us, ratio {t_np / t_nb:.2f} (max rel. diff {diff:.1e})")
+    return dict(case=f"rbc{n}_forces", numba_s=t_nb, numpy_projection_s=t_np, ratio_numpy_over_numba=t_np / t_nb,
+                relative_difference=diff)
+
+
 def numpy_capsule_step(x, p, mob, w, amp, dt):
     s, b, v = p.terms
     F = np_strain(x, s) + np_dihedral(x, b) + np_volume(x, v)
@@ -147,10 +191,11 @@ def main():
     except Exception as e:  # pragma: no cover - optional peer package
         res["pystokes"] = f"not available: {type(e).__name__}: {e}"
         print(f"  pystokes not available ({type(e).__name__})")
+    rbc = [rbc_case(s) for s in (2, 3)]
     meta = dict(python=platform.python_version(), machine=platform.machine(), numpy=np.__version__)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(dict(meta=meta, results=[res]), indent=1))
+    out.write_text(json.dumps(dict(meta=meta, results=[res, *rbc]), indent=1))
     print(f"wrote {out}")
 
 

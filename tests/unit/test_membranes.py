@@ -9,6 +9,7 @@ from softprop.mechanics.membrane import (
     DihedralBending,
     InPlaneStrain,
     MeyerBending,
+    remove_net_force_and_torque,
     VolumeConservation,
     curvatures,
     helfrich_energy,
@@ -97,6 +98,23 @@ def test_membrane_forces_have_no_net_force_or_torque():
         scale = np.abs(F).max()
         assert np.abs(F.sum(1)).max() < 1e-10 * scale, t.name
         assert np.abs(np.cross(x.T, F.T).sum(0)).max() < 1e-9 * scale * np.abs(x).max(), t.name
+
+
+def test_rigid_body_projection_removes_exactly_a_rigid_force_field():
+    rng = np.random.default_rng(7)
+    x = rng.normal(size=(3, 50)) + np.array([[3.0], [-1.0], [2.0]])
+    F = rng.normal(size=(3, 50))
+    P = remove_net_force_and_torque(x, F.copy())
+    r = x - x.mean(1, keepdims=True)
+    scale = np.abs(F).max()
+    assert np.abs(P.sum(1)).max() < 1e-12 * 50 * scale
+    assert np.abs(np.cross(r.T, P.T).sum(0)).max() < 1e-11 * 50 * scale * np.abs(r).max()
+    # what was removed is a rigid field m + w x r, and the projection is idempotent
+    D = F - P
+    m = D.mean(1, keepdims=True)
+    w = np.linalg.lstsq(np.stack([np.cross(e, r.T).T.ravel() for e in np.eye(3)], 1), (D - m).ravel(), rcond=None)[0]
+    assert np.abs(D - m - np.cross(w, r.T).T).max() < 1e-12 * scale
+    assert np.abs(remove_net_force_and_torque(x, P.copy()) - P).max() < 1e-13 * scale
 
 
 def test_meyer_force_approaches_helfrich_gradient_with_refinement():

@@ -390,15 +390,69 @@ def curvatures(x, faces):
     return H, K, A, nrm
 
 
+@numba.njit(**_JIT)
+def _remove_rigid(x, F):
+    n = x.shape[1]
+    c = np.zeros(3)
+    m = np.zeros(3)
+    for i in range(n):
+        for d in range(3):
+            c[d] += x[d, i]
+            m[d] += F[d, i]
+    c /= n
+    m /= n
+    # torque tau = sum r x F and the inertia-like tensor I = sum (|r|^2 1 - r r^T), r about the centre
+    tau = np.zeros(3)
+    I = np.zeros((3, 3))
+    for i in range(n):
+        r0, r1, r2 = x[0, i] - c[0], x[1, i] - c[1], x[2, i] - c[2]
+        f0, f1, f2 = F[0, i] - m[0], F[1, i] - m[1], F[2, i] - m[2]
+        tau[0] += r1 * f2 - r2 * f1
+        tau[1] += r2 * f0 - r0 * f2
+        tau[2] += r0 * f1 - r1 * f0
+        rr = r0 * r0 + r1 * r1 + r2 * r2
+        I[0, 0] += rr - r0 * r0
+        I[1, 1] += rr - r1 * r1
+        I[2, 2] += rr - r2 * r2
+        I[0, 1] -= r0 * r1
+        I[0, 2] -= r0 * r2
+        I[1, 2] -= r1 * r2
+    I[1, 0], I[2, 0], I[2, 1] = I[0, 1], I[0, 2], I[1, 2]
+    # I w = tau by the adjugate (I is symmetric positive definite for any non-collinear set of nodes)
+    a00 = I[1, 1] * I[2, 2] - I[1, 2] * I[2, 1]
+    a01 = I[0, 2] * I[2, 1] - I[0, 1] * I[2, 2]
+    a02 = I[0, 1] * I[1, 2] - I[0, 2] * I[1, 1]
+    a11 = I[0, 0] * I[2, 2] - I[0, 2] * I[2, 0]
+    a12 = I[0, 2] * I[1, 0] - I[0, 0] * I[1, 2]
+    a22 = I[0, 0] * I[1, 1] - I[0, 1] * I[1, 0]
+    det = I[0, 0] * a00 + I[0, 1] * a01 + I[0, 2] * a02
+    w0 = (a00 * tau[0] + a01 * tau[1] + a02 * tau[2]) / det
+    w1 = (a01 * tau[0] + a11 * tau[1] + a12 * tau[2]) / det
+    w2 = (a02 * tau[0] + a12 * tau[1] + a22 * tau[2]) / det
+    for i in range(n):
+        r0, r1, r2 = x[0, i] - c[0], x[1, i] - c[1], x[2, i] - c[2]
+        F[0, i] -= m[0] + (w1 * r2 - w2 * r1)
+        F[1, i] -= m[1] + (w2 * r0 - w0 * r2)
+        F[2, i] -= m[2] + (w0 * r1 - w1 * r0)
+
+
 def remove_net_force_and_torque(x, F):
-    """Project out the rigid-body part (net force, net torque about the centre) of a force field, in place."""
-    F -= F.mean(axis=1, keepdims=True)
-    r = x - x.mean(axis=1, keepdims=True)
-    tau = np.cross(r.T, F.T).sum(0)
-    # inertia-like tensor I = sum (|r|^2 1 - r r^T); the correction F_i -= w x r_i with I w = tau
-    I = (r * r).sum() * np.eye(3) - r @ r.T
-    w = np.linalg.solve(I, tau)
-    F -= np.cross(w, r.T).T
+    """Project out the rigid-body part (net force, net torque about the centre) of a force field, in place.
+
+    Parameters
+    ----------
+    x : ndarray, shape (3, N)
+        Node positions.
+    F : ndarray, shape (3, N), C-contiguous float64
+        Forces; on return F - m - w x r with m the mean force and w solving I w = tau (I = sum |r|^2 1 - r r^T,
+        tau the torque about the centre), so that the sum of F and of r x F vanish.
+
+    Returns
+    -------
+    ndarray
+        F (the same array).
+    """
+    _remove_rigid(np.ascontiguousarray(x, dtype=np.float64), F)
     return F
 
 
