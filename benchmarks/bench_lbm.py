@@ -1,8 +1,11 @@
 """MLUPS of the D3Q19 Guo channel step (lbmpy-generated kernel) beside the machine's memory roofline,
-measured in the same run: STREAM-like triad bandwidth / 304 B per node update (double precision:
-19 PDFs read + 19 written; the force and velocity fields add to the real traffic).
+measured in the same run: STREAM-like triad bandwidth / bytes per node update of the pattern
+(``Channel.bytes_per_node``: 19 PDFs read + 19 written, force read, velocity and density written: 360 B in
+double, 180 B in single precision; write-allocate not counted, as in STREAM). One row per streaming pattern x
+precision asked for; the full step, the bare kernel, and the step coupled to one 642-node RBC.
 
-    python benchmarks/bench_lbm.py [--shape 128 47 128] [--steps 20] [--out FILE]
+    python -m benchmarks.bench_lbm [--shape 128 47 128] [--steps 20] [--streaming pull aa]
+                                   [--precision double single] [--threads 1] [--out FILE]
 """
 from __future__ import annotations
 
@@ -38,16 +41,19 @@ def triad_bandwidth(n=40_000_000, repeat=5) -> float:
     return 3 * 8 * n / best
 
 
-def main():
+def measure(shape, steps, streaming, precision, threads, bw):
+    """One row: full step, bare kernel and coupled step MLUPS of one channel layout, against the roofline."""
+    from softprop.core.engines import LatticeEngine
+    from softprop.core.loop import run
+    from softprop.core.state import DriverOptions
+    from softprop.flows.waveforms import RectangularPulse
     from softprop.lbm.channel import Channel, ChannelConfig, poiseuille_force
+    from softprop.lbm.drive import Drive
+    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.particles.rbc import red_blood_cell
 
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--shape", type=int, nargs=3, default=[128, 47, 128])
-    ap.add_argument("--steps", type=int, default=20)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_lbm.json"))
-    args = ap.parse_args()
-    Sx, ny, Sz = args.shape
-    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz)
+    Sx, ny, Sz = shape
+    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, streaming=streaming, precision=precision, threads=threads)
     t0 = time.perf_counter()
     ch = Channel(cfg)
     build = time.perf_counter() - t0
@@ -55,43 +61,48 @@ def main():
     ch.step(2)
     nodes = Sx * ny * Sz
     t = time.perf_counter()
-    ch.step(args.steps, check_every=10**9)
-    el = time.perf_counter() - t
-    mlups = nodes * args.steps / el / 1e6
-    # the kernel alone (no boundary handling / periodic copy)
-    t = time.perf_counter()
-    for _ in range(args.steps):
-        ch.dh.run_kernel(ch._update)
-    el_k = time.perf_counter() - t
-    mlups_k = nodes * args.steps / el_k / 1e6
+    ch.step(steps, check_every=10**9)
+    mlups = nodes * steps / (time.perf_counter() - t) / 1e6
+    mlups_k = nodes * steps / ch.kernel_seconds(steps) / 1e6
     # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move)
-    from softprop.flows.waveforms import RectangularPulse
-    from softprop.core.engines import LatticeEngine
-    from softprop.core.loop import run
-    from softprop.core.state import DriverOptions
-    from softprop.lbm.drive import Drive
-    from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.particles.rbc import red_blood_cell
-
     rbc = red_blood_cell(r0=min(9.0, 0.4 * ny))
     ib = ImmersedBoundary(ny)
-    wf = RectangularPulse(1.6e-3, 1.0, float(args.steps))
+    wf = RectangularPulse(1.6e-3, 1.0, float(steps))
     opts = DriverOptions(samples_per_period=2)
     warm = RectangularPulse(1.6e-3, 1.0, 1.0)
     run(LatticeEngine(rbc, ch, warm, Drive(), ib, origin=(Sx / 2, 0.0, Sz / 2)), warm, 1, opts)
     t = time.perf_counter()
     run(LatticeEngine(rbc, ch, wf, Drive(), ib, origin=(Sx / 2, 0.0, Sz / 2)), wf, 1, opts)
-    el_ib = time.perf_counter() - t
-    mlups_ib = nodes * 2 * args.steps / el_ib / 1e6
+    mlups_ib = nodes * 2 * steps / (time.perf_counter() - t) / 1e6
+    B = ch.bytes_per_node
+    roof = bw / B / 1e6
+    row = dict(shape=list(shape), streaming=streaming, precision=precision, threads=threads, target=ch.target,
+               build_s=build, bytes_per_node=B, roofline_mlups=roof, mlups_step=mlups, mlups_kernel=mlups_k,
+               mlups_with_ibm=mlups_ib, fraction_step=mlups / roof, fraction_kernel=mlups_k / roof,
+               fraction_with_ibm=mlups_ib / roof)
+    print(f"{streaming:4s} {precision:6s} x{threads}: step {mlups:6.1f}, kernel {mlups_k:6.1f}, with 642-node RBC "
+          f"{mlups_ib:6.1f} MLUPS; roofline {roof:.1f} ({B} B/node): {100 * mlups / roof:.0f}% / "
+          f"{100 * mlups_k / roof:.0f}% / {100 * mlups_ib / roof:.0f}%", flush=True)
+    return row
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--shape", type=int, nargs=3, default=[128, 47, 128])
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--streaming", nargs="+", default=["pull", "aa"], choices=["pull", "aa"])
+    ap.add_argument("--precision", nargs="+", default=["double", "single"], choices=["double", "single"])
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_lbm.json"))
+    args = ap.parse_args()
     bw = triad_bandwidth()
-    roof = bw / 304 / 1e6
-    res = dict(shape=[Sx, ny, Sz], target=ch.target, build_s=build, mlups_step=mlups, mlups_kernel=mlups_k,
-               mlups_with_ibm=mlups_ib, fraction_with_ibm=mlups_ib / (bw / 304 / 1e6),
-               triad_GBs=bw / 1e9, roofline_mlups=roof, fraction_step=mlups / roof, fraction_kernel=mlups_k / roof,
-               python=platform.python_version())
-    print(f"D3Q19 Guo {Sx}x{ny}x{Sz} ({ch.target}): full step {mlups:.1f} MLUPS, kernel alone {mlups_k:.1f} MLUPS; "
-          f"triad {bw / 1e9:.1f} GB/s -> roofline {roof:.1f} MLUPS: {100 * mlups / roof:.0f}% (step), "
-          f"{100 * mlups_k / roof:.0f}% (kernel); with one 642-node RBC (IB coupling) {mlups_ib:.1f} MLUPS")
+    print(f"D3Q19 Guo {'x'.join(map(str, args.shape))}; STREAM triad {bw / 1e9:.1f} GB/s (one thread)")
+    rows = [measure(tuple(args.shape), args.steps, s, p, args.threads, bw)
+            for s in args.streaming for p in args.precision]
+    base = rows[0]["mlups_with_ibm"]
+    for r in rows:
+        r["speedup_with_ibm_over_first"] = r["mlups_with_ibm"] / base
+    res = dict(triad_GBs=bw / 1e9, rows=rows, python=platform.python_version(), machine=platform.machine())
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))

@@ -723,6 +723,11 @@ class RbcLbmConfig(Validated):
     kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
     collision: str = P("bgk", "-", "collision operator: bgk (the paper's) or trt (magic 3/16: the wall at +-w "
                        "for every tau)", choices=("bgk", "trt"))
+    streaming: str = P("aa", "-", "streaming pattern: aa (in place, one PDF array) or pull (two arrays); the same "
+                       "flow to round-off, aa 1.1-1.6x faster here", choices=("aa", "pull"))
+    precision: str = P("double", "-", "floating point of the fluid: double, or single (float32, zero-centred "
+                       "PDFs: 1.6x faster, ~4e-6 d0 error per period on the step, docs/lbm.md)",
+                       choices=("double", "single"))
     start: str = P("rest", "-", "fluid at t = 0: rest (the paper's) or periodic (the periodic flow of the waveform: "
                    "no start-up transient)", choices=("rest", "periodic"))
     drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))

@@ -11,6 +11,11 @@ RING_ADAPTIVE = ["run", "ring", "--set", "integrator=dopri5", "--set", "rtol=1e-
 LBM_TINY = ["run", "rbc"] + sum((["--set", f"{k}={v}"] for k, v in dict(
     preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=100, periods=6, A=2.0, u1=4e-3,
     drive="pi").items()), [])
+# the in-place pattern in single precision, with an odd period (303 steps): checkpoints alternate between the
+# parities, one of them with PDFs in the ghost layers
+LBM_AA = ["run", "rbc"] + sum((["--set", f"{k}={v}"] for k, v in dict(
+    preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=101, periods=6, A=2.0, u1=4e-3,
+    streaming="aa", precision="single").items()), [])
 CKPT = {"rbc": "checkpoint.npz"}
 
 
@@ -26,8 +31,8 @@ def killed(args, out, kills, seed, period_s):
                           checkpoint=CKPT.get(args[1], "checkpoint.npz"))
 
 
-@pytest.mark.parametrize("args,kills", [(MINIMAL, 3), (RING_ADAPTIVE, 3), (LBM_TINY, 3)],
-                         ids=["minimal-euler", "ring-dopri5", "lbm-pi-drive"])
+@pytest.mark.parametrize("args,kills", [(MINIMAL, 3), (RING_ADAPTIVE, 3), (LBM_TINY, 3), (LBM_AA, 3)],
+                         ids=["minimal-euler", "ring-dopri5", "lbm-pi-drive", "lbm-aa-single"])
 def test_killed_runs_resume_bit_for_bit(tmp_path, args, kills):
     ref, period_s = reference(args, tmp_path / "ref")
     got, applied = killed(args, tmp_path / "killed", kills, len(args), period_s)

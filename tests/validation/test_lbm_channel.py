@@ -129,16 +129,70 @@ def test_periodic_start_is_periodic_from_the_first_period():
     assert np.allclose(periodic_profile(y, f, [1e7, 2e7], cfg.w, cfg.eta), steady, rtol=1e-6)
 
 
-def test_openmp_threads_give_the_same_fluid_bit_for_bit():
-    """threads is a runtime setting: every node is updated independently, so 2 threads give the serial result."""
+@pytest.mark.parametrize("streaming", ["pull", "aa"])
+def test_openmp_threads_give_the_same_fluid(streaming):
+    """threads is a runtime setting: every node is updated independently, so 2 threads give the serial result,
+    bit for bit with the pull pattern; the in-place pattern's OpenMP build (gcc outlines the parallel loop and
+    contracts its arithmetic differently) agrees to round-off."""
     out = []
     for threads in (1, 2):
-        cfg = ChannelConfig(Sx=8, ny=6, Sz=8, threads=threads)
+        cfg = ChannelConfig(Sx=8, ny=6, Sz=8, threads=threads, streaming=streaming)
         ch = Channel(cfg)
         rng = np.random.default_rng(3)
         ch.force[...] = 1e-6 * rng.normal(size=ch.force.shape)
         ch.step(25)
         out.append(ch.dh.cpu_arrays["src"].copy())
-    assert np.array_equal(out[0], out[1])
+    if streaming == "pull":
+        assert np.array_equal(out[0], out[1])
+    else:
+        assert np.abs(out[0] - out[1]).max() < 1e-13 * np.abs(out[0]).max()
     with pytest.raises(ParameterError, match="threads"):
         ChannelConfig(threads=0)
+
+
+def _random_forced(cfg, steps, shift=None):
+    ch = Channel(cfg)
+    rng = np.random.default_rng(5)
+    force = 1e-5 * rng.normal(size=ch.force.shape)
+    ch.force[...] = force
+    ch.step(steps[0])
+    if shift is not None:
+        ch.shift_x(shift)
+        ch.force[...] = np.roll(force, shift, axis=0)
+    ch.step(steps[1])
+    return ch.velocity.astype(float), ch
+
+
+@pytest.mark.parametrize("precision", ["double", "single"])
+@pytest.mark.parametrize("steps", [(20, 7), (21, 7)], ids=["shift-after-even-count", "shift-after-odd-count"])
+def test_in_place_aa_pattern_is_the_pull_pattern(precision, steps):
+    """AA (one array, even/odd kernels, lbmpy's in-place bounce-back and periodic copies) gives the pull
+    pattern's flow to round-off, also across a fast-forward lattice shift at either parity (where the odd kernel
+    has left PDFs in the ghost layers)."""
+    ref, _ = _random_forced(ChannelConfig(Sx=12, ny=8, Sz=10, precision=precision), steps, shift=5)
+    aa, ch = _random_forced(ChannelConfig(Sx=12, ny=8, Sz=10, precision=precision, streaming="aa"), steps, shift=5)
+    assert "dst" not in ch.dh.array_names
+    scale = np.abs(ref).max()
+    assert scale > 1e-6
+    tol = 1e-12 if precision == "double" else 1e-5
+    assert np.abs(aa - ref).max() < tol * scale
+
+
+def test_single_precision_poiseuille_and_unknown_options():
+    """float32 (zero-centred PDFs) keeps the steady Poiseuille profile to the double result's level."""
+    out = {}
+    for precision in ("double", "single"):
+        cfg = ChannelConfig(Sx=2, ny=16, Sz=2, precision=precision, streaming="aa")
+        ch = Channel(cfg)
+        assert ch.velocity.dtype == (np.float64 if precision == "double" else np.float32)
+        f = poiseuille_force(1e-3, cfg.w, cfg.eta)
+        ch.set_body_force(f)
+        ch.step(int(8 * cfg.w**2 / cfg.nu))
+        exact = f / (2 * cfg.eta) * (cfg.w**2 - ch.y**2)
+        out[precision] = float(np.abs(ch.velocity[0, :, 0, 0] - exact).max() / exact.max())
+    assert out["double"] < 2e-3
+    assert abs(out["single"] - out["double"]) < 1e-4, out
+    with pytest.raises(ParameterError, match="^streaming:"):
+        ChannelConfig(streaming="push")
+    with pytest.raises(ParameterError, match="^precision:"):
+        ChannelConfig(precision="half")

@@ -232,13 +232,21 @@ class LatticeEngine:
         state.drive_integral = self.drive.integral
 
     def checkpoint_arrays(self) -> dict:
-        """The fluid part of the state (views of the channel's arrays; the PI drive reads the velocity)."""
-        return {"pdfs": self.channel.dh.cpu_arrays["src"], "velocity": self.channel.dh.cpu_arrays["u"]}
+        """The fluid part of the state (views of the channel's arrays, ghost layers included: the in-place
+        pattern keeps PDFs there between steps; the PI drive reads the velocity; ``phase`` is the streaming
+        parity and whether the ghost copies are done)."""
+        ch = self.channel
+        return {"pdfs": ch.dh.cpu_arrays["src"], "velocity": ch.dh.cpu_arrays["u"], "phase": ch.phase}
 
     def restore(self, arrays: dict, t: float) -> None:
         """Load the fluid part of a checkpoint (``arrays`` as written from :meth:`checkpoint_arrays`)."""
         mine = self.checkpoint_arrays()
+        if "phase" not in arrays and self.channel.cfg.streaming == "pull":
+            # checkpoints written before the in-place pattern existed: the pull pattern has no phase
+            mine.pop("phase")
         for k, dst in mine.items():
+            if k not in arrays:
+                raise ValueError(f"the checkpoint has no lattice array {k}")
             if arrays[k].shape != dst.shape:
                 raise ValueError(f"lattice array {k} {arrays[k].shape} does not match this run's {dst.shape}")
         for k, dst in mine.items():

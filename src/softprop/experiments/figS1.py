@@ -38,7 +38,7 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     from softprop.core.engines import LatticeEngine
     from softprop.core.loop import run
     from softprop.core.state import DriverOptions
-    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
@@ -48,7 +48,8 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     types = [red_blood_cell(r0=cfg.r0, a=0.5, kS=k, kalpha=cfg.kalpha * k / cfg.kS, kB=cfg.kB, kV=cfg.kV,
                             subdivisions=cfg.subdivisions) for k in kS]
     susp = Suspension(types, [(x + cfg.r0, 0.0, 0.5 * cfg.Sz) for x in x0])
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision))
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
+                               streaming=cfg.streaming, precision=cfg.precision, threads=lbm_threads()))
     wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
     t0 = time.perf_counter()
     opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=1, check_every=50)

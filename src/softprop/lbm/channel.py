@@ -11,7 +11,15 @@ with tau, w_eff^2 = w^2 + (4/3)(tau - 1/2)^2 - 1/4 (exact at tau = 1/2 + sqrt(3/
 tau = 1 for 2w = 8, +32% at tau = 3.5); with TRT at Lambda = 3/16 it sits at +-w for every tau (measured:
 docs/lbm.md; tested in ``tests/validation/test_lbm_channel.py``).
 
-The kernels are generated once per (shape, tau, target) by lbmpy 2.1 / pystencils 2.1 and compiled with the
+Streaming: ``aa`` (default; Bailey et al.'s in-place AA pattern, one
+array: even steps collide in place and store each PDF in its opposite slot, odd steps stream, collide and stream
+again; lbmpy generates both kernels and the matching bounce-back and periodic copies) or ``pull`` (two PDF
+arrays, swapped each step). Both give the same flow
+to round-off (tested); AA moves no write-allocate traffic and holds half the PDF memory. Precision: ``double``
+or ``single`` (float32 storage and arithmetic; lbmpy stores PDFs zero-centred, f_i - w_i, which keeps the
+small deviations from equilibrium in the float32 mantissa).
+
+The kernels are generated once per (shape, tau, target, pattern, precision) by lbmpy 2.1 / pystencils 2.1 and compiled with the
 machine's C compiler; the compiled-object cache goes to ``$SOFTPROP_CODEGEN_CACHE`` or, by default, a
 directory under the system temp dir (not the user's home). The per-node force array ``force`` (shape
 (Sx, ny, Sz, 3), force density in lattice units) enters through Guo's scheme; callers write it in place each
@@ -91,7 +99,13 @@ class ChannelConfig:
         Collision operator (TRT: the odd moments relax with the magic parameter 3/16).
     threads : int
         OpenMP threads of the collide-stream kernel (1: serial). Every node is updated independently, so the
-        result does not depend on it (tested bit for bit); 2 threads measured 1.2x on this 2-core machine.
+        result does not depend on it (tested: bit for bit with pull, to round-off with aa); 2 threads measured
+        1.2x on this 2-core machine for the bare pull kernel, nothing for the coupled quick step.
+    streaming : {'aa', 'pull'}
+        Streaming pattern: one array in place (default; the pull pattern's flow to round-off, 1.1-1.6x faster
+        here) or two arrays.
+    precision : {'double', 'single'}
+        Floating-point type of the fields and the kernel arithmetic.
     rho : float
         Fluid density.
     vectorize : bool or None
@@ -106,6 +120,8 @@ class ChannelConfig:
     vectorize: bool | None = None
     collision: str = "bgk"
     threads: int = 1
+    streaming: str = "aa"
+    precision: str = "double"
 
     def __post_init__(self):
         for n in ("Sx", "ny", "Sz"):
@@ -120,6 +136,10 @@ class ChannelConfig:
             raise ParameterError("threads", f"must be an integer in [1, 1024], got {self.threads!r}")
         if self.collision not in COLLISIONS:
             raise ParameterError("collision", f"must be one of {', '.join(COLLISIONS)}, got {self.collision!r}")
+        if self.streaming not in STREAMING:
+            raise ParameterError("streaming", f"must be one of {', '.join(STREAMING)}, got {self.streaming!r}")
+        if self.precision not in PRECISIONS:
+            raise ParameterError("precision", f"must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
 
     @property
     def w(self) -> float:
@@ -134,59 +154,82 @@ class ChannelConfig:
         return self.rho * self.nu
 
 
-def _data_handling(shape):
-    """Arrays of one channel; every channel of a shape has the same field layout, so kernels are shared."""
+def _data_handling(shape, streaming="pull", precision="double"):
+    """Arrays of one channel; every channel of a (shape, pattern, precision) has the same field layout, so
+    kernels are shared. The in-place pattern has no second PDF array."""
     import pystencils as ps
 
+    dtype = PRECISIONS[precision]
     dh = ps.create_data_handling(shape, periodicity=(True, False, True), default_target=ps.Target.CPU)
-    dh.add_array("src", values_per_cell=19)
-    dh.add_array_like("dst", "src")
-    dh.add_array("F", values_per_cell=3)
-    dh.add_array("u", values_per_cell=3)
-    dh.add_array("rho", values_per_cell=1)
+    dh.add_array("src", values_per_cell=19, dtype=dtype)
+    if streaming == "pull":
+        dh.add_array_like("dst", "src")
+    dh.add_array("F", values_per_cell=3, dtype=dtype)
+    dh.add_array("u", values_per_cell=3, dtype=dtype)
+    dh.add_array("rho", values_per_cell=1, dtype=dtype)
     return dh
 
 
 #: collision operators of the channel (lbmpy methods)
 COLLISIONS = ("bgk", "trt")
+#: streaming patterns (lbmpy names)
+STREAMING = ("pull", "aa")
+#: precisions and their numpy types
+PRECISIONS = {"double": np.float64, "single": np.float32}
+
+
+def _timesteps(streaming):
+    from lbmpy.advanced_streaming import Timestep
+
+    return (Timestep.EVEN, Timestep.ODD) if streaming == "aa" else (Timestep.BOTH,)
 
 
 @lru_cache(maxsize=16)
-def _kernels(shape, tau, vectorize, collision="bgk", threads=1):
+def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull", precision="double"):
+    """(method, update kernels by time-step parity, init kernel, target name) of one channel layout."""
     import pystencils as ps
     from lbmpy import ForceModel, LBMConfig, LBMOptimisation, LBStencil, Method, Stencil, create_lb_update_rule
     from lbmpy.macroscopic_value_kernels import macroscopic_values_setter
     from pystencils.jit import CpuJit
 
     stencil = LBStencil(Stencil.D3Q19)
-    fields = _data_handling(shape).fields
-    src, dst, F, u, rho = (fields[n] for n in ("src", "dst", "F", "u", "rho"))
+    fields = _data_handling(shape, streaming, precision).fields
+    src, F, u, rho = (fields[n] for n in ("src", "F", "u", "rho"))
+    dst = fields["dst"] if streaming == "pull" else None
+    dtype = {"double": "float64", "single": "float32"}[precision]
     method = {"bgk": Method.SRT, "trt": Method.TRT}[collision]
-    # TRT: lbmpy sets the odd rate from the magic number 3/16 (relaxation_rate_from_magic_number)
-    cfg = LBMConfig(stencil=stencil, method=method, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
-                    force=F.center_vector, output={"velocity": u, "density": rho}, compressible=True)
-    rule = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(symbolic_field=src,
-                                                                                   symbolic_temporary_field=dst))
     jit = CpuJit(objcache=codegen_cache_dir())
     target = cpu_vector_target() if vectorize is not False else ps.Target.GenericCPU
-    kc = ps.CreateKernelConfig(target=target, jit=jit)
-    if target != ps.Target.GenericCPU:
-        kc.cpu.vectorize.enable = True
-        kc.cpu.vectorize.assume_inner_stride_one = True
-    if threads > 1:
-        # the waits are passive by default (softprop sets OMP_WAIT_POLICY=PASSIVE): no busy-waiting threads
-        kc.cpu.openmp.enable = True
-        kc.cpu.openmp.num_threads = int(threads)
-    try:
-        update = ps.create_kernel(rule, config=kc).compile()
-    except Exception:
-        # fall back to portable code when the vectorizer cannot handle a layout
-        update = ps.create_kernel(rule, config=ps.CreateKernelConfig(target=ps.Target.GenericCPU, jit=jit)).compile()
-        target = ps.Target.GenericCPU
+
+    def config(tgt):
+        kc = ps.CreateKernelConfig(target=tgt, jit=jit, default_dtype=dtype)
+        if tgt != ps.Target.GenericCPU:
+            kc.cpu.vectorize.enable = True
+            kc.cpu.vectorize.assume_inner_stride_one = True
+        if threads > 1:
+            # the waits are passive by default (softprop sets OMP_WAIT_POLICY=PASSIVE): no busy-waiting threads
+            kc.cpu.openmp.enable = True
+            kc.cpu.openmp.num_threads = int(threads)
+        return kc
+
+    updates = {}
+    for ts in _timesteps(streaming):
+        # TRT: lbmpy sets the odd rate from the magic number 3/16 (relaxation_rate_from_magic_number)
+        cfg = LBMConfig(stencil=stencil, method=method, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
+                        force=F.center_vector, output={"velocity": u, "density": rho}, compressible=True,
+                        streaming_pattern=streaming, timestep=ts)
+        rule = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(
+            symbolic_field=src, symbolic_temporary_field=dst))
+        try:
+            updates[ts] = ps.create_kernel(rule, config=config(target)).compile()
+        except Exception:
+            # fall back to portable code when the vectorizer cannot handle a layout
+            target = ps.Target.GenericCPU
+            updates[ts] = ps.create_kernel(rule, config=config(target)).compile()
     init = ps.create_kernel(macroscopic_values_setter(rule.method, velocity=(0.0, 0.0, 0.0), density=1.0, pdfs=src,
                                                       set_pre_collision_pdfs=True),
-                            config=ps.CreateKernelConfig(jit=jit)).compile()
-    return rule.method, update, init, str(target)
+                            config=ps.CreateKernelConfig(jit=jit, default_dtype=dtype)).compile()
+    return rule.method, updates, init, str(target)
 
 
 class Channel:
@@ -201,12 +244,15 @@ class Channel:
 
         self.cfg = cfg
         shape = (int(cfg.Sx), int(cfg.ny), int(cfg.Sz))
-        self.method, self._update, self._init, self.target = _kernels(shape, float(cfg.tau), cfg.vectorize,
-                                                                      cfg.collision, int(cfg.threads))
-        self.dh = dh = _data_handling(shape)
-        for name in ("src", "dst", "F", "u", "rho"):
+        self.method, self._updates, self._init, self.target = _kernels(
+            shape, float(cfg.tau), cfg.vectorize, cfg.collision, int(cfg.threads), cfg.streaming, cfg.precision)
+        self._timesteps = _timesteps(cfg.streaming)
+        self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision)
+        for name in dh.array_names:
             dh.fill(name, 0.0, ghost_layers=True)
-        self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls", target=ps.Target.CPU)
+        dtype = {"double": "float64", "single": "float32"}[cfg.precision]
+        self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls", target=ps.Target.CPU,
+                                                    streaming_pattern=cfg.streaming, default_dtype=dtype)
         # slices that include ghost layers: index 0 and -1 along y are the ghost layers, i.e. halfway walls
         self._bh.set_boundary(NoSlip(), ps.make_slice[:, 0, :], ghost_layers=True)
         self._bh.set_boundary(NoSlip(), ps.make_slice[:, -1, :], ghost_layers=True)
@@ -216,21 +262,68 @@ class Channel:
         from lbmpy import LBStencil, Stencil
         from lbmpy.advanced_streaming import LBMPeriodicityHandling
 
-        self._sync = LBMPeriodicityHandling(LBStencil(Stencil.D3Q19), dh, "src", streaming_pattern="pull")
+        self._sync = LBMPeriodicityHandling(LBStencil(Stencil.D3Q19), dh, "src", streaming_pattern=cfg.streaming)
         gl = dh.ghost_layers_of_field("F")
         inner = (slice(gl, -gl),) * 3
         self.force = dh.cpu_arrays["F"][inner]
         self.velocity = dh.cpu_arrays["u"][inner]
         self.density = dh.cpu_arrays["rho"][inner]
         self.time = 0
+        # [kernel calls so far, 1 if the boundary/periodic copies owed to the last kernel are done]: the AA
+        # pattern's parity (the fast-forward advances time without kernel calls) and its pending ghost writes;
+        # part of the fluid state (checkpointed). A fresh state has all of its PDFs in the interior.
+        self.phase = np.array([0, 1], dtype=np.int64)
 
     @property
     def y(self) -> np.ndarray:
         """y of the fluid nodes relative to the channel centre (walls at +-w)."""
         return np.arange(self.cfg.ny) - 0.5 * (self.cfg.ny - 1)
 
+    @property
+    def bytes_per_node(self) -> int:
+        """Memory traffic of one node update by the pattern's model: 19 PDFs read and written, the force read,
+        velocity and density written (write-allocate not counted, as in STREAM)."""
+        size = np.dtype(PRECISIONS[self.cfg.precision]).itemsize
+        return (2 * 19 + 3 + 3 + 1) * size
+
+    def _update_kernel(self):
+        """The kernel of this step and the parity the previous one left (lbmpy's ``prev_timestep``)."""
+        ts, k = self._timesteps, int(self.phase[0])
+        return self._updates[ts[k % len(ts)]], ts[(k - 1) % len(ts)]
+
+    def _settle_ghosts(self) -> None:
+        """Apply the periodic copies and the bounce-back owed to the last kernel now, so that the whole state
+        sits in the interior nodes. With AA the odd kernel streams PDFs into the ghost layers; the pull pattern
+        (and AA after an even kernel) leaves nothing there."""
+        if self.cfg.streaming == "aa" and not self.phase[1] and self.phase[0] % 2 == 0:
+            _, prev = self._update_kernel()
+            self._sync(prev)
+            self._bh(prev_timestep=prev)
+            self.phase[1] = 1
+
+    def kernel_seconds(self, n: int) -> float:
+        """Wall time of ``n`` calls of the bare collide-stream kernel (no bounce-back, no periodic copies), for
+        benchmarks; the fluid state is restored afterwards."""
+        import time
+
+        saved = {k: self.dh.cpu_arrays[k].copy() for k in self.dh.array_names}
+        phase = self.phase.copy()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            kernel, _ = self._update_kernel()
+            self.dh.run_kernel(kernel)
+            if self.cfg.streaming == "pull":
+                self.dh.swap("src", "dst")
+            self.phase[0] += 1
+        el = time.perf_counter() - t0
+        for k, a in saved.items():
+            self.dh.cpu_arrays[k][...] = a
+        self.phase[...] = phase
+        return el
+
     def shift_x(self, n: int) -> None:
         """Translate the fluid state by n lattice sites along x (periodic): exact for x-invariant walls."""
+        self._settle_ghosts()
         gl = self.dh.ghost_layers_of_field("src")
         inner = (slice(gl, -gl),) * 3
         for name in ("src", "u", "rho"):
@@ -241,7 +334,8 @@ class Channel:
         """Put the fluid in the equilibrium of u = (ux(y), 0, 0) at density 1 everywhere (ghost layers included).
 
         ``ux`` is (ny,). The PDFs are stored zero-centred (f_i - w_i, lbmpy's default), so the equilibrium is
-        w_i (3 c.u + 9/2 (c.u)^2 - 3/2 u^2).
+        w_i (3 c.u + 9/2 (c.u)^2 - 3/2 u^2). With the AA pattern after an odd number of steps each PDF sits in
+        its opposite direction's slot (the equilibrium, a fixed point of the collision, is stored there).
         """
         ux = np.asarray(ux, float)
         if ux.shape != (self.cfg.ny,):
@@ -250,6 +344,10 @@ class Channel:
         wts = np.asarray([float(x) for x in self.method.weights])
         cu = ux[:, None] * c[None, :, 0]  # (ny, 19)
         feq = wts[None, :] * (3.0 * cu + 4.5 * cu**2 - 1.5 * (ux**2)[:, None])
+        self._settle_ghosts()
+        if self.cfg.streaming == "aa" and self.phase[0] % 2 == 1:
+            inv = [next(j for j, d in enumerate(c) if np.array_equal(d, -ci)) for ci in c]
+            feq = feq[:, inv]
         src = self.dh.cpu_arrays["src"]
         gl = self.dh.ghost_layers_of_field("src")
         src[:, gl:-gl, :, :] = feq[None, :, None, :]
@@ -263,11 +361,18 @@ class Channel:
 
     def step(self, n: int = 1, check_every: int = 100) -> None:
         dh = self.dh
+        pull = self.cfg.streaming == "pull"
+        phase = self.phase
         for _ in range(n):
-            self._sync()
-            self._bh()
-            dh.run_kernel(self._update)
-            dh.swap("src", "dst")
+            kernel, prev = self._update_kernel()
+            if pull or not phase[1]:
+                self._sync(prev)
+                self._bh(prev_timestep=prev)
+            dh.run_kernel(kernel)
+            if pull:
+                dh.swap("src", "dst")
+            phase[0] += 1
+            phase[1] = 0
             self.time += 1
             if self.time % check_every == 0:
                 self.check()
@@ -354,7 +459,8 @@ def lbm_threads() -> int:
     """OpenMP threads of the lattice kernels: ``$SOFTPROP_LBM_THREADS`` (default 1).
 
     A runtime setting, not part of a run's configuration (nor of its checkpoint hash): the result does not depend
-    on it, and a run resumed with another thread count is the same run.
+    on it (bit for bit with the pull pattern, to round-off, ~1e-15 relative, with aa), and a run resumed with
+    another thread count is the same run to that level.
     """
     v = os.environ.get("SOFTPROP_LBM_THREADS", "1").strip()
     if not v.isdigit() or not 1 <= int(v) <= 1024:

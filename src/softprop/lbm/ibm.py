@@ -40,25 +40,31 @@ def _phi(kind, r):
 
 
 @numba.njit(**_JIT)
-def _stencil(kind, width, pos):
-    """First lattice index and the weights of the support around pos (lattice coordinate)."""
+def _stencil(kind, width, pos, w):
+    """First lattice index of the support around pos (lattice coordinate); its weights into w (width,)."""
     if width % 2 == 0:
         i0 = int(math.floor(pos)) - width // 2 + 1
     else:
         i0 = int(math.floor(pos + 0.5)) - width // 2
-    w = np.empty(width)
     for m in range(width):
         w[m] = _phi(kind, pos - (i0 + m))
-    return i0, w
+    return i0
 
 
 @numba.njit(**_JIT)
 def _interpolate(u, X, y0, kind, width, out):
     Sx, ny, Sz = u.shape[0], u.shape[1], u.shape[2]
+    # the weights and the wrapped indices of one node's support, reused (an allocation per node cost more than
+    # the arithmetic)
+    wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
+    ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
     for n in range(X.shape[1]):
-        ix, wx = _stencil(kind, width, X[0, n])
-        iy, wy = _stencil(kind, width, X[1, n] + y0)
-        iz, wz = _stencil(kind, width, X[2, n])
+        ix = _stencil(kind, width, X[0, n], wx)
+        iy = _stencil(kind, width, X[1, n] + y0, wy)
+        iz = _stencil(kind, width, X[2, n], wz)
+        for m in range(width):
+            ii[m] = (ix + m) % Sx
+            kk[m] = (iz + m) % Sz
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
@@ -67,10 +73,11 @@ def _interpolate(u, X, y0, kind, width, out):
             if j < 0 or j >= ny:
                 continue
             for a in range(width):
-                i = (ix + a) % Sx
+                i = ii[a]
+                wab = wx[a] * wy[b]
                 for c in range(width):
-                    k = (iz + c) % Sz
-                    wgt = wx[a] * wy[b] * wz[c]
+                    k = kk[c]
+                    wgt = wab * wz[c]
                     s0 += wgt * u[i, j, k, 0]
                     s1 += wgt * u[i, j, k, 1]
                     s2 += wgt * u[i, j, k, 2]
@@ -82,22 +89,29 @@ def _interpolate(u, X, y0, kind, width, out):
 @numba.njit(**_JIT)
 def _spread(F, X, y0, kind, width, field):
     Sx, ny, Sz = field.shape[0], field.shape[1], field.shape[2]
+    wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
+    ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
     for n in range(X.shape[1]):
-        ix, wx = _stencil(kind, width, X[0, n])
-        iy, wy = _stencil(kind, width, X[1, n] + y0)
-        iz, wz = _stencil(kind, width, X[2, n])
+        ix = _stencil(kind, width, X[0, n], wx)
+        iy = _stencil(kind, width, X[1, n] + y0, wy)
+        iz = _stencil(kind, width, X[2, n], wz)
+        for m in range(width):
+            ii[m] = (ix + m) % Sx
+            kk[m] = (iz + m) % Sz
+        f0, f1, f2 = F[0, n], F[1, n], F[2, n]
         for b in range(width):
             j = iy + b
             if j < 0 or j >= ny:
                 continue
             for a in range(width):
-                i = (ix + a) % Sx
+                i = ii[a]
+                wab = wx[a] * wy[b]
                 for c in range(width):
-                    k = (iz + c) % Sz
-                    wgt = wx[a] * wy[b] * wz[c]
-                    field[i, j, k, 0] += wgt * F[0, n]
-                    field[i, j, k, 1] += wgt * F[1, n]
-                    field[i, j, k, 2] += wgt * F[2, n]
+                    k = kk[c]
+                    wgt = wab * wz[c]
+                    field[i, j, k, 0] += wgt * f0
+                    field[i, j, k, 1] += wgt * f1
+                    field[i, j, k, 2] += wgt * f2
 
 
 class ImmersedBoundary:

@@ -40,7 +40,7 @@ def build_engine(cfg: RbcLbmConfig):
             raise ParameterError("backend", "gpu needs cupy and a CUDA GPU; this machine has none (use cpu)") from None
         raise ParameterError("backend", "the GPU lattice kernels are not wired in yet; use backend=cpu")
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
-                               threads=lbm_threads()))
+                               streaming=cfg.streaming, precision=cfg.precision, threads=lbm_threads()))
     particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                               subdivisions=cfg.subdivisions)
     wf = cfg.make_waveform()
