@@ -154,3 +154,20 @@ def test_two_level_piecewise_lattice_run_is_the_rectangular_pulse_and_four_level
     with pytest.raises(ParameterError, match="^levels"):
         resolve({**{k: v for k, v in TINY.items() if k != "A"}, "waveform": "piecewise", "levels": "30,-10",
                  "durations": "1,3"})
+
+
+def test_capsule_is_the_same_at_fixed_groups_for_trt_tau_1_and_2():
+    """At fixed C, chi, Re and t_R in viscous units a TRT channel at tau = 2 (3x fewer steps) gives the capsule of
+    tau = 1: measured (162 nodes, 32^3) v/u~ 0.95116 vs 0.95103, Delta y/d0 1.0481 vs 1.0505 (benchmarks/
+    tau_table.py --capsule); here the 42-node capsule in 24^3."""
+    from softprop.experiments.validation import capsule_lbm_vs_stokes
+
+    out = {}
+    for tau, t_R in ((1.0, 1200.0), (2.0, 400.0)):
+        out[tau] = capsule_lbm_vs_stokes(C=0.5, ny=24, Sx=24, Sz=24, t_R_steps=t_R, relax=5, subdivisions=1, r0=4.0,
+                                         tau=tau, collision="trt")
+    assert out[2.0]["u"] == pytest.approx(3 * out[1.0]["u"])  # same Re: u scales with nu
+    assert out[2.0]["lbm"]["v_over_u"] == pytest.approx(out[1.0]["lbm"]["v_over_u"], abs=1e-3)
+    assert out[2.0]["lbm"]["dy_over_d0"] == pytest.approx(out[1.0]["lbm"]["dy_over_d0"], rel=0.01)
+    # and the Stokesian reference (unbounded, same t_R) is the same run in both
+    assert out[2.0]["stokes"]["v_over_u"] == pytest.approx(out[1.0]["stokes"]["v_over_u"], rel=1e-6)

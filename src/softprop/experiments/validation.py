@@ -112,11 +112,14 @@ def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 u
 
 
 def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 64, t_R_steps: float = 1000.0,
-                          relax: float = 8.0, subdivisions: int = 3, r0: float = 6.6344) -> dict:
+                          relax: float = 8.0, subdivisions: int = 3, r0: float = 6.6344, tau: float = 1.0,
+                          collision: str = "bgk") -> dict:
     """Cross-check of the two methods: a capsule in *steady* Poiseuille flow, lattice Boltzmann in a walled
     channel of width ny (small chi) against Stokesian RPY dynamics in the unbounded flow with the same w.
 
-    Lattice units; kS is chosen so that t_R = eta r0 / kS = ``t_R_steps``; both runs last ``relax`` t_R.
+    Lattice units; kS is chosen so that t_R = eta r0 / kS = ``t_R_steps``; both runs last ``relax`` t_R. ``tau``
+    and ``collision`` set the lattice fluid (at fixed C and t_R_steps a larger tau means a larger viscosity and
+    kS growing as nu; to compare taus at fixed groups scale t_R_steps as 1/nu).
     Returns the steady v/u~ and Delta y / d0 of both.
     """
     from softprop.flows.profiles import PlanePoiseuille
@@ -127,7 +130,7 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.capsule import capsule as make_capsule, edge_for_radius
 
-    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz)
+    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, tau=tau, collision=collision)
     eta = cfg.eta
     b = edge_for_radius(r0, subdivisions)
     kS = eta * r0 / t_R_steps

@@ -87,7 +87,8 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
 
 def measure_mlups(cfg: RbcLbmConfig, steps: int = 40) -> float:
     """Lattice updates per second of the coupled step (fluid + this config's cell) on this machine: ``steps``
-    steps after one warm-up step (kernel generation and compilation excluded)."""
+    steps after two warm-up steps (kernel generation and compilation excluded: the in-place pattern's odd kernel
+    and its bounce-back are first used, and compiled, in the second step)."""
     import time
 
     from softprop.core.state import RunState
@@ -96,8 +97,9 @@ def measure_mlups(cfg: RbcLbmConfig, steps: int = 40) -> float:
     x = eng.initial_positions()
     eng.begin(RunState(t=0.0, x=x))
     eng.begin_section(wf.sections()[0], 0.0, float(cfg.T1))
-    _, x, _, _ = eng.step(0.0, x, float(cfg.T1))
+    for n in range(2):
+        _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
     t0 = time.perf_counter()
-    for n in range(1, steps + 1):
+    for n in range(2, steps + 2):
         _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
     return cfg.Sx * cfg.ny * cfg.Sz * steps / (time.perf_counter() - t0) / 1e6
