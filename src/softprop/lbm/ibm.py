@@ -52,6 +52,19 @@ def _stencil(kind, width, pos, w):
 
 
 @numba.njit(**_JIT)
+def _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk):
+    """Node n's kernel weights along x, y, z (into wx, wy, wz) and its x/z indices wrapped over the periodic box
+    (into ii, kk); returns the first y index (not wrapped: the walls cut the support)."""
+    ix = _stencil(kind, width, X[0, n], wx)
+    iy = _stencil(kind, width, X[1, n] + y0, wy)
+    iz = _stencil(kind, width, X[2, n], wz)
+    for m in range(width):
+        ii[m] = (ix + m) % Sx
+        kk[m] = (iz + m) % Sz
+    return iy
+
+
+@numba.njit(**_JIT)
 def _interpolate(u, X, y0, kind, width, out):
     Sx, ny, Sz = u.shape[0], u.shape[1], u.shape[2]
     # the weights and the wrapped indices of one node's support, reused (an allocation per node cost more than
@@ -59,12 +72,7 @@ def _interpolate(u, X, y0, kind, width, out):
     wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
     ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
     for n in range(X.shape[1]):
-        ix = _stencil(kind, width, X[0, n], wx)
-        iy = _stencil(kind, width, X[1, n] + y0, wy)
-        iz = _stencil(kind, width, X[2, n], wz)
-        for m in range(width):
-            ii[m] = (ix + m) % Sx
-            kk[m] = (iz + m) % Sz
+        iy = _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk)
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
@@ -92,12 +100,7 @@ def _spread(F, X, y0, kind, width, field):
     wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
     ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
     for n in range(X.shape[1]):
-        ix = _stencil(kind, width, X[0, n], wx)
-        iy = _stencil(kind, width, X[1, n] + y0, wy)
-        iz = _stencil(kind, width, X[2, n], wz)
-        for m in range(width):
-            ii[m] = (ix + m) % Sx
-            kk[m] = (iz + m) % Sz
+        iy = _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk)
         f0, f1, f2 = F[0, n], F[1, n], F[2, n]
         for b in range(width):
             j = iy + b
