@@ -4,7 +4,8 @@ period, v/u~ and Delta y against the pull/double run, with the wall time (issue:
 The point: the quick preset's groups (C1 = 0.115, chi = 0.375, T1 = 10 t_R, 162 nodes) at tau = 2 with TRT walls
 (the recommended cheap setting, docs/lbm.md), so that each run takes a minute or two.
 
-    python -m benchmarks.precision_table [--periods 2] [--subdivisions 2] [--out benchmarks/results/precision_table.json]
+    python -m benchmarks.precision_table [--periods 2] [--subdivisions 2]
+                                         [--out benchmarks/results/precision_table.json]
 """
 from __future__ import annotations
 

@@ -11,16 +11,15 @@ with tau, w_eff^2 = w^2 + (4/3)(tau - 1/2)^2 - 1/4 (exact at tau = 1/2 + sqrt(3/
 tau = 1 for 2w = 8, +32% at tau = 3.5); with TRT at Lambda = 3/16 it sits at +-w for every tau (measured:
 docs/lbm.md; tested in ``tests/validation/test_lbm_channel.py``).
 
-Streaming: ``aa`` (default; Bailey et al.'s in-place AA pattern, one
-array: even steps collide in place and store each PDF in its opposite slot, odd steps stream, collide and stream
-again; lbmpy generates both kernels and the matching bounce-back and periodic copies) or ``pull`` (two PDF
-arrays, swapped each step). Both give the same flow
-to round-off (tested); AA moves no write-allocate traffic and holds half the PDF memory. Precision: ``double``
+Streaming: ``aa`` (default; Bailey et al.'s in-place AA pattern, one array: even steps collide in place and store
+each PDF in its opposite slot, odd steps stream, collide and stream again; lbmpy generates both kernels and the
+matching bounce-back and periodic copies) or ``pull`` (two PDF arrays, swapped each step). Both give the same
+flow to round-off (tested); AA moves no write-allocate traffic and holds half the PDF memory. Precision: ``double``
 or ``single`` (float32 storage and arithmetic; lbmpy stores PDFs zero-centred, f_i - w_i, which keeps the
 small deviations from equilibrium in the float32 mantissa).
 
-The kernels are generated once per (shape, tau, target, pattern, precision) by lbmpy 2.1 / pystencils 2.1 and compiled with the
-machine's C compiler; the compiled-object cache goes to ``$SOFTPROP_CODEGEN_CACHE`` or, by default, a
+The kernels are generated once per (shape, tau, target, pattern, precision) by lbmpy 2.1 / pystencils 2.1 and
+compiled with the machine's C compiler; the compiled-object cache goes to ``$SOFTPROP_CODEGEN_CACHE`` or, by default, a
 directory under the system temp dir (not the user's home). The per-node force array ``force`` (shape
 (Sx, ny, Sz, 3), force density in lattice units) enters through Guo's scheme; callers write it in place each
 step (body force plus immersed-boundary forces) and must zero it themselves.
@@ -196,7 +195,7 @@ def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull"
     fields = _data_handling(shape, streaming, precision).fields
     src, F, u, rho = (fields[n] for n in ("src", "F", "u", "rho"))
     dst = fields["dst"] if streaming == "pull" else None
-    dtype = {"double": "float64", "single": "float32"}[precision]
+    dtype = np.dtype(PRECISIONS[precision]).name
     method = {"bgk": Method.SRT, "trt": Method.TRT}[collision]
     jit = CpuJit(objcache=codegen_cache_dir())
     target = cpu_vector_target() if vectorize is not False else ps.Target.GenericCPU
@@ -250,7 +249,7 @@ class Channel:
         self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision)
         for name in dh.array_names:
             dh.fill(name, 0.0, ghost_layers=True)
-        dtype = {"double": "float64", "single": "float32"}[cfg.precision]
+        dtype = np.dtype(PRECISIONS[cfg.precision]).name
         self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls", target=ps.Target.CPU,
                                                     streaming_pattern=cfg.streaming, default_dtype=dtype)
         # slices that include ghost layers: index 0 and -1 along y are the ghost layers, i.e. halfway walls
