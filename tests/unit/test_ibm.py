@@ -49,3 +49,15 @@ def test_periodic_wrap_and_wall_clipping():
     assert f2[..., 0].sum() < 1.0  # weights beyond the wall are dropped
     with pytest.raises(ParameterError, match="kernel"):
         ImmersedBoundary(10, "gauss")
+
+
+def test_clear_undoes_a_spread_exactly():
+    """The lattice engine clears the supports of the last step's nodes instead of the whole force field."""
+    ib = ImmersedBoundary(10)
+    rng = np.random.default_rng(4)
+    X = np.vstack([rng.uniform(0, 12, 30), rng.uniform(-4.8, 4.8, 30), rng.uniform(0, 8, 30)])
+    field = np.zeros((12, 10, 8, 3))
+    ib.spread(rng.normal(size=(3, 30)), X, field)
+    assert np.count_nonzero(field) > 0
+    ib.clear(X, field)
+    assert not field.any()

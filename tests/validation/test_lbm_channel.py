@@ -131,21 +131,19 @@ def test_periodic_start_is_periodic_from_the_first_period():
 
 @pytest.mark.parametrize("streaming", ["pull", "aa"])
 def test_openmp_threads_give_the_same_fluid(streaming):
-    """threads is a runtime setting: every node is updated independently, so 2 threads give the serial result,
-    bit for bit with the pull pattern; the in-place pattern's OpenMP build (gcc outlines the parallel loop and
-    contracts its arithmetic differently) agrees to round-off."""
+    """threads is a runtime setting: every node is updated independently, so 2 threads give the serial result
+    to round-off (gcc outlines the OpenMP loop and contracts its arithmetic differently: bit for bit only for the
+    pull kernel without parameters, the state before the body force became a kernel parameter)."""
     out = []
     for threads in (1, 2):
         cfg = ChannelConfig(Sx=8, ny=6, Sz=8, threads=threads, streaming=streaming)
         ch = Channel(cfg)
         rng = np.random.default_rng(3)
         ch.force[...] = 1e-6 * rng.normal(size=ch.force.shape)
+        ch.body_force = 1e-6
         ch.step(25)
         out.append(ch.dh.cpu_arrays["src"].copy())
-    if streaming == "pull":
-        assert np.array_equal(out[0], out[1])
-    else:
-        assert np.abs(out[0] - out[1]).max() < 1e-13 * np.abs(out[0]).max()
+    assert np.abs(out[0] - out[1]).max() < 1e-13 * np.abs(out[0]).max()
     with pytest.raises(ParameterError, match="threads"):
         ChannelConfig(threads=0)
 

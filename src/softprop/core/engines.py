@@ -153,8 +153,8 @@ class StokesianEngine:
 class LatticeEngine:
     """A membrane particle in the lattice-Boltzmann channel (immersed boundary), time step 1.
 
-    Step order (Krüger et al. 2011): (1) membrane forces at the node positions X(t); (2) force field = driving
-    force density f(t) + spread nodal forces; (3) collide and stream (Guo forcing; the fused kernel also outputs
+    Step order (Krüger et al. 2011): (1) membrane forces at the node positions X(t); (2) force field = spread
+    nodal forces (the previous step's supports cleared), the driving force density f(t) a kernel parameter; (3) collide and stream (Guo forcing; the fused kernel also outputs
     the velocity u(t) that entered this collision, half-force shift included); (4) interpolate u(t) to the
     nodes; (5) move X(t + 1) = X(t) + U. A node moving more than 0.5 dx in a step, NaN or Mach > 0.1 stops the
     run (last good state written).
@@ -210,6 +210,7 @@ class LatticeEngine:
         self._F = None
         self._U = None
         self._amp = None
+        self._X_spread = None
 
     def initial_positions(self) -> np.ndarray:
         # called once, for a fresh run: the fluid's initial state belongs to the same moment
@@ -227,6 +228,9 @@ class LatticeEngine:
         self.drive.integral = state.drive_integral
         self._F = np.zeros_like(state.x)
         self._U = np.zeros_like(state.x)
+        # from here on the force field holds only this engine's spread forces
+        self.channel.force[...] = 0.0
+        self._X_spread = None
 
     def save(self, state) -> None:
         state.drive_integral = self.drive.integral
@@ -261,9 +265,12 @@ class LatticeEngine:
         amp = self._amp if self._amp is not None else self.waveform(n)
         F, U, ch = self._F, self._U, self.channel
         self.particle.forces(x, F)
-        ch.force[...] = 0.0
-        ch.force[..., 0] = self.drive.force(ch, amp)
+        ch.body_force = self.drive.force(ch, amp)
+        # the force field holds only the last step's spread forces: clear their supports, not the whole field
+        if self._X_spread is not None:
+            self.ib.clear(self._X_spread, ch.force)
         self.ib.spread(F, x, ch.force)
+        self._X_spread = x.copy()
         try:
             ch.step(1, check_every=self.check_every)
         except SimulationError as e:

@@ -20,9 +20,9 @@ small deviations from equilibrium in the float32 mantissa).
 
 The kernels are generated once per (shape, tau, target, pattern, precision) by lbmpy 2.1 / pystencils 2.1 and
 compiled with the machine's C compiler; the compiled-object cache goes to ``$SOFTPROP_CODEGEN_CACHE`` or, by default, a
-directory under the system temp dir (not the user's home). The per-node force array ``force`` (shape
-(Sx, ny, Sz, 3), force density in lattice units) enters through Guo's scheme; callers write it in place each
-step (body force plus immersed-boundary forces) and must zero it themselves.
+directory under the system temp dir (not the user's home). The force density entering Guo's scheme is the
+per-node array ``force`` (shape (Sx, ny, Sz, 3), lattice units; the immersed-boundary forces, which callers
+spread into it and clear themselves) plus the uniform ``body_force`` along x, a kernel parameter.
 """
 from __future__ import annotations
 
@@ -98,7 +98,7 @@ class ChannelConfig:
         Collision operator (TRT: the odd moments relax with the magic parameter 3/16).
     threads : int
         OpenMP threads of the collide-stream kernel (1: serial). Every node is updated independently, so the
-        result does not depend on it (tested: bit for bit with pull, to round-off with aa); 2 threads measured
+        result does not depend on it (tested: to round-off, ~1e-15 relative); 2 threads measured
         1.2x on this 2-core machine for the bare pull kernel, nothing for the coupled quick step.
     streaming : {'aa', 'pull'}
         Streaming pattern: one array in place (default; the pull pattern's flow to round-off, 1.1-1.6x faster
@@ -211,12 +211,15 @@ def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull"
             kc.cpu.openmp.num_threads = int(threads)
         return kc
 
+    # the uniform body force along x is a kernel parameter: the force field carries only what the membrane spreads,
+    # so nobody rewrites the whole field each step
+    fx = ps.TypedSymbol("fx", dtype)
     updates = {}
     for ts in _timesteps(streaming):
         # TRT: lbmpy sets the odd rate from the magic number 3/16 (relaxation_rate_from_magic_number)
         cfg = LBMConfig(stencil=stencil, method=method, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
-                        force=F.center_vector, output={"velocity": u, "density": rho}, compressible=True,
-                        streaming_pattern=streaming, timestep=ts)
+                        force=(F.center(0) + fx, F.center(1), F.center(2)), output={"velocity": u, "density": rho},
+                        compressible=True, streaming_pattern=streaming, timestep=ts)
         rule = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(
             symbolic_field=src, symbolic_temporary_field=dst))
         try:
@@ -255,7 +258,8 @@ class Channel:
         # slices that include ghost layers: index 0 and -1 along y are the ghost layers, i.e. halfway walls
         self._bh.set_boundary(NoSlip(), ps.make_slice[:, 0, :], ghost_layers=True)
         self._bh.set_boundary(NoSlip(), ps.make_slice[:, -1, :], ghost_layers=True)
-        dh.run_kernel(self._init)
+        # the setter shifts the velocity by half the force (the method includes it): the body force is 0 at creation
+        dh.run_kernel(self._init, fx=0.0)
         # generated copy kernels for the periodic x/z ghost layers (only the PDFs that cross): ~9x cheaper
         # than the generic ghost-layer synchronisation
         from lbmpy import LBStencil, Stencil
@@ -267,6 +271,8 @@ class Channel:
         self.force = dh.cpu_arrays["F"][inner]
         self.velocity = dh.cpu_arrays["u"][inner]
         self.density = dh.cpu_arrays["rho"][inner]
+        #: uniform body-force density along x (lattice units), added to ``force`` inside the kernel
+        self.body_force = 0.0
         self.time = 0
         # [kernel calls so far, 1 if the boundary/periodic copies owed to the last kernel are done]: the AA
         # pattern's parity (the fast-forward advances time without kernel calls) and its pending ghost writes;
@@ -310,7 +316,7 @@ class Channel:
         t0 = time.perf_counter()
         for _ in range(n):
             kernel, _ = self._update_kernel()
-            self.dh.run_kernel(kernel)
+            self.dh.run_kernel(kernel, fx=self.body_force)
             if self.cfg.streaming == "pull":
                 self.dh.swap("src", "dst")
             self.phase[0] += 1
@@ -354,9 +360,9 @@ class Channel:
         self.velocity[..., 0] = ux[None, :, None]
 
     def set_body_force(self, fx: float) -> None:
-        """Uniform force density fx along x (zeroes the other components)."""
+        """Uniform force density fx along x (the kernel parameter ``body_force``); zeroes the force field."""
         self.force[...] = 0.0
-        self.force[..., 0] = fx
+        self.body_force = float(fx)
 
     def step(self, n: int = 1, check_every: int = 100) -> None:
         dh = self.dh
@@ -367,7 +373,7 @@ class Channel:
             if pull or not phase[1]:
                 self._sync(prev)
                 self._bh(prev_timestep=prev)
-            dh.run_kernel(kernel)
+            dh.run_kernel(kernel, fx=self.body_force)
             if pull:
                 dh.swap("src", "dst")
             phase[0] += 1
@@ -458,8 +464,8 @@ def lbm_threads() -> int:
     """OpenMP threads of the lattice kernels: ``$SOFTPROP_LBM_THREADS`` (default 1).
 
     A runtime setting, not part of a run's configuration (nor of its checkpoint hash): the result does not depend
-    on it (bit for bit with the pull pattern, to round-off, ~1e-15 relative, with aa), and a run resumed with
-    another thread count is the same run to that level.
+    on it (to round-off, ~1e-15 relative: gcc compiles the OpenMP loop's arithmetic differently), and a run resumed
+    with another thread count is the same run to that level.
     """
     v = os.environ.get("SOFTPROP_LBM_THREADS", "1").strip()
     if not v.isdigit() or not 1 <= int(v) <= 1024:

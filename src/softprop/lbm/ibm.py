@@ -117,6 +117,23 @@ def _spread(F, X, y0, kind, width, field):
                     field[i, j, k, 2] += wgt * f2
 
 
+@numba.njit(**_JIT)
+def _clear(X, y0, kind, width, field):
+    Sx, ny, Sz = field.shape[0], field.shape[1], field.shape[2]
+    wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
+    ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
+    for n in range(X.shape[1]):
+        iy = _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk)
+        for b in range(width):
+            j = iy + b
+            if j < 0 or j >= ny:
+                continue
+            for a in range(width):
+                for c in range(width):
+                    for d in range(3):
+                        field[ii[a], j, kk[c], d] = 0.0
+
+
 class ImmersedBoundary:
     """Interpolation/spreading between nodes and an (Sx, ny, Sz) lattice.
 
@@ -142,6 +159,11 @@ class ImmersedBoundary:
     def spread(self, F: np.ndarray, X: np.ndarray, field: np.ndarray) -> None:
         """Add the nodal forces F (3, N) at X into the lattice force-density field (in place)."""
         _spread(F, X, self.y0, self.kind, self.width, field)
+
+    def clear(self, X: np.ndarray, field: np.ndarray) -> None:
+        """Zero the lattice field on the supports of the nodes X (3, N): undoes a :meth:`spread` at X exactly
+        (the field is zero elsewhere), at the cost of a spread instead of a pass over the whole field."""
+        _clear(X, self.y0, self.kind, self.width, field)
 
 
 def phi(kernel: str, r) -> np.ndarray:
