@@ -154,10 +154,10 @@ class LatticeEngine:
     """A membrane particle in the lattice-Boltzmann channel (immersed boundary), time step 1.
 
     Step order (Krüger et al. 2011): (1) membrane forces at the node positions X(t); (2) force field = spread
-    nodal forces (the previous step's supports cleared), the driving force density f(t) a kernel parameter; (3) collide and stream (Guo forcing; the fused kernel also outputs
-    the velocity u(t) that entered this collision, half-force shift included); (4) interpolate u(t) to the
-    nodes; (5) move X(t + 1) = X(t) + U. A node moving more than 0.5 dx in a step, NaN or Mach > 0.1 stops the
-    run (last good state written).
+    nodal forces (the previous step's supports cleared), the driving force density f(t) a kernel parameter;
+    (3) collide and stream (Guo forcing; the fused kernel also outputs the velocity u(t) that entered this
+    collision, half-force shift included); (4) interpolate u(t) to the nodes; (5) move X(t + 1) = X(t) + U. A
+    node moving more than 0.5 dx in a step, NaN or Mach > 0.1 stops the run (last good state written).
 
     Phase fast-forward: the walled channel is invariant under lattice translations along x, so once the particle
     (and with it the flow around it) is steady in a constant section, advancing m steps equals shifting the fluid

@@ -95,7 +95,8 @@ def _interpolate(u, X, y0, kind, width, out):
 
 
 @numba.njit(**_JIT)
-def _spread(F, X, y0, kind, width, field):
+def _spread(F, X, y0, kind, width, field, clear):
+    """Add the weighted nodal forces into field, or (``clear``) zero the field on the nodes' supports."""
     Sx, ny, Sz = field.shape[0], field.shape[1], field.shape[2]
     wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
     ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
@@ -111,27 +112,15 @@ def _spread(F, X, y0, kind, width, field):
                 wab = wx[a] * wy[b]
                 for c in range(width):
                     k = kk[c]
-                    wgt = wab * wz[c]
-                    field[i, j, k, 0] += wgt * f0
-                    field[i, j, k, 1] += wgt * f1
-                    field[i, j, k, 2] += wgt * f2
-
-
-@numba.njit(**_JIT)
-def _clear(X, y0, kind, width, field):
-    Sx, ny, Sz = field.shape[0], field.shape[1], field.shape[2]
-    wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
-    ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
-    for n in range(X.shape[1]):
-        iy = _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk)
-        for b in range(width):
-            j = iy + b
-            if j < 0 or j >= ny:
-                continue
-            for a in range(width):
-                for c in range(width):
-                    for d in range(3):
-                        field[ii[a], j, kk[c], d] = 0.0
+                    if clear:
+                        field[i, j, k, 0] = 0.0
+                        field[i, j, k, 1] = 0.0
+                        field[i, j, k, 2] = 0.0
+                    else:
+                        wgt = wab * wz[c]
+                        field[i, j, k, 0] += wgt * f0
+                        field[i, j, k, 1] += wgt * f1
+                        field[i, j, k, 2] += wgt * f2
 
 
 class ImmersedBoundary:
@@ -158,12 +147,12 @@ class ImmersedBoundary:
 
     def spread(self, F: np.ndarray, X: np.ndarray, field: np.ndarray) -> None:
         """Add the nodal forces F (3, N) at X into the lattice force-density field (in place)."""
-        _spread(F, X, self.y0, self.kind, self.width, field)
+        _spread(F, X, self.y0, self.kind, self.width, field, False)
 
     def clear(self, X: np.ndarray, field: np.ndarray) -> None:
         """Zero the lattice field on the supports of the nodes X (3, N): undoes a :meth:`spread` at X exactly
         (the field is zero elsewhere), at the cost of a spread instead of a pass over the whole field."""
-        _clear(X, self.y0, self.kind, self.width, field)
+        _spread(X, X, self.y0, self.kind, self.width, field, True)
 
 
 def phi(kernel: str, r) -> np.ndarray:
