@@ -61,3 +61,30 @@ def test_clear_undoes_a_spread_exactly():
     assert np.count_nonzero(field) > 0
     ib.clear(X, field)
     assert not field.any()
+
+
+@pytest.mark.parametrize("kernel", sorted(KERNELS))
+def test_support_weights_are_the_kernel_function(kernel, rng):
+    """The closed-form support weights (one square root per axis) equal phi at every support point, and a
+    precomputed support gives the same spreading and interpolation as the positions."""
+    ib = ImmersedBoundary(10, kernel)
+    X = np.vstack([rng.uniform(-30, 30, 200), rng.uniform(-4.5, 4.5, 200), rng.uniform(-30, 30, 200)])
+    X[:, :3] = [[0.0, 1.5, 2.0], [0.0, 0.5, -1.0], [3.0, 3.5, 4.0]]  # integer and half-integer positions
+    shape = (12, 10, 8, 3)
+    sup = ib.support(X, shape)
+    for d, (offset, box) in enumerate(((0.0, shape[0]), (ib.y0, None), (0.0, shape[2]))):
+        for m in range(ib.width):
+            r = X[d] + offset - (sup.start[d] + m)
+            if box is not None:  # x and z start indices are wrapped into the box: the nearest image
+                r -= box * np.round(r / box)
+            assert np.allclose(sup.weights[d, m], phi(kernel, r), atol=1e-14)
+    assert np.allclose(sup.weights.sum(axis=1), 1.0, atol=1e-14)
+    F = rng.normal(size=X.shape)
+    a, b = np.zeros(shape), np.zeros(shape)
+    ib.spread(F, X, a)
+    ib.spread(F, X, b, support=sup)
+    assert np.array_equal(a, b)
+    u = rng.normal(size=shape)
+    assert np.array_equal(ib.interpolate(u, X), ib.interpolate(u, X, support=sup))
+    with pytest.raises(ValueError, match="support"):
+        ib.spread(F, X, np.zeros((8, 10, 8, 3)), support=sup)

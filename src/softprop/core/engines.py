@@ -210,7 +210,7 @@ class LatticeEngine:
         self._F = None
         self._U = None
         self._amp = None
-        self._X_spread = None
+        self._support = None
 
     def initial_positions(self) -> np.ndarray:
         # called once, for a fresh run: the fluid's initial state belongs to the same moment
@@ -230,7 +230,7 @@ class LatticeEngine:
         self._U = np.zeros_like(state.x)
         # from here on the force field holds only this engine's spread forces
         self.channel.force[...] = 0.0
-        self._X_spread = None
+        self._support = None
 
     def save(self, state) -> None:
         state.drive_integral = self.drive.integral
@@ -266,16 +266,18 @@ class LatticeEngine:
         F, U, ch = self._F, self._U, self.channel
         self.particle.forces(x, F)
         ch.body_force = self.drive.force(ch, amp)
-        # the force field holds only the last step's spread forces: clear their supports, not the whole field
-        if self._X_spread is not None:
-            self.ib.clear(self._X_spread, ch.force)
-        self.ib.spread(F, x, ch.force)
-        self._X_spread = x.copy()
+        # the force field holds only the last step's spread forces: clear their supports, not the whole field;
+        # the kernel weights at x serve spreading now, interpolation after the fluid step and the next clearing
+        sup = self.ib.support(x, ch.force.shape)
+        if self._support is not None:
+            self.ib.clear(None, ch.force, support=self._support)
+        self.ib.spread(F, x, ch.force, support=sup)
+        self._support = sup
         try:
             ch.step(1, check_every=self.check_every)
         except SimulationError as e:
             raise StepFailure(str(e), last_good=True) from None
-        self.ib.interpolate(ch.velocity, x, U)
+        self.ib.interpolate(ch.velocity, x, U, support=sup)
         umax = float(np.abs(U).max())
         if not umax <= 0.5:
             raise StepFailure(f"a membrane node moved {umax:.3g} dx (> 0.5) in step {n}", last_good=True)

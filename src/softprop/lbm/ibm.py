@@ -10,6 +10,7 @@ Arrays: node positions and forces (3, N); lattice fields (Sx, ny, Sz, 3).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -41,51 +42,86 @@ def _phi(kind, r):
 
 @numba.njit(**_JIT)
 def _stencil(kind, width, pos, w):
-    """First lattice index of the support around pos (lattice coordinate); its weights into w (width,)."""
+    """First lattice index of the support around pos (lattice coordinate); its weights into w (width,).
+
+    Closed forms with one square root per axis: the kernels' branches share it (for peskin4 the four weights at
+    distances 1 + r, r, 1 - r, 2 - r all contain sqrt(1 + 4r - 4r^2), for roma3 the three contain
+    sqrt(1 - 3r^2)); equal to :func:`_phi` at each support point (tested)."""
     if width % 2 == 0:
         i0 = int(math.floor(pos)) - width // 2 + 1
     else:
         i0 = int(math.floor(pos + 0.5)) - width // 2
-    for m in range(width):
-        w[m] = _phi(kind, pos - (i0 + m))
+    if kind == 2:
+        r = pos - (i0 + 1)
+        q = math.sqrt(max(0.0, 1.0 + 4.0 * r - 4.0 * r * r))
+        w[0] = (3.0 - 2.0 * r - q) * 0.125
+        w[1] = (3.0 - 2.0 * r + q) * 0.125
+        w[2] = (1.0 + 2.0 * r + q) * 0.125
+        w[3] = (1.0 + 2.0 * r - q) * 0.125
+    elif kind == 1:
+        r = pos - (i0 + 1)
+        q = math.sqrt(max(0.0, 1.0 - 3.0 * r * r))
+        w[0] = (2.0 - 3.0 * r - q) / 6.0
+        w[1] = (1.0 + q) / 3.0
+        w[2] = (2.0 + 3.0 * r - q) / 6.0
+    elif kind == 0:
+        r = pos - i0
+        w[0] = 1.0 - r
+        w[1] = r
+    else:
+        for m in range(width):
+            w[m] = _phi(kind, pos - (i0 + m))
     return i0
 
 
 @numba.njit(**_JIT)
-def _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk):
-    """Node n's kernel weights along x, y, z (into wx, wy, wz) and its x/z indices wrapped over the periodic box
-    (into ii, kk); returns the first y index (not wrapped: the walls cut the support)."""
-    ix = _stencil(kind, width, X[0, n], wx)
-    iy = _stencil(kind, width, X[1, n] + y0, wy)
-    iz = _stencil(kind, width, X[2, n], wz)
-    for m in range(width):
-        ii[m] = (ix + m) % Sx
-        kk[m] = (iz + m) % Sz
-    return iy
+def _supports(kind, width, X, y0, Sx, Sz, w, start):
+    """Every node's kernel weights w (3, width, N) along x, y, z and the first index of its support start (3, N):
+    x and z wrapped into the periodic box, y not (the walls cut the support)."""
+    for n in range(X.shape[1]):
+        ix = _stencil(kind, width, X[0, n], w[0, :, n])
+        start[1, n] = _stencil(kind, width, X[1, n] + y0, w[1, :, n])
+        iz = _stencil(kind, width, X[2, n], w[2, :, n])
+        start[0, n] = ix % Sx
+        start[2, n] = iz % Sz
 
 
 @numba.njit(**_JIT)
-def _interpolate(u, X, y0, kind, width, out):
+def _indices(start, n, width, Sx, Sz, ii, kk):
+    """Node n's x and z support indices (wrapped) into ii, kk; returns the first y index."""
+    i = start[0, n]
+    k = start[2, n]
+    for m in range(width):
+        ii[m] = i
+        kk[m] = k
+        i += 1
+        if i == Sx:
+            i = 0
+        k += 1
+        if k == Sz:
+            k = 0
+    return start[1, n]
+
+
+@numba.njit(**_JIT)
+def _interpolate(u, w, start, width, out):
     Sx, ny, Sz = u.shape[0], u.shape[1], u.shape[2]
-    # the weights and the wrapped indices of one node's support, reused (an allocation per node cost more than
-    # the arithmetic)
-    wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
     ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
-    for n in range(X.shape[1]):
-        iy = _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk)
+    for n in range(start.shape[1]):
+        iy = _indices(start, n, width, Sx, Sz, ii, kk)
         s0 = 0.0
         s1 = 0.0
         s2 = 0.0
-        for b in range(width):
-            j = iy + b
-            if j < 0 or j >= ny:
-                continue
-            for a in range(width):
-                i = ii[a]
-                wab = wx[a] * wy[b]
-                for c in range(width):
-                    k = kk[c]
-                    wgt = wab * wz[c]
+        for c in range(width):
+            k = kk[c]
+            for b in range(width):
+                j = iy + b
+                if j < 0 or j >= ny:
+                    continue
+                wbc = w[1, b, n] * w[2, c, n]
+                for a in range(width):
+                    i = ii[a]
+                    wgt = w[0, a, n] * wbc
                     s0 += wgt * u[i, j, k, 0]
                     s1 += wgt * u[i, j, k, 1]
                     s2 += wgt * u[i, j, k, 2]
@@ -95,32 +131,41 @@ def _interpolate(u, X, y0, kind, width, out):
 
 
 @numba.njit(**_JIT)
-def _spread(F, X, y0, kind, width, field, clear):
+def _spread(F, w, start, width, field, clear):
     """Add the weighted nodal forces into field, or (``clear``) zero the field on the nodes' supports."""
     Sx, ny, Sz = field.shape[0], field.shape[1], field.shape[2]
-    wx, wy, wz = np.empty(width), np.empty(width), np.empty(width)
     ii, kk = np.empty(width, np.int64), np.empty(width, np.int64)
-    for n in range(X.shape[1]):
-        iy = _support(kind, width, X, n, y0, Sx, Sz, wx, wy, wz, ii, kk)
+    for n in range(start.shape[1]):
+        iy = _indices(start, n, width, Sx, Sz, ii, kk)
         f0, f1, f2 = F[0, n], F[1, n], F[2, n]
-        for b in range(width):
-            j = iy + b
-            if j < 0 or j >= ny:
-                continue
-            for a in range(width):
-                i = ii[a]
-                wab = wx[a] * wy[b]
-                for c in range(width):
-                    k = kk[c]
+        for c in range(width):
+            k = kk[c]
+            for b in range(width):
+                j = iy + b
+                if j < 0 or j >= ny:
+                    continue
+                wbc = w[1, b, n] * w[2, c, n]
+                for a in range(width):
+                    i = ii[a]
                     if clear:
                         field[i, j, k, 0] = 0.0
                         field[i, j, k, 1] = 0.0
                         field[i, j, k, 2] = 0.0
                     else:
-                        wgt = wab * wz[c]
+                        wgt = w[0, a, n] * wbc
                         field[i, j, k, 0] += wgt * f0
                         field[i, j, k, 1] += wgt * f1
                         field[i, j, k, 2] += wgt * f2
+
+
+class Support(NamedTuple):
+    """Where the nodes' kernels act on one lattice: weights (3, width, N) along x, y, z and the first support
+    index (3, N) (x and z wrapped into the box ``shape``); computed once per node configuration and shared by
+    spreading, interpolation and the next step's clearing."""
+
+    weights: np.ndarray
+    start: np.ndarray
+    shape: tuple
 
 
 class ImmersedBoundary:
@@ -140,19 +185,42 @@ class ImmersedBoundary:
         self.kernel = kernel
         self.y0 = 0.5 * (ny - 1)
 
-    def interpolate(self, u: np.ndarray, X: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    def support(self, X: np.ndarray, shape: tuple) -> Support:
+        """The kernel supports of the nodes X (3, N) on a lattice of ``shape`` (Sx, ny, Sz, ...)."""
+        N = X.shape[1]
+        w = np.empty((3, self.width, N))
+        start = np.empty((3, N), np.int64)
+        _supports(self.kind, self.width, X, self.y0, shape[0], shape[2], w, start)
+        return Support(w, start, tuple(shape[:3]))
+
+    def _at(self, X, shape, support):
+        if support is None:
+            return self.support(X, shape)
+        if support.shape != tuple(shape[:3]):
+            raise ValueError(f"support computed for a lattice {support.shape}, used on {tuple(shape[:3])}")
+        return support
+
+    def interpolate(self, u: np.ndarray, X: np.ndarray, out: np.ndarray | None = None,
+                    support: Support | None = None) -> np.ndarray:
+        """The lattice velocity u (Sx, ny, Sz, 3) at the nodes X (3, N), into out (3, N); ``support`` (of X on
+        this lattice) skips recomputing the kernel weights."""
         out = np.empty_like(X) if out is None else out
-        _interpolate(u, X, self.y0, self.kind, self.width, out)
+        sup = self._at(X, u.shape, support)
+        _interpolate(u, sup.weights, sup.start, self.width, out)
         return out
 
-    def spread(self, F: np.ndarray, X: np.ndarray, field: np.ndarray) -> None:
+    def spread(self, F: np.ndarray, X: np.ndarray, field: np.ndarray, support: Support | None = None) -> None:
         """Add the nodal forces F (3, N) at X into the lattice force-density field (in place)."""
-        _spread(F, X, self.y0, self.kind, self.width, field, False)
+        sup = self._at(X, field.shape, support)
+        _spread(F, sup.weights, sup.start, self.width, field, False)
 
-    def clear(self, X: np.ndarray, field: np.ndarray) -> None:
-        """Zero the lattice field on the supports of the nodes X (3, N): undoes a :meth:`spread` at X exactly
-        (the field is zero elsewhere), at the cost of a spread instead of a pass over the whole field."""
-        _spread(X, X, self.y0, self.kind, self.width, field, True)
+    def clear(self, X: np.ndarray | None, field: np.ndarray, support: Support | None = None) -> None:
+        """Zero the lattice field on the supports of the nodes X (3, N) (or on ``support``): undoes a
+        :meth:`spread` at X exactly (the field is zero elsewhere), at the cost of a spread instead of a pass over
+        the whole field."""
+        sup = self._at(X, field.shape, support)
+        # the clear mode reads no forces: any (3, N) array stands in for them
+        _spread(sup.start, sup.weights, sup.start, self.width, field, True)
 
 
 def phi(kernel: str, r) -> np.ndarray:
