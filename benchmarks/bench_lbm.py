@@ -5,7 +5,11 @@ double, 180 B in single precision; write-allocate not counted, as in STREAM). On
 precision asked for; the full step, the bare kernel, and the step coupled to one 642-node RBC.
 
     python -m benchmarks.bench_lbm [--shape 128 47 128] [--steps 20] [--streaming pull aa]
-                                   [--precision double single] [--threads 1] [--out FILE]
+                                   [--precision double single] [--threads 1] [--backend cpu|gpu] [--out FILE]
+
+With ``--backend gpu`` the fields live on the device and the baseline is the device's own copy bandwidth
+(a cupy device-to-device copy of 1 GiB in the same run, read + write counted), the roofline that bandwidth /
+bytes per node.
 """
 from __future__ import annotations
 
@@ -41,7 +45,25 @@ def triad_bandwidth(n=40_000_000, repeat=5) -> float:
     return 3 * 8 * n / best
 
 
-def measure(shape, steps, streaming, precision, threads, bw):
+def device_copy_bandwidth(nbytes=1 << 30, repeat=5) -> float:
+    """Bytes per second of a device-to-device copy (cupy; read + write counted), best of ``repeat``."""
+    import cupy
+
+    a = cupy.ones(nbytes // 8, dtype=cupy.float64)
+    b = cupy.empty_like(a)
+    b[...] = a
+    best = np.inf
+    for _ in range(repeat):
+        start, end = cupy.cuda.Event(), cupy.cuda.Event()
+        start.record()
+        b[...] = a
+        end.record()
+        end.synchronize()
+        best = min(best, cupy.cuda.get_elapsed_time(start, end) / 1e3)
+    return 2 * a.nbytes / best
+
+
+def measure(shape, steps, streaming, precision, threads, bw, target="cpu"):
     """One row: full step, bare kernel and coupled step MLUPS of one channel layout, against the roofline."""
     from softprop.core.engines import LatticeEngine
     from softprop.core.loop import run
@@ -53,15 +75,18 @@ def measure(shape, steps, streaming, precision, threads, bw):
     from softprop.particles.rbc import red_blood_cell
 
     Sx, ny, Sz = shape
-    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, streaming=streaming, precision=precision, threads=threads)
+    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, streaming=streaming, precision=precision, threads=threads,
+                        target=target)
     t0 = time.perf_counter()
     ch = Channel(cfg)
     build = time.perf_counter() - t0
     ch.set_body_force(poiseuille_force(1e-3, cfg.w, cfg.eta))
     ch.step(2)
+    ch.synchronize()
     nodes = Sx * ny * Sz
     t = time.perf_counter()
     ch.step(steps, check_every=10**9)
+    ch.synchronize()
     mlups = nodes * steps / (time.perf_counter() - t) / 1e6
     mlups_k = nodes * steps / ch.kernel_seconds(steps) / 1e6
     # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move)
@@ -93,17 +118,37 @@ def main():
     ap.add_argument("--streaming", nargs="+", default=["pull", "aa"], choices=["pull", "aa"])
     ap.add_argument("--precision", nargs="+", default=["double", "single"], choices=["double", "single"])
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_lbm.json"))
+    ap.add_argument("--backend", default="cpu", choices=["cpu", "gpu"])
+    ap.add_argument("--out", default=None, help="default: benchmarks/results/bench_lbm[_gpu].json")
     args = ap.parse_args()
-    bw = triad_bandwidth()
-    print(f"D3Q19 Guo {'x'.join(map(str, args.shape))}; STREAM triad {bw / 1e9:.1f} GB/s (one thread)")
-    rows = [measure(tuple(args.shape), args.steps, s, p, args.threads, bw)
+    gpu = args.backend == "gpu"
+    if gpu:
+        from softprop.errors import ParameterError
+        from softprop.lbm.channel import gpu_array_module
+
+        try:
+            gpu_array_module("backend")
+        except ParameterError as e:
+            raise SystemExit(f"bench_lbm: {e}") from None
+        bw = device_copy_bandwidth()
+        what = f"device copy {bw / 1e9:.0f} GB/s (read + write)"
+    else:
+        bw = triad_bandwidth()
+        what = f"STREAM triad {bw / 1e9:.1f} GB/s (one thread)"
+    print(f"D3Q19 Guo {'x'.join(map(str, args.shape))}; {what}")
+    rows = [measure(tuple(args.shape), args.steps, s, p, 1 if gpu else args.threads, bw, args.backend)
             for s in args.streaming for p in args.precision]
     base = rows[0]["mlups_with_ibm"]
     for r in rows:
         r["speedup_with_ibm_over_first"] = r["mlups_with_ibm"] / base
-    res = dict(triad_GBs=bw / 1e9, rows=rows, python=platform.python_version(), machine=platform.machine())
-    out = Path(args.out)
+    res = dict(backend=args.backend, baseline="device_copy" if gpu else "triad", baseline_GBs=bw / 1e9,
+               triad_GBs=None if gpu else bw / 1e9, rows=rows, python=platform.python_version(),
+               machine=platform.machine())
+    if gpu:
+        import cupy
+
+        res["device"] = cupy.cuda.runtime.getDeviceProperties(0)["name"].decode()
+    out = Path(args.out or Path(__file__).parent / "results" / f"bench_lbm{'_gpu' if gpu else ''}.json")
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
     print(f"wrote {out}")

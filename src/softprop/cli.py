@@ -283,11 +283,11 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
 
     try:
         cfg = resolve("rbc", _gather(config, set_, "rbc"))
-        if cfg.backend == "gpu":
-            raise ParameterError("backend", "the estimate measures the CPU kernels; use backend=cpu")
         p = plan(cfg, measure_mlups(cfg) if measure else None)
     except ParameterError as e:
         _fail(str(e), 2)
+    except SimulationError as e:
+        _fail(str(e), 3)
     if json_:
         typer.echo(to_json(p))
         return

@@ -788,14 +788,31 @@ RBC_LBM_PRESETS = {
     "quick": dict(Sx=48, ny=24, Sz=48, r0=4.5, subdivisions=2, T1=11600, snapshot_every=40),
     "chi05": dict(ny=36),
 }
+#: presets defined by their physics: every group of the named lattice preset, at another resolution and tau (the
+#: lattice values follow from the groups, softprop.lattice); ``half`` is the paper's point at half the resolution
+#: (r0 = 4.5: 64 x 24 x 64, chi 0.375 after rounding ny), TRT at tau = 2 (3x fewer steps than tau = 1)
+RBC_LBM_GROUP_PRESETS = {
+    "half": dict(groups="paper", r0=4.5, tau=2.0, collision="trt", subdivisions=3, snapshot_every=40),
+}
 
 
 def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     """The validated lattice RBC config of flat ``values`` (``preset`` plus overrides)."""
     values = dict(values)
     preset = values.pop("preset", "paper")
-    if not isinstance(preset, str) or preset not in RBC_LBM_PRESETS:
-        raise ParameterError("preset", f"must be one of {', '.join(RBC_LBM_PRESETS)}, got {preset!r}")
+    names = (*RBC_LBM_PRESETS, *RBC_LBM_GROUP_PRESETS)
+    if not isinstance(preset, str) or preset not in names:
+        raise ParameterError("preset", f"must be one of {', '.join(names)}, got {preset!r}")
+    if preset in RBC_LBM_GROUP_PRESETS:
+        from softprop.lattice import GROUP_SETS, groups_of
+
+        for g, key in GROUP_SETS.items():
+            if key in values:
+                raise ParameterError(key, f"preset {preset!r} is defined by its groups: set {g} instead")
+        spec = dict(RBC_LBM_GROUP_PRESETS[preset])
+        source = spec.pop("groups")
+        groups = {g: v for g, v in groups_of(resolve_rbc_lbm({"preset": source})).items() if g not in values}
+        return resolve_rbc_lbm({"preset": source, **spec, **groups, **values})
     types = {name: info.annotation for name, info in RbcLbmConfig.model_fields.items()}
 
     def typed(d: dict) -> dict:

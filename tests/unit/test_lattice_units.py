@@ -63,6 +63,11 @@ def test_lattice_command_reports_node_updates_and_a_measured_estimate():
     assert p["wall_s_estimate"] == pytest.approx(p["node_updates"] / (p["mlups"] * 1e6))
     r = CliRunner().invoke(app, ["lattice", "--set", "C1=0", "--no-measure"])
     assert r.exit_code == 2 and "C1" in r.output
+    # moduli so stiff that the explicit membrane update is unstable: a one-line error, not a traceback
+    r = CliRunner().invoke(app, ["lattice", "--set", "preset=quick", "--set", "Sx=16", "--set", "ny=12", "--set",
+                                 "Sz=16", "--set", "r0=3", "--set", "subdivisions=1", "--set", "tau=2", "--set",
+                                 "collision=trt", "--set", "C1=0.0005"])
+    assert r.exit_code == 3 and "unstable" in r.output and "Traceback" not in r.output
 
 
 def test_run_rbc_reports_its_groups():
@@ -72,3 +77,23 @@ def test_run_rbc_reports_its_groups():
                     "T1_over_tR": 0.1, "collision": "trt"})
     assert r["lattice"]["groups"]["T1_over_tR"] == pytest.approx(0.1, rel=2e-2)
     assert r["params"]["collision"] == "trt" and r["params"]["T1"] >= 1
+
+
+def test_half_preset_is_the_paper_point_at_half_resolution():
+    """``half`` is defined by the paper preset's groups (kB/(kS r0^2), box/d0, Re, C1, T1/t_R), not by halved lattice
+    values; r0 = 9 gives the paper's lattice back at tau = 2."""
+    paper = groups_of(resolve_rbc_lbm({"preset": "paper"}))
+    half = resolve_rbc_lbm({"preset": "half"})
+    g = groups_of(half)
+    assert (half.r0, half.tau, half.collision, half.subdivisions) == (4.5, 2.0, "trt", 3)
+    assert (half.Sx, half.ny, half.Sz) == (64, 24, 64)
+    for k in ("Re", "C1", "kalpha_over_kS", "kB_over_kS_r0sq", "kV_over_kS"):
+        assert g[k] == pytest.approx(paper[k], rel=1e-6), k
+    assert g["T1_over_tR"] == pytest.approx(paper["T1_over_tR"], rel=1e-3)  # T1 rounded to whole steps
+    assert g["chi"] == pytest.approx(paper["chi"], rel=0.03) and g["box_x"] == pytest.approx(paper["box_x"], rel=0.01)
+    full = resolve_rbc_lbm({"preset": "half", "r0": 9.0})
+    assert (full.Sx, full.ny, full.Sz) == (128, 47, 128)
+    assert groups_of(full)["chi"] == pytest.approx(paper["chi"], rel=1e-12)
+    assert resolve_rbc_lbm({"preset": "half", "C1": 0.06}).kS == pytest.approx(half.kS * g["C1"] / 0.06, rel=1e-9)  # C1 ~ 1/kS
+    with pytest.raises(ParameterError, match="kS.*C1"):
+        resolve_rbc_lbm({"preset": "half", "kS": 0.01})

@@ -240,7 +240,8 @@ class LatticeEngine:
         pattern keeps PDFs there between steps; the PI drive reads the velocity; ``phase`` is the streaming
         parity and whether the ghost copies are done)."""
         ch = self.channel
-        return {"pdfs": ch.dh.cpu_arrays["src"], "velocity": ch.dh.cpu_arrays["u"], "phase": ch.phase}
+        host = ch.state_arrays(("src", "u"))
+        return {"pdfs": host["src"], "velocity": host["u"], "phase": ch.phase}
 
     def restore(self, arrays: dict, t: float) -> None:
         """Load the fluid part of a checkpoint (``arrays`` as written from :meth:`checkpoint_arrays`)."""
@@ -255,6 +256,7 @@ class LatticeEngine:
                 raise ValueError(f"lattice array {k} {arrays[k].shape} does not match this run's {dst.shape}")
         for k, dst in mine.items():
             dst[...] = arrays[k]
+        self.channel.state_loaded(("src", "u"))
         self.channel.time = int(t)
 
     def begin_section(self, sec, ts: float, te: float) -> None:

@@ -109,6 +109,10 @@ class ChannelConfig:
         Fluid density.
     vectorize : bool or None
         SIMD intrinsics (None: when the CPU has AVX/AVX-512).
+    target : {'cpu', 'gpu'}
+        Where the fields live and the kernels run: the CPU (C via gcc), or a CUDA GPU (the same kernel
+        description generated as CUDA and compiled by cupy; the fields stay on the device, ``force``,
+        ``velocity`` and ``density`` are cupy arrays). Needs cupy (``pip install softprop[gpu]``) and a GPU.
     """
 
     Sx: int = 128
@@ -121,6 +125,7 @@ class ChannelConfig:
     threads: int = 1
     streaming: str = "aa"
     precision: str = "double"
+    target: str = "cpu"
 
     def __post_init__(self):
         for n in ("Sx", "ny", "Sz"):
@@ -139,6 +144,10 @@ class ChannelConfig:
             raise ParameterError("streaming", f"must be one of {', '.join(STREAMING)}, got {self.streaming!r}")
         if self.precision not in PRECISIONS:
             raise ParameterError("precision", f"must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+        if self.target not in TARGETS:
+            raise ParameterError("target", f"must be one of {', '.join(TARGETS)}, got {self.target!r}")
+        if self.target == "gpu" and self.threads != 1:
+            raise ParameterError("threads", "OpenMP threads are for target=cpu; leave threads = 1 on the GPU")
 
     @property
     def w(self) -> float:
@@ -153,13 +162,19 @@ class ChannelConfig:
         return self.rho * self.nu
 
 
-def _data_handling(shape, streaming="pull", precision="double"):
+def _data_handling(shape, streaming="pull", precision="double", target="cpu"):
     """Arrays of one channel; every channel of a (shape, pattern, precision) has the same field layout, so
-    kernels are shared. The in-place pattern has no second PDF array."""
+    kernels are shared. The in-place pattern has no second PDF array. On the GPU each array exists on the
+    device, with a host copy pystencils uses for transfers."""
     import pystencils as ps
+    from pystencils.datahandling.serial_datahandling import GPUNotAvailableHandler, SerialDataHandling
 
     dtype = PRECISIONS[precision]
-    dh = ps.create_data_handling(shape, periodicity=(True, False, True), default_target=ps.Target.CPU)
+    # on the CPU, no GPU array handler: pystencils would otherwise query cupy for devices, which raises where cupy
+    # is installed but no driver is (a login node of a GPU cluster)
+    dh = SerialDataHandling(shape, periodicity=(True, False, True),
+                            default_target=ps.Target.GPU if target == "gpu" else ps.Target.CPU,
+                            array_handler=None if target == "gpu" else GPUNotAvailableHandler())
     dh.add_array("src", values_per_cell=19, dtype=dtype)
     if streaming == "pull":
         dh.add_array_like("dst", "src")
@@ -175,6 +190,26 @@ COLLISIONS = ("bgk", "trt")
 STREAMING = ("pull", "aa")
 #: precisions and their numpy types
 PRECISIONS = {"double": np.float64, "single": np.float32}
+#: where the fields live and the kernels run
+TARGETS = ("cpu", "gpu")
+
+
+def gpu_array_module(name: str = "backend"):
+    """cupy, after checking that it imports and sees a CUDA device; otherwise a one-line :class:`ParameterError`
+    naming ``name`` (the key that asked for the GPU) and what is missing."""
+    try:
+        import cupy
+    except ImportError:
+        raise ParameterError(name, "gpu needs cupy (pip install 'softprop[gpu]', the CUDA 12 wheel) and a CUDA "
+                                        "GPU; cupy is not installed (use backend=cpu)") from None
+    try:
+        n = cupy.cuda.runtime.getDeviceCount()
+    except Exception as e:  # cupy raises its runtime error when the driver is missing or too old
+        raise ParameterError(name, f"gpu: no usable CUDA device ({type(e).__name__}: {e}); use backend=cpu") \
+            from None
+    if n < 1:
+        raise ParameterError(name, "gpu: cupy sees no CUDA device; use backend=cpu")
+    return cupy
 
 
 def _timesteps(streaming):
@@ -183,13 +218,12 @@ def _timesteps(streaming):
     return (Timestep.EVEN, Timestep.ODD) if streaming == "aa" else (Timestep.BOTH,)
 
 
-@lru_cache(maxsize=16)
-def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull", precision="double"):
-    """(method, update kernels by time-step parity, init kernel, target name) of one channel layout."""
+def _update_rules(shape, tau, collision, streaming, precision):
+    """(method, {time-step parity: lbmpy update rule}, init assignments) of one channel layout: the kernel
+    description every target is generated from."""
     import pystencils as ps
     from lbmpy import ForceModel, LBMConfig, LBMOptimisation, LBStencil, Method, Stencil, create_lb_update_rule
     from lbmpy.macroscopic_value_kernels import macroscopic_values_setter
-    from pystencils.jit import CpuJit
 
     stencil = LBStencil(Stencil.D3Q19)
     fields = _data_handling(shape, streaming, precision).fields
@@ -197,12 +231,68 @@ def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull"
     dst = fields["dst"] if streaming == "pull" else None
     dtype = np.dtype(PRECISIONS[precision]).name
     method = {"bgk": Method.SRT, "trt": Method.TRT}[collision]
-    jit = CpuJit(objcache=codegen_cache_dir())
-    target = cpu_vector_target() if vectorize is not False else ps.Target.GenericCPU
+    # the uniform body force along x is a kernel parameter: the force field carries only what the membrane spreads,
+    # so nobody rewrites the whole field each step
+    fx = ps.TypedSymbol("fx", dtype)
+    rules = {}
+    for ts in _timesteps(streaming):
+        # TRT: lbmpy sets the odd rate from the magic number 3/16 (relaxation_rate_from_magic_number)
+        cfg = LBMConfig(stencil=stencil, method=method, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
+                        force=(F.center(0) + fx, F.center(1), F.center(2)), output={"velocity": u, "density": rho},
+                        compressible=True, streaming_pattern=streaming, timestep=ts)
+        rules[ts] = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(
+            symbolic_field=src, symbolic_temporary_field=dst))
+    method = next(iter(rules.values())).method
+    init = macroscopic_values_setter(method, velocity=(0.0, 0.0, 0.0), density=1.0, pdfs=src,
+                                     set_pre_collision_pdfs=True)
+    return method, rules, init
 
-    def config(tgt):
-        kc = ps.CreateKernelConfig(target=tgt, jit=jit, default_dtype=dtype)
-        if tgt != ps.Target.GenericCPU:
+
+def kernel_sources(shape, tau: float = 1.0, collision: str = "bgk", streaming: str = "aa",
+                   precision: str = "double", target: str = "gpu") -> dict[str, str]:
+    """The generated update kernels of one channel layout as source, by time-step parity name: for
+    ``target='gpu'`` the CUDA translation unit cupy compiles (pystencils' headers and ``extern "C"`` kernel, as in
+    its ``CupyJit``), for ``'cpu'`` the portable C function; both from the same lbmpy description
+    (:func:`_update_rules`) the compiled kernels come from. Needs neither cupy nor a GPU (tests, inspection)."""
+    import pystencils as ps
+
+    if target not in TARGETS:
+        raise ParameterError("target", f"must be one of {', '.join(TARGETS)}, got {target!r}")
+    dtype = np.dtype(PRECISIONS[precision]).name
+    tgt = ps.Target.CUDA if target == "gpu" else ps.Target.GenericCPU
+    _, rules, _ = _update_rules(tuple(shape), float(tau), collision, streaming, precision)
+    out = {}
+    for ts, rule in rules.items():
+        k = ps.create_kernel(rule, config=ps.CreateKernelConfig(target=tgt, default_dtype=dtype))
+        if target == "gpu":
+            headers = sorted({"<cuda/std/cstdint>", *k.required_headers} - {'"pystencils_runtime/half.h"'})
+            out[ts.name] = ("\n".join(f"#include {h}" for h in headers) + "\n\n#define RESTRICT __restrict__\n\n"
+                            + 'extern "C" ' + k.get_c_code())
+        else:
+            out[ts.name] = k.get_c_code()
+    return out
+
+
+@lru_cache(maxsize=16)
+def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull", precision="double", target="cpu"):
+    """(method, compiled update kernels by time-step parity, init kernel, target name) of one channel layout."""
+    import pystencils as ps
+
+    method, rules, init_rule = _update_rules(shape, tau, collision, streaming, precision)
+    dtype = np.dtype(PRECISIONS[precision]).name
+    if target == "gpu":
+        # pystencils compiles CUDA through cupy (NVRTC); the fields live on the device
+        kc = ps.CreateKernelConfig(target=ps.Target.CUDA, default_dtype=dtype)
+        updates = {ts: ps.create_kernel(rule, config=kc).compile() for ts, rule in rules.items()}
+        return method, updates, ps.create_kernel(init_rule, config=kc).compile(), str(ps.Target.CUDA)
+    from pystencils.jit import CpuJit
+
+    jit = CpuJit(objcache=codegen_cache_dir())
+    tgt = cpu_vector_target() if vectorize is not False else ps.Target.GenericCPU
+
+    def config(t):
+        kc = ps.CreateKernelConfig(target=t, jit=jit, default_dtype=dtype)
+        if t != ps.Target.GenericCPU:
             kc.cpu.vectorize.enable = True
             kc.cpu.vectorize.assume_inner_stride_one = True
         if threads > 1:
@@ -211,27 +301,16 @@ def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull"
             kc.cpu.openmp.num_threads = int(threads)
         return kc
 
-    # the uniform body force along x is a kernel parameter: the force field carries only what the membrane spreads,
-    # so nobody rewrites the whole field each step
-    fx = ps.TypedSymbol("fx", dtype)
     updates = {}
-    for ts in _timesteps(streaming):
-        # TRT: lbmpy sets the odd rate from the magic number 3/16 (relaxation_rate_from_magic_number)
-        cfg = LBMConfig(stencil=stencil, method=method, relaxation_rate=1.0 / tau, force_model=ForceModel.GUO,
-                        force=(F.center(0) + fx, F.center(1), F.center(2)), output={"velocity": u, "density": rho},
-                        compressible=True, streaming_pattern=streaming, timestep=ts)
-        rule = create_lb_update_rule(lbm_config=cfg, lbm_optimisation=LBMOptimisation(
-            symbolic_field=src, symbolic_temporary_field=dst))
+    for ts, rule in rules.items():
         try:
-            updates[ts] = ps.create_kernel(rule, config=config(target)).compile()
+            updates[ts] = ps.create_kernel(rule, config=config(tgt)).compile()
         except Exception:
             # fall back to portable code when the vectorizer cannot handle a layout
-            target = ps.Target.GenericCPU
-            updates[ts] = ps.create_kernel(rule, config=config(target)).compile()
-    init = ps.create_kernel(macroscopic_values_setter(rule.method, velocity=(0.0, 0.0, 0.0), density=1.0, pdfs=src,
-                                                      set_pre_collision_pdfs=True),
-                            config=ps.CreateKernelConfig(jit=jit, default_dtype=dtype)).compile()
-    return rule.method, updates, init, str(target)
+            tgt = ps.Target.GenericCPU
+            updates[ts] = ps.create_kernel(rule, config=config(tgt)).compile()
+    init = ps.create_kernel(init_rule, config=ps.CreateKernelConfig(jit=jit, default_dtype=dtype)).compile()
+    return method, updates, init, str(tgt)
 
 
 class Channel:
@@ -245,15 +324,20 @@ class Channel:
         from lbmpy.boundaries import LatticeBoltzmannBoundaryHandling, NoSlip
 
         self.cfg = cfg
+        gpu = cfg.target == "gpu"
+        #: the array module of the fields: numpy, or cupy on the GPU
+        self.xp = gpu_array_module("target") if gpu else np
         shape = (int(cfg.Sx), int(cfg.ny), int(cfg.Sz))
         self.method, self._updates, self._init, self.target = _kernels(
-            shape, float(cfg.tau), cfg.vectorize, cfg.collision, int(cfg.threads), cfg.streaming, cfg.precision)
+            shape, float(cfg.tau), cfg.vectorize, cfg.collision, int(cfg.threads), cfg.streaming, cfg.precision,
+            cfg.target)
         self._timesteps = _timesteps(cfg.streaming)
-        self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision)
+        self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision, cfg.target)
         for name in dh.array_names:
             dh.fill(name, 0.0, ghost_layers=True)
         dtype = np.dtype(PRECISIONS[cfg.precision]).name
-        self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls", target=ps.Target.CPU,
+        self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls",
+                                                    target=ps.Target.GPU if gpu else ps.Target.CPU,
                                                     streaming_pattern=cfg.streaming, default_dtype=dtype)
         # slices that include ghost layers: index 0 and -1 along y are the ghost layers, i.e. halfway walls
         self._bh.set_boundary(NoSlip(), ps.make_slice[:, 0, :], ghost_layers=True)
@@ -268,9 +352,11 @@ class Channel:
         self._sync = LBMPeriodicityHandling(LBStencil(Stencil.D3Q19), dh, "src", streaming_pattern=cfg.streaming)
         gl = dh.ghost_layers_of_field("F")
         inner = (slice(gl, -gl),) * 3
-        self.force = dh.cpu_arrays["F"][inner]
-        self.velocity = dh.cpu_arrays["u"][inner]
-        self.density = dh.cpu_arrays["rho"][inner]
+        #: the arrays the kernels work on (ghost layers included): the host's, or the device's
+        self.arrays = dh.gpu_arrays if gpu else dh.cpu_arrays
+        self.force = self.arrays["F"][inner]
+        self.velocity = self.arrays["u"][inner]
+        self.density = self.arrays["rho"][inner]
         #: uniform body-force density along x (lattice units), added to ``force`` inside the kernel
         self.body_force = 0.0
         self.time = 0
@@ -283,6 +369,26 @@ class Channel:
     def y(self) -> np.ndarray:
         """y of the fluid nodes relative to the channel centre (walls at +-w)."""
         return np.arange(self.cfg.ny) - 0.5 * (self.cfg.ny - 1)
+
+    def synchronize(self) -> None:
+        """Wait for the device's queued kernels (for timings; nothing to wait for on the CPU)."""
+        if self.xp is not np:
+            self.xp.cuda.get_current_stream().synchronize()
+
+    def state_arrays(self, names=("src", "u")) -> dict:
+        """Host arrays (ghost layers included) of the fluid state, for a checkpoint: views of the kernels' own
+        arrays on the CPU; on the GPU the host copies, downloaded now (write into them, then call
+        :meth:`state_loaded`)."""
+        if self.xp is not np:
+            for n in names:
+                self.dh.to_cpu(n)
+        return {n: self.dh.cpu_arrays[n] for n in names}
+
+    def state_loaded(self, names=("src", "u")) -> None:
+        """After writing a checkpoint into :meth:`state_arrays`: upload them to the device (no-op on the CPU)."""
+        if self.xp is not np:
+            for n in names:
+                self.dh.to_gpu(n)
 
     @property
     def bytes_per_node(self) -> int:
@@ -311,8 +417,9 @@ class Channel:
         benchmarks; the fluid state is restored afterwards."""
         import time
 
-        saved = {k: self.dh.cpu_arrays[k].copy() for k in self.dh.array_names}
+        saved = {k: self.arrays[k].copy() for k in self.dh.array_names}
         phase = self.phase.copy()
+        self.synchronize()
         t0 = time.perf_counter()
         for _ in range(n):
             kernel, _ = self._update_kernel()
@@ -320,9 +427,10 @@ class Channel:
             if self.cfg.streaming == "pull":
                 self.dh.swap("src", "dst")
             self.phase[0] += 1
+        self.synchronize()
         el = time.perf_counter() - t0
         for k, a in saved.items():
-            self.dh.cpu_arrays[k][...] = a
+            self.arrays[k][...] = a
         self.phase[...] = phase
         return el
 
@@ -332,8 +440,8 @@ class Channel:
         gl = self.dh.ghost_layers_of_field("src")
         inner = (slice(gl, -gl),) * 3
         for name in ("src", "u", "rho"):
-            a = self.dh.cpu_arrays[name]
-            a[inner] = np.roll(a[inner], n, axis=0)
+            a = self.arrays[name]
+            a[inner] = self.xp.roll(a[inner], n, axis=0)
 
     def set_velocity_profile(self, ux: np.ndarray) -> None:
         """Put the fluid in the equilibrium of u = (ux(y), 0, 0) at density 1 everywhere (ghost layers included).
@@ -353,11 +461,11 @@ class Channel:
         if self.cfg.streaming == "aa" and self.phase[0] % 2 == 1:
             inv = [next(j for j, d in enumerate(c) if np.array_equal(d, -ci)) for ci in c]
             feq = feq[:, inv]
-        src = self.dh.cpu_arrays["src"]
+        src = self.arrays["src"]
         gl = self.dh.ghost_layers_of_field("src")
-        src[:, gl:-gl, :, :] = feq[None, :, None, :]
+        src[:, gl:-gl, :, :] = self.xp.asarray(feq.astype(src.dtype))[None, :, None, :]
         self.velocity[...] = 0.0
-        self.velocity[..., 0] = ux[None, :, None]
+        self.velocity[..., 0] = self.xp.asarray(ux.astype(self.velocity.dtype))[None, :, None]
 
     def set_body_force(self, fx: float) -> None:
         """Uniform force density fx along x (the kernel parameter ``body_force``); zeroes the force field."""
@@ -384,7 +492,7 @@ class Channel:
 
     def check(self) -> None:
         """Stop on NaN or a Mach number above 0.1 (|u| / c_s, c_s = 1/sqrt 3)."""
-        umax = float(np.sqrt((self.velocity**2).sum(-1)).max())
+        umax = float(self.xp.sqrt((self.velocity**2).sum(-1)).max())
         if not math.isfinite(umax):
             raise SimulationError(f"lattice Boltzmann fluid: NaN at step {self.time}")
         if umax * math.sqrt(3.0) > 0.1:

@@ -5,7 +5,8 @@ Kernels in :data:`KERNELS`: ``peskin4`` (default, 4-point, support 4), ``roma3``
 linear). Positions are in lattice units with x and z periodic over the box and y measured from the channel
 centre (fluid node j at y_j = j - (ny - 1)/2, walls at +-ny/2); kernel weights that fall outside the fluid
 (beyond the walls) are dropped, so spreading near a wall loses that part of the force.
-Arrays: node positions and forces (3, N); lattice fields (Sx, ny, Sz, 3).
+Arrays: node positions and forces (3, N); lattice fields (Sx, ny, Sz, 3): numpy, or cupy arrays on a GPU (then
+the device kernels of :mod:`softprop.lbm.gpu` do the work, with the supports computed here).
 """
 from __future__ import annotations
 
@@ -184,6 +185,18 @@ class ImmersedBoundary:
         self.width, self.kind = KERNELS[kernel]
         self.kernel = kernel
         self.y0 = 0.5 * (ny - 1)
+        self._devices = {}  # device couplings by field dtype (fields on a GPU: softprop.lbm.gpu)
+
+    def _device(self, arr):
+        """The device coupling for a field that is not a numpy array (a cupy array), else None."""
+        if isinstance(arr, np.ndarray):
+            return None
+        from softprop.lbm.gpu import DeviceCoupling
+
+        dev = self._devices.get(arr.dtype)
+        if dev is None:
+            dev = self._devices[arr.dtype] = DeviceCoupling(arr.dtype)
+        return dev
 
     def support(self, X: np.ndarray, shape: tuple) -> Support:
         """The kernel supports of the nodes X (3, N) on a lattice of ``shape`` (Sx, ny, Sz, ...)."""
@@ -206,12 +219,18 @@ class ImmersedBoundary:
         this lattice) skips recomputing the kernel weights."""
         out = np.empty_like(X) if out is None else out
         sup = self._at(X, u.shape, support)
+        dev = self._device(u)
+        if dev is not None:
+            return dev.interpolate(u, sup, out)
         _interpolate(u, sup.weights, sup.start, self.width, out)
         return out
 
     def spread(self, F: np.ndarray, X: np.ndarray, field: np.ndarray, support: Support | None = None) -> None:
         """Add the nodal forces F (3, N) at X into the lattice force-density field (in place)."""
         sup = self._at(X, field.shape, support)
+        dev = self._device(field)
+        if dev is not None:
+            return dev.spread(F, sup, field)
         _spread(F, sup.weights, sup.start, self.width, field, False)
 
     def clear(self, X: np.ndarray | None, field: np.ndarray, support: Support | None = None) -> None:
@@ -219,6 +238,9 @@ class ImmersedBoundary:
         :meth:`spread` at X exactly (the field is zero elsewhere), at the cost of a spread instead of a pass over
         the whole field."""
         sup = self._at(X, field.shape, support)
+        dev = self._device(field)
+        if dev is not None:
+            return dev.spread(None, sup, field, clear=True)
         # the clear mode reads no forces: any (3, N) array stands in for them
         _spread(sup.start, sup.weights, sup.start, self.width, field, True)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 
 from softprop.config import CS, MACH_MAX, RBC_LBM_PRESETS as PRESETS, RbcLbmConfig, resolve_rbc_lbm as resolve
-from softprop.errors import ParameterError
+from softprop.errors import SimulationError
 
 __all__ = ["CS", "MACH_MAX", "PRESETS", "RbcLbmConfig", "resolve", "simulate_rbc", "execute_rbc", "build_engine",
            "measure_mlups"]
@@ -28,19 +28,17 @@ def build_engine(cfg: RbcLbmConfig):
     """The lattice engine of ``cfg`` (channel, RBC, waveform, drive, immersed boundary) and its
     waveform; the one place a walled RBC run is assembled (the run and the MLUPS measurement use it)."""
     from softprop.core.engines import LatticeEngine
-    from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
+    from softprop.lbm.channel import Channel, ChannelConfig, gpu_array_module, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.particles.rbc import red_blood_cell
 
-    if cfg.backend == "gpu":
-        try:
-            import cupy  # noqa: F401
-        except ImportError:
-            raise ParameterError("backend", "gpu needs cupy and a CUDA GPU; this machine has none (use cpu)") from None
-        raise ParameterError("backend", "the GPU lattice kernels are not wired in yet; use backend=cpu")
+    gpu = cfg.backend == "gpu"
+    if gpu:
+        gpu_array_module("backend")  # a one-line error when cupy or a device is missing
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
-                               streaming=cfg.streaming, precision=cfg.precision, threads=lbm_threads()))
+                               streaming=cfg.streaming, precision=cfg.precision,
+                               threads=1 if gpu else lbm_threads(), target="gpu" if gpu else "cpu"))
     particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                               subdivisions=cfg.subdivisions)
     wf = cfg.make_waveform()
@@ -91,15 +89,21 @@ def measure_mlups(cfg: RbcLbmConfig, steps: int = 40) -> float:
     and its bounce-back are first used, and compiled, in the second step)."""
     import time
 
+    from softprop.core.loop import StepFailure
     from softprop.core.state import RunState
 
     eng, wf = build_engine(cfg)
     x = eng.initial_positions()
     eng.begin(RunState(t=0.0, x=x))
     eng.begin_section(wf.sections()[0], 0.0, float(cfg.T1))
-    for n in range(2):
-        _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
-    t0 = time.perf_counter()
-    for n in range(2, steps + 2):
-        _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+    try:
+        for n in range(2):
+            _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+        t0 = time.perf_counter()
+        for n in range(2, steps + 2):
+            _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+    except StepFailure as e:
+        # the explicit membrane update is unstable for these lattice moduli (they grow as nu^2 at fixed groups)
+        raise SimulationError(f"these lattice values are unstable ({e}) within the {steps + 2} steps of the "
+                              "measurement: lower tau or the moduli (kS, kB), or refine r0") from None
     return cfg.Sx * cfg.ny * cfg.Sz * steps / (time.perf_counter() - t0) / 1e6

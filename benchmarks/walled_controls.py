@@ -1,0 +1,156 @@
+"""Controls of the walled RBC step at the paper's T1/t_R: is the step deformation-driven?
+
+Runs the quick lattice point at T1 = 87 t_R (642 nodes, r0 = 4.5, TRT tau = 2) and its controls, one row per case,
+and writes them to a JSON file (a case already in the file is not rerun, so an interrupted batch continues):
+
+* ``soft``: the quick preset's groups (C1 = 0.115, chi = 0.375, A = 4, Re = 0.23);
+* ``stiff2``: every modulus x2 (C1 / 2 = 0.0575) at the same u1, Re and T1 in steps (T1 = 174 t_R of the stiff
+  cell): towards the rigid control (in Stokes flow a rigid particle does not progress);
+* ``stiff5`` (x5, tau = 2): stops at step 47, the explicit membrane update is unstable for these moduli (in lattice
+  units they grow as nu^2 at fixed groups; kS / eta = 0.059 here, 0.012 for the soft cell);
+* ``stiff5_tau1``: x5 at tau = 1 (kS / eta = 0.020; 3x the steps), T1 = 435 t_R of the stiff cell;
+* ``A1``: A = 1 (symmetric waveform, same T1/t_R): no net motion by symmetry;
+* ``Re_half``: half the Reynolds number at the same C1 and T1/t_R (u1 halved, twice the steps);
+* ``soft_periodic``: the soft cell with the fluid started in its periodic flow (no start-up shift);
+* ``soft_double``: the soft cell in double precision (the others run in single);
+* ``half``: the paper's groups at half its resolution (preset ``half``: kB/(kS r0^2) = 0.0039, box 7.1 d0,
+  Re = 0.45, C1 = 0.12; the quick preset halves the lengths but not kB or Re).
+
+Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
+second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the
+centre samples themselves.
+
+    python -m benchmarks.walled_controls --out benchmarks/results/walled_controls.json [--case soft ...]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from softprop.api import run
+from softprop.errors import SimulationError
+
+BASE = {"preset": "quick", "subdivisions": 3, "T1_over_tR": 87.0, "tau": 2.0, "collision": "trt",
+        "precision": "single", "periods": 3}
+C1_QUICK = 0.11505202652639526
+RE_QUICK = 0.2304
+CASES = {
+    "soft": {},
+    "stiff2": {"C1": C1_QUICK / 2, "T1_over_tR": 87.0 * 2},
+    "stiff5": {"C1": C1_QUICK / 5, "T1_over_tR": 87.0 * 5},
+    "stiff5_tau1": {"C1": C1_QUICK / 5, "T1_over_tR": 87.0 * 5, "tau": 1.0},
+    "A1": {"A": 1.0},
+    "soft_periodic": {"start": "periodic"},
+    "Re_half": {"Re": RE_QUICK / 2},
+    "soft_double": {"precision": "double"},
+    "half": {"preset": "half"},
+}
+
+
+def section_velocities(traj: Path, sections: list[tuple[float, float]], u: list[float]) -> list[float]:
+    """Centre x-velocity / section amplitude averaged over the second half of each section (from the stored
+    centre samples)."""
+    with h5py.File(traj) as f:
+        t = f["observables/centre/time"][:]
+        xc = f["observables/centre/value"][:, 0]
+    out = []
+    for (t0, t1), amp in zip(sections, u):
+        a, b = 0.5 * (t0 + t1), t1
+        i, j = np.searchsorted(t, a), np.searchsorted(t, b, side="right") - 1
+        out.append(float((xc[j] - xc[i]) / (t[j] - t[i]) / amp) if j > i else float("nan"))
+    return out
+
+
+def quarter_velocities(row: dict) -> list[dict]:
+    """Centre velocity / section amplitude in each quarter of every section of a row (from its centre samples),
+    the drift from the second to the last quarter and the section's stroke / d0: how steady the cell is within
+    a section, which decides whether the fast-forward can skip part of it."""
+    t = np.asarray(row["centre_t"])
+    x = np.asarray(row["centre"])[:, 0]
+    p = row["lattice"]
+    T1, A, u1 = float(p["T1"]), float(p["A"]), float(p["u1"])
+    T, d0 = T1 * (1 + A), 2 * float(p["r0"])
+    out = []
+    for k in range(int(p["periods"])):
+        for name, a, b, amp in (("forward", k * T, k * T + T1, u1), ("backward", k * T + T1, (k + 1) * T, -u1 / A)):
+            q = []
+            for m in range(4):
+                i = np.searchsorted(t, a + (b - a) * m / 4)
+                j = np.searchsorted(t, a + (b - a) * (m + 1) / 4, side="right") - 1
+                q.append(float((x[j] - x[i]) / (t[j] - t[i]) / amp))
+            i, j = np.searchsorted(t, a), np.searchsorted(t, b, side="right") - 1
+            out.append({"period": k + 1, "section": name, "v_over_u_quarters": q, "drift": (q[3] - q[1]) / q[1],
+                        "stroke_over_d0": float((x[j] - x[i]) / d0)})
+    return out
+
+
+def run_case(name: str) -> dict:
+    params = {**BASE, **CASES[name]}
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory() as scratch:
+        r = run("rbc", params, out_dir=scratch)
+        lat = r["lattice"]
+        T1, A, u1 = float(r["params"]["T1"]), float(r["params"]["A"]), float(r["params"]["u1"])
+        T = T1 * (1 + A)
+        secs, amps = [], []
+        for p in range(int(r["params"]["periods"])):
+            secs += [(p * T, p * T + T1), (p * T + T1, (p + 1) * T)]
+            amps += [u1, -u1 / A]
+        v_half = section_velocities(Path(scratch) / "trajectory.h5", secs, amps)
+        with h5py.File(Path(scratch) / "trajectory.h5") as f:
+            c = f["observables/centre/value"][:]
+            tc = f["observables/centre/time"][:]
+    return {"case": name, "params": params, "groups": lat["groups"], "lattice": r["params"], "steps": r["steps"],
+            "dx_over_d0": [d / r.d0 for d in r["dx"]], "dx_over_d0_mean": r["dx_over_d0_mean"],
+            "v_over_u_last": r["v_over_u"], "v_half_over_u": v_half, "dy_over_d0": r["dy_over_d0"],
+            "centre_drift_yz": [float(c[-1, 1] - c[0, 1]), float(c[-1, 2] - c[0, 2])],
+            "volume_change": r["volume_change"], "mlups": r["mlups"], "wall_s": time.perf_counter() - t0,
+            # the centre samples (for the velocity within each section: how steady it is)
+            "centre_t": tc.tolist(), "centre": c.tolist()}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--case", action="append", choices=sorted(CASES), help="cases to run (default: all)")
+    ap.add_argument("--out", default="benchmarks/results/walled_controls.json")
+    ap.add_argument("--report", action="store_true", help="print the velocity within each section of the rows "
+                    "in --out (no runs)")
+    args = ap.parse_args()
+    out = Path(args.out)
+    rows = json.loads(out.read_text()) if out.exists() else {}
+    if args.report:
+        for name, row in rows.items():
+            if "error" in row:
+                print(f"{name}: {row['error']}")
+                continue
+            for q in quarter_velocities(row):
+                print(f"{name} period {q['period']} {q['section']:8s} v/u per quarter "
+                      + " ".join(f"{v:.5f}" for v in q["v_over_u_quarters"])
+                      + f"  drift {q['drift']:+.2e}  stroke {q['stroke_over_d0']:+.3f} d0")
+        return
+    for name in args.case or list(CASES):
+        if name in rows:
+            continue
+        try:
+            rows[name] = row = run_case(name)
+        except SimulationError as e:  # an unstable case is a result too; the batch goes on
+            rows[name] = {"case": name, "params": {**BASE, **CASES[name]}, "error": str(e)}
+            out.write_text(json.dumps(rows, indent=1))
+            print(f"{name}: {e}", flush=True)
+            continue
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps(rows, indent=1))
+        print(f"{name}: dx/d0 " + ", ".join(f"{d:+.5f}" for d in row["dx_over_d0"])
+              + "; v_half/u " + ", ".join(f"{v:.5f}" for v in row["v_half_over_u"][-2:])
+              + f"; drift y,z {row['centre_drift_yz'][0]:+.2e}, {row['centre_drift_yz'][1]:+.2e}"
+              + f"; {row['steps']} steps, {row['wall_s']:.0f} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
