@@ -191,3 +191,28 @@ def test_gpu_rbc_point_is_the_cpu_point():
     gpu = run("rbc", {**p, "backend": "gpu"})
     assert gpu["dx"][0] == pytest.approx(cpu["dx"][0], rel=1e-9, abs=1e-12)
     assert gpu["v_over_u"] == pytest.approx(cpu["v_over_u"], rel=1e-9)
+
+
+def test_cupy_without_a_driver_leaves_the_cpu_path_working(monkeypatch):
+    """cupy installed but no usable driver (a GPU cluster's login node): CPU channels still build (pystencils
+    would otherwise query cupy for devices and fail), and asking for the GPU is a one-line error."""
+    import sys
+    import types
+
+    def no_driver():
+        raise RuntimeError("cudaErrorInsufficientDriver: CUDA driver version is insufficient")
+
+    runtime = types.SimpleNamespace(getDeviceCount=no_driver, is_hip=False)
+    cuda = types.ModuleType("cupy.cuda")
+    cuda.runtime = runtime
+    cupy = types.ModuleType("cupy")
+    cupy.cuda = cuda
+    monkeypatch.setitem(sys.modules, "cupy", cupy)
+    monkeypatch.setitem(sys.modules, "cupy.cuda", cuda)
+    monkeypatch.setitem(sys.modules, "cupy.cuda.runtime", runtime)
+    from softprop.lbm.channel import Channel, ChannelConfig, gpu_array_module
+
+    ch = Channel(ChannelConfig(Sx=4, ny=4, Sz=4))
+    ch.step(2)
+    with pytest.raises(ParameterError, match="backend: gpu: no usable CUDA device"):
+        gpu_array_module("backend")
