@@ -9,7 +9,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
 * ``stiff5`` (x5, tau = 2): stops at step 47, the explicit membrane update is unstable for these moduli (in lattice
   units they grow as nu^2 at fixed groups; kS / eta = 0.059 here, 0.012 for the soft cell);
 * ``stiff5_tau1``: x5 at tau = 1 (kS / eta = 0.020; 3x the steps), T1 = 435 t_R of the stiff cell;
-* ``A1``: A = 1 (symmetric waveform, same T1/t_R): no net motion by symmetry;
+* ``A1``: A = 1 (symmetric waveform, same T1/t_R): no net motion by symmetry in a periodic state; ``A1_long`` the
+  same over 8 periods (does the residual step decay?);
 * ``Re_half``: half the Reynolds number at the same C1 and T1/t_R (u1 halved, twice the steps);
 * ``soft_periodic``: the soft cell with the fluid started in its periodic flow (no start-up shift);
 * ``soft_double``: the soft cell in double precision (the others run in single);
@@ -46,6 +47,7 @@ CASES = {
     "stiff5": {"C1": C1_QUICK / 5, "T1_over_tR": 87.0 * 5},
     "stiff5_tau1": {"C1": C1_QUICK / 5, "T1_over_tR": 87.0 * 5, "tau": 1.0},
     "A1": {"A": 1.0},
+    "A1_long": {"A": 1.0, "periods": 8},
     "soft_periodic": {"start": "periodic"},
     "Re_half": {"Re": RE_QUICK / 2},
     "soft_double": {"precision": "double"},
