@@ -183,6 +183,8 @@ class PointCache:
         """Every usable record in the cache (bad ones reported and skipped), in file-name order."""
         out = []
         for p in sorted(self.dir.glob("*.json")):
+            if p.name.startswith("."):
+                continue  # a write in progress, or one a killed run left (softprop.io.atomic temp names)
             rec = read_record(p, action="skipped")
             if rec is not None:
                 out.append(rec)

@@ -33,6 +33,23 @@ def _results(cache_dir):
     return out
 
 
+def _finished(cache):
+    """The finished records (not the temporary file of a write in progress, or one the kill left)."""
+    return [p for p in cache.glob("*.json") if not p.name.startswith(".")]
+
+
+def test_records_skip_the_temporary_files_of_interrupted_writes(tmp_path):
+    import warnings
+
+    from softprop.sweep import PointCache
+
+    cache = PointCache(tmp_path)
+    (tmp_path / ".abc.123.deadbeef.tmp.json").write_text("")  # what a kill during the write leaves
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert cache.records() == []
+
+
 def test_key_is_of_the_resolved_parameters():
     a = stokes_point("minimal", {"u1": 10.0}, "quick", "t")
     b = stokes_point("minimal", {"u1": 10.0, "eta": 1.0}, "quick", "t")  # eta = 1 is the default
@@ -50,7 +67,7 @@ def test_kill_resume_recomputes_nothing_finished(tmp_path):
                             stderr=subprocess.PIPE, env=env)
     t0 = time.time()
     while time.time() - t0 < 120:
-        if cache.exists() and len(list(cache.glob("*.json"))) >= 3:
+        if cache.exists() and len(_finished(cache)) >= 3:
             break
         if proc.poll() is not None:
             break
@@ -60,7 +77,7 @@ def test_kill_resume_recomputes_nothing_finished(tmp_path):
         proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert killed, "the sweep finished before it could be killed; make the points slower"
-    before = {p.name: json.loads(p.read_text()) for p in cache.glob("*.json")}
+    before = {p.name: json.loads(p.read_text()) for p in _finished(cache)}
     n_done = len(before)
     assert 3 <= n_done < len(U1)
     res = subprocess.run([sys.executable, str(script), str(cache)], capture_output=True, text=True, env=env,
