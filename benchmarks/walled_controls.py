@@ -13,7 +13,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
   same over 8 periods (does the residual step decay?);
 * ``Re_half``: half the Reynolds number at the same C1 and T1/t_R (u1 halved, twice the steps);
 * ``soft_periodic``: the soft cell with the fluid started in its periodic flow (no start-up shift);
-* ``soft_double``: the soft cell in double precision (the others run in single);
+* ``soft_double``, ``A1_double``: the soft cell and the A = 1 control in double precision (the others run in
+  single: is the broken mirror symmetry seeded by float32 round-off?);
 * ``half``: the paper's groups at half its resolution (preset ``half``: kB/(kS r0^2) = 0.0039, box 7.1 d0,
   Re = 0.45, C1 = 0.12; the quick preset halves the lengths but not kB or Re).
 
@@ -48,6 +49,7 @@ CASES = {
     "stiff5_tau1": {"C1": C1_QUICK / 5, "T1_over_tR": 87.0 * 5, "tau": 1.0},
     "A1": {"A": 1.0},
     "A1_long": {"A": 1.0, "periods": 8},
+    "A1_double": {"A": 1.0, "precision": "double"},
     "soft_periodic": {"start": "periodic"},
     "Re_half": {"Re": RE_QUICK / 2},
     "soft_double": {"precision": "double"},
