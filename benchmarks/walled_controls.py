@@ -54,6 +54,10 @@ CASES = {
     "Re_half": {"Re": RE_QUICK / 2},
     "soft_double": {"precision": "double"},
     "half": {"preset": "half"},
+    # long runs at the paper's groups (half resolution): is there a periodic state, and what is the step averaged
+    # over the slow cycle that the 8-period A = 1 control shows?
+    "half_long": {"preset": "half", "periods": 16},
+    "half_A1_long": {"preset": "half", "A": 1.0, "periods": 24},
 }
 
 
@@ -94,10 +98,13 @@ def quarter_velocities(row: dict) -> list[dict]:
     return out
 
 
-def run_case(name: str) -> dict:
+def run_case(name: str, folder: Path | None = None) -> dict:
+    """One case's row; with ``folder`` the run keeps its files there (checkpoints after every period: a killed
+    batch resumes the case where it stopped)."""
     params = {**BASE, **CASES[name]}
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as scratch:
+    with tempfile.TemporaryDirectory() as tmp:
+        scratch = str(folder) if folder is not None else tmp
         r = run("rbc", params, out_dir=scratch)
         lat = r["lattice"]
         T1, A, u1 = float(r["params"]["T1"]), float(r["params"]["A"]), float(r["params"]["u1"])
@@ -123,6 +130,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--case", action="append", choices=sorted(CASES), help="cases to run (default: all)")
     ap.add_argument("--out", default="benchmarks/results/walled_controls.json")
+    ap.add_argument("--keep", action="store_true", help="keep each case's run files (and checkpoints: a killed "
+                    "case resumes) in <out's folder>/walled_runs/<case>")
     ap.add_argument("--report", action="store_true", help="print the velocity within each section of the rows "
                     "in --out (no runs)")
     args = ap.parse_args()
@@ -142,7 +151,7 @@ def main() -> None:
         if name in rows:
             continue
         try:
-            rows[name] = row = run_case(name)
+            rows[name] = row = run_case(name, out.parent / "walled_runs" / name if args.keep else None)
         except SimulationError as e:  # an unstable case is a result too; the batch goes on
             rows[name] = {"case": name, "params": {**BASE, **CASES[name]}, "error": str(e)}
             out.write_text(json.dumps(rows, indent=1))

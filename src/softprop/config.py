@@ -730,6 +730,10 @@ class RbcLbmConfig(Validated):
                        choices=("double", "single"))
     start: str = P("rest", "-", "fluid at t = 0: rest (the paper's) or periodic (the periodic flow of the waveform: "
                    "no start-up transient)", choices=("rest", "periodic"))
+    y0: float = P(0.0, "dx", "start of the cell's centre off the mid-plane, along the wall normal y (|y0| + r0 < "
+                  "ny/2)")
+    tilt: float = P(0.0, "deg", "start orientation: the cell's axis (the flow direction x at 0) turned about z "
+                    "towards y", lo=-90, hi=90, lo_open=False, hi_open=False)
     drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
     backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
     samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False, hi=100_000,
@@ -747,6 +751,10 @@ class RbcLbmConfig(Validated):
                                        f"(lattice units), got {self.u1!r}")
         if self.r0 * 2 >= self.ny:
             raise ParameterError("r0", f"must be below ny/2 = {self.ny / 2} (the cell must fit the channel)")
+        # every node of the reference RBC lies within r0 of its centre, whatever its orientation
+        if abs(self.y0) + self.r0 >= 0.5 * self.ny:
+            raise ParameterError("y0", f"must satisfy |y0| < ny/2 - r0 = {0.5 * self.ny - self.r0:.4g} (the cell "
+                                       f"must start inside the channel), got {self.y0!r}")
         wf = self.make_waveform()
         if wf.peak() >= MACH_MAX * CS:
             raise ParameterError("levels", f"the largest section velocity {wf.peak():.4g} must stay below Mach "
@@ -756,6 +764,15 @@ class RbcLbmConfig(Validated):
                 name = "A" if self.waveform == "rectangular" else "durations"
                 what = "A * T1" if self.waveform == "rectangular" else "every section end T1 * sum(durations[:i])"
                 raise ParameterError(name, f"{what} must be an integer number of steps, got {sec.t1}")
+
+    def start_rotation(self):
+        """The (3, 3) rotation of the cell at the start (``tilt`` about z), or None at tilt = 0."""
+        if self.tilt == 0:
+            return None
+        import numpy as np
+
+        a = np.radians(self.tilt)
+        return np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
 
     def make_waveform(self):
         """The rectangular pulse (u1, A, T1), or the piecewise waveform (levels, durations relative to u1, T1)."""

@@ -46,10 +46,38 @@ def test_runaway_membrane_stops_with_last_good_state(tmp_path):
 
 @pytest.mark.parametrize("kv,name", [({"tau": 0.5}, "tau"), ({"r0": 9.0, "ny": 16}, "r0"), ({"preset": "x"}, "preset"),
                                      ({"zz": 1}, "zz"), ({"kernel": "gauss"}, "kernel"), ({"A": 2.5, "T1": 3}, "A"),
-                                     ({"u1": 0.3}, "u1"), ({"u1": -0.06}, "u1")])
+                                     ({"u1": 0.3}, "u1"), ({"u1": -0.06}, "u1"), ({"y0": 5.0}, "y0"),
+                                     ({"y0": -5.0}, "y0"), ({"tilt": 91.0}, "tilt"), ({"tilt": "x"}, "tilt")])
 def test_bad_rbc_input(kv, name):
     with pytest.raises(ParameterError, match=f"^{name}:"):
         resolve({**TINY, **kv})
+
+
+def test_offset_and_tilted_start_places_a_stress_free_cell():
+    from softprop.lbm.run import build_engine
+
+    cfg = resolve(dict(TINY, y0=1.5, tilt=30.0))
+    eng, _ = build_engine(cfg)
+    x = eng.initial_positions()
+    ref = eng.particle.instance((0.0, 0.0, 0.0))
+    # the centre is offset along the wall normal, the shape turned by 30 degrees about z
+    assert np.allclose(x.mean(axis=1), (0.5 * cfg.Sx, 1.5, 0.5 * cfg.Sz), atol=1e-12)
+    a = np.radians(30.0)
+    d = x - x.mean(axis=1, keepdims=True)
+    assert np.allclose(d, np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]) @ ref,
+                       atol=1e-12)  # the reference is centred at the origin
+    # the disk's axis (the reference's thin direction, x) now points at 30 degrees towards y
+    w, v = np.linalg.eigh(d @ d.T)
+    axis = v[:, np.argmin(w)]
+    assert abs(abs(axis @ (np.cos(a), np.sin(a), 0.0)) - 1) < 1e-9
+    # the energies are invariant under the turn: the start has the same (bending-only) forces, turned
+    R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
+    f0 = eng.particle.forces(np.ascontiguousarray(ref))
+    assert np.allclose(eng.particle.forces(np.ascontiguousarray(x)), R @ f0, atol=1e-12 * np.abs(f0).max())
+    assert eng.particle.energy(x) == pytest.approx(eng.particle.energy(ref), rel=1e-12)
+    # the default start is the mirror-symmetric one on the mid-plane
+    eng0, _ = build_engine(resolve(TINY))
+    assert np.allclose(eng0.initial_positions().mean(axis=1), (0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), atol=1e-12)
 
 
 def test_gpu_backend_refused_without_gpu():
@@ -79,6 +107,14 @@ def test_fig5_experiment_tiny_with_cache(tmp_path):
     assert len(list(tmp_path.glob("*.json"))) == 2
     again = fig5.run(dict(params))  # from the cache: identical
     assert again["series"] == r["series"]
+    # both step definitions, each as Delta x/d0 and as the fraction of the forward stroke u1 T1
+    for p in (r["series"][k][0] for k in ("0.38", "0.5")):
+        stroke = p["u1"] * p["params"]["T1"]
+        assert p["q"] == pytest.approx(p["dx"][-1] / stroke, rel=1e-12)
+        assert p["q_mean"] == pytest.approx(np.mean(p["dx"]) / stroke, rel=1e-12)
+        assert p["q"] == pytest.approx(p["dx_over_d0"] * p["d0"] / stroke, rel=1e-9)
+    (chi_check,) = fig5.checks(r)  # one C1 value: only the chi claim is judged
+    assert all(name in chi_check["observed"] for _, name in fig5.MEASURES)
     fig5.plot(r, tmp_path)
 
 
@@ -99,6 +135,10 @@ def test_suspension_forces_and_figS1_tiny(tmp_path):
     r = figS1.run({"Sx": 48, "ny": 16, "Sz": 16, "r0": 3.0, "subdivisions": 1, "T1": 200, "periods": 1, "u1": 4e-3})
     assert np.asarray(r["x_over_d0"]).shape[1] == 4
     assert all(v > 0 for v in r["maxima_over_d0"][0])  # every cell is carried forward in the forward section
+    # the per-period progress the claim is judged on adds up to the net displacement; one T1, two regimes
+    assert np.allclose(np.sum(r["progress_over_d0"], axis=0), r["net_over_d0"], rtol=1e-12, atol=1e-15)
+    assert r["T1_over_tR"][1] == pytest.approx(2 * r["T1_over_tR"][0]) == pytest.approx(r["T1_over_tR"][3])
+    assert figS1.checks(r)[0]["agrees"] in (True, False)
     figS1.plot(r, tmp_path)
 
 

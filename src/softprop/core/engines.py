@@ -175,6 +175,8 @@ class LatticeEngine:
     ib : softprop.lbm.ibm.ImmersedBoundary
     origin : (3,) or None
         Where the particle's centre starts (lattice units); None for a suspension (its own placement).
+    rotation : (3, 3) or None
+        The particle's orientation at the start (its reference turned about its centre); None: as the reference.
     check_every : int
         Steps between the channel's NaN/Mach checks.
     start : {'rest', 'periodic'}
@@ -189,7 +191,7 @@ class LatticeEngine:
     boundary = ("periodic", "none", "periodic")
 
     def __init__(self, particle, channel, waveform, drive, ib, origin=None, check_every: int = 50,
-                 start: str = "rest"):
+                 start: str = "rest", rotation=None):
         T = waveform.period
         if abs(T - round(T)) > 1e-9 or any(abs(s.t1 - round(s.t1)) > 1e-9 for s in waveform.sections()):
             raise ParameterError("T1", "lattice runs need integer section lengths (in time steps)")
@@ -199,6 +201,7 @@ class LatticeEngine:
         self.drive = drive
         self.ib = ib
         self.origin = origin
+        self.rotation = rotation
         self.check_every = check_every
         if start not in ("rest", "periodic"):
             raise ParameterError("start", f"must be 'rest' or 'periodic', got {start!r}")
@@ -222,6 +225,8 @@ class LatticeEngine:
             forces = [poiseuille_force(s.amplitude, cfg.w, cfg.eta) for s in secs]
             self.channel.set_velocity_profile(periodic_profile(self.channel.y, forces, [s.t1 - s.t0 for s in secs],
                                                                cfg.w, cfg.eta, cfg.rho))
+        if self.rotation is not None:
+            return self.particle.instance(self.origin, self.rotation)
         return self.particle.instance(self.origin)
 
     def begin(self, state) -> None:

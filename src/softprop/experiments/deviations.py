@@ -30,8 +30,8 @@ DEVIATIONS = {
     "fig5": [
         "The supplement's Meyer bending force points up the energy gradient with its own Laplace-Beltrami sign; "
         "the standard sign is used (docs/membranes.md).",
-        "Delta x is the step of the last period (the paper averages three periods; both are in the data: "
-        "dx_over_d0 and dx_over_d0_mean) -- the first period carries the start-up from the biconcave rest shape.",
+        "The verdicts use the step of the last period (the first period carries the start-up from the biconcave "
+        "rest shape); the paper's mean over three periods and q = Delta x/(u1 T1) are reported beside it.",
     ],
     "fig5u": [
         "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
@@ -40,6 +40,8 @@ DEVIATIONS = {
     ],
     "figS1": [
         "Quick preset: half the paper's lengths (Sx = 64, 2w = 24, r0 = 4.5) with the initial positions scaled.",
+        "The claim is judged on the progress per period, not on panel b's maxima (which include the forward "
+        "stroke); the stiff cells share the soft cells' T1, i.e. they run at twice their T1/t_R (as in the paper).",
     ],
     "sickle": [
         "The paper does not state the period of its SI example; the planner uses the period-independent drift "

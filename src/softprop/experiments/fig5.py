@@ -1,6 +1,11 @@
 """Fig. 5: net step Delta x / d0 of an RBC (walled LBM channel) against C1 at A = 4 for two confinements
 chi = d0 / 2w (0.38 and 0.5). The paper finds Delta x < 0 at small C1 turning positive at larger C1, with
-|Delta x| larger at chi = 0.38. C1 is varied through u1 (Mach number stays below 0.02)."""
+|Delta x| larger at chi = 0.38. C1 is varied through u1 (Mach number stays below 0.02).
+
+Both step definitions are reported: the last period's (after the start-up from the rest shape) and the mean over
+all periods (the paper's), each as Delta x / d0 and as the fraction of the forward stroke q = Delta x / (u1 T1):
+at fixed C1, u1 scales with w^2, so the two chi differ in stroke and Delta x / d0 alone mixes the stroke with the
+efficiency."""
 from __future__ import annotations
 
 import sys
@@ -55,42 +60,67 @@ def assemble(params: dict, results: list) -> dict:
     for (label, _, _), r in zip(_spec(params), results):
         series.setdefault(label, [])
         if r is not None:
-            series[label].append({k: r[k] for k in KEEP} | {"u1": r["u1"]})
+            stroke = abs(r["u1"]) * float(r["params"]["T1"])  # u1 T1, lattice units
+            series[label].append({k: r[k] for k in KEEP} | {"u1": r["u1"], "q": r["dx"][-1] / stroke,
+                                                            "q_mean": sum(r["dx"]) / len(r["dx"]) / stroke})
     return {"figure": "fig5", "caption": CAPTION, "series": series}
+
+
+#: the step definitions compared: (key, name)
+MEASURES = (("dx_over_d0", "Delta x/d0, last period"), ("dx_over_d0_mean", "Delta x/d0, mean over the periods"),
+            ("q", "q = Delta x/(u1 T1), last period"), ("q_mean", "q, mean over the periods"))
 
 
 def run(params: dict | None = None) -> dict:
     return run_figure(sys.modules[__name__], params)
 
 
+def _value(p: dict, key: str) -> float:
+    if key in p:
+        return p[key]
+    # a result assembled before q was recorded: from its steps
+    stroke = abs(p["u1"]) * float(p["params"]["T1"])
+    return p["dx"][-1] / stroke if key == "q" else sum(p["dx"]) / len(p["dx"]) / stroke
+
+
 def checks(res: dict) -> list:
+    """The paper's two claims, each judged on the last-period step and on the mean over the periods (the sign
+    claim), and on Delta x/d0 and on q (the chi claim); the verdict is the last period's Delta x/d0, the other
+    measures are in the observed text."""
     out = []
     for label, pts in res["series"].items():
         if len(pts) < 2:
             continue
+        obs = "; ".join(f"{name}: " + ", ".join(f"{p['C1']:.3g}: {_value(p, key):+.3g}" for p in pts)
+                        for key, name in MEASURES[:2])
         dx = [p["dx_over_d0"] for p in pts]
-        obs = ", ".join(f"{p['C1']:.3g}: {p['dx_over_d0']:+.3g}" for p in pts)
-        out.append(check(f"chi = {label}: Delta x < 0 at small C1, > 0 at larger C1", obs,
-                         dx[0] < 0 < dx[-1]))
+        mean = [p["dx_over_d0_mean"] for p in pts]
+        obs += f" (the mean {'agrees' if (mean[0] < 0 < mean[-1]) == (dx[0] < 0 < dx[-1]) else 'disagrees'})"
+        out.append(check(f"chi = {label}: Delta x < 0 at small C1, > 0 at larger C1", obs, dx[0] < 0 < dx[-1]))
     a, b = res["series"].get("0.38", []), res["series"].get("0.5", [])
     if a and b:
         n = min(len(a), len(b))
-        larger = sum(abs(a[i]["dx_over_d0"]) > abs(b[i]["dx_over_d0"]) for i in range(n))
-        out.append(check("|Delta x| larger at chi = 0.38 than at chi = 0.5 for most C1",
-                         f"{larger} of {n} C1 values", larger > n / 2))
+        counts = {key: sum(abs(_value(a[i], key)) > abs(_value(b[i], key)) for i in range(n)) for key, _ in MEASURES}
+        obs = "; ".join(f"{name}: {counts[key]} of {n} C1 values" for key, name in MEASURES)
+        out.append(check("|Delta x| larger at chi = 0.38 than at chi = 0.5 for most C1", obs,
+                         counts["dx_over_d0"] > n / 2))
     return out
 
 
 def plot(res: dict, out_dir) -> list[Path]:
     from softprop.experiments.common import subplots
 
-    fig, ax = subplots(figsize=(5.5, 4))
-    for label, ls in (("0.38", "-"), ("0.5", "--")):
-        pts = res["series"].get(label, [])
-        ax.plot([p["C1"] for p in pts], [p["dx_over_d0"] for p in pts], ls=ls, marker="o",
-                label=rf"$\chi$ = {pts[0]['chi']:.2f}" if pts else label)
-    ax.axhline(0, color="gray", lw=0.5)
-    ax.set_xlabel(r"$C_1$")
-    ax.set_ylabel(r"$\Delta x / d_0$")
-    legend_outside(ax)
+    fig, axes = subplots(1, 2, figsize=(10, 4))
+    for ax, (last, mean, ylabel) in zip(axes, (("dx_over_d0", "dx_over_d0_mean", r"$\Delta x / d_0$"),
+                                               ("q", "q_mean", r"$q = \Delta x / (u_1 T_1)$"))):
+        for label, color in (("0.38", "C0"), ("0.5", "C1")):
+            pts = res["series"].get(label, [])
+            name = rf"$\chi$ = {pts[0]['chi']:.2f}" if pts else label
+            C = [p["C1"] for p in pts]
+            ax.plot(C, [_value(p, last) for p in pts], "-o", color=color, label=f"{name}, last period")
+            ax.plot(C, [_value(p, mean) for p in pts], ":s", color=color, mfc="none", label=f"{name}, mean")
+        ax.axhline(0, color="gray", lw=0.5)
+        ax.set_xlabel(r"$C_1$")
+        ax.set_ylabel(ylabel)
+    legend_outside(axes[1])
     return save(fig, out_dir, "fig5")

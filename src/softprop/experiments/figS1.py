@@ -1,6 +1,11 @@
 """Supplement Fig. S1: four RBCs on the channel axis, 1 and 3 soft (kS), 2 and 4 stiff (2 kS); the soft ones
 progress further. Paper: x0 = 0, 31.5, 63.5, 95.5 in Sx = 128, u1 = 2.4e-3, u2 = -6e-4 (A = 4); the quick
-preset halves every length (Sx = 64, 2w = 24, r0 = 4.5)."""
+preset halves every length (Sx = 64, 2w = 24, r0 = 4.5).
+
+As in the paper only kS differs between the cells (the area and volume moduli are the same), and all four share
+one T1: the stiff cells are at twice the soft cells' T1/t_R (both are reported). The claim is judged on the
+progress per period (x_c at the end of a period minus at its start), not on the maxima of panel b, which
+include the forward stroke."""
 from __future__ import annotations
 
 import sys
@@ -27,6 +32,13 @@ def _setup(values: dict, quick: bool):
     return cfg, x0, kS
 
 
+def _period_progress(t, rel, T: float, periods: int) -> list[list[float]]:
+    """(x_c - x_0)/d0 at the end of each period minus at its start, per cell; from samples that include the
+    period ends (the sample grid is uniform with an integer number of samples per period)."""
+    ends = [int(np.argmin(np.abs(t - p * T))) for p in range(periods + 1)]
+    return [(rel[ends[p + 1]] - rel[ends[p]]).tolist() for p in range(periods)]
+
+
 def _resolve(values: dict, quick: bool = True) -> dict:
     cfg, x0, kS = _setup(values, quick)
     return {"model": "rbc-suspension", **cfg.as_dict(), "x0": x0, "kS_list": kS}
@@ -45,7 +57,8 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     from softprop.particles.suspension import Suspension
 
     cfg, x0, kS = _setup(values, quick)
-    types = [red_blood_cell(r0=cfg.r0, a=0.5, kS=k, kalpha=cfg.kalpha * k / cfg.kS, kB=cfg.kB, kV=cfg.kV,
+    # the paper changes kS only (its parameter list: kS = 6.51879e-4 and 1.30376e-3, one kalpha)
+    types = [red_blood_cell(r0=cfg.r0, a=0.5, kS=k, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                             subdivisions=cfg.subdivisions) for k in kS]
     susp = Suspension(types, [(x + cfg.r0, 0.0, 0.5 * cfg.Sz) for x in x0])
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
@@ -61,12 +74,18 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     rel = (cen - cen[0]) / susp.d0
     T = wf.period
     t = np.asarray(st.snap_t)
+    # the first snapshot is the start (t = 0): the period ends are samples too
+    if t[0] > 0:
+        t, rel = np.concatenate([[0.0], t]), np.vstack([np.zeros(rel.shape[1]), rel])
     maxima = []
     for p in range(cfg.periods):
         sel = (t >= p * T) & (t < (p + 1) * T)
         maxima.append(rel[sel].max(axis=0).tolist())
+    t_R = [ty.relaxation_time(cfg.eta) for ty in types]
     return {"figure": "figS1", "caption": CAPTION, "t_over_T": (t / T).tolist(), "x_over_d0": rel.tolist(),
-            "maxima_over_d0": maxima, "kS": kS, "soft": [0, 2], "stiff": [1, 3], "d0": susp.d0,
+            "maxima_over_d0": maxima, "progress_over_d0": _period_progress(t, rel, T, cfg.periods),
+            "T1_over_tR": [float(cfg.T1) / tr for tr in t_R], "kS": kS, "soft": [0, 2], "stiff": [1, 3],
+            "d0": susp.d0,
             "net_over_d0": (rel[-1]).tolist(), "wall_s": time.perf_counter() - t0}
 
 
@@ -91,15 +110,21 @@ def run(params: dict | None = None) -> dict:
     return run_figure(sys.modules[__name__], params)
 
 
+CLAIM = "soft RBCs (1, 3) progress further per period than stiff ones (2, 4)"
+
+
 def checks(res: dict) -> list:
-    m = res.get("maxima_over_d0")
+    m = res.get("progress_over_d0")
     if not m:
-        return [check("soft RBCs (1, 3) progress further than stiff ones (2, 4)", "point failed", None)]
+        return [check(CLAIM, "point failed" if res.get("maxima_over_d0") is None else
+                      "no per-period progress in this result (computed before it was recorded)", None)]
     last = np.asarray(m[-1])
     soft, stiff = last[res["soft"]], last[res["stiff"]]
-    return [check("soft RBCs (1, 3) progress further than stiff ones (2, 4)",
-                  "maxima of (x_c - x_0)/d0 in the last period: " + ", ".join(f"RBC {i + 1} {v:+.4f}"
-                                                                             for i, v in enumerate(last)),
+    tr = res.get("T1_over_tR")
+    regime = f" (one T1: {tr[0]:.3g} t_R of a soft cell, {tr[1]:.3g} t_R of a stiff one)" if tr else ""
+    return [check(CLAIM, "Delta x/d0 in the last period: " + ", ".join(f"RBC {i + 1} {v:+.4g}"
+                                                                       for i, v in enumerate(last)) + regime
+                  + "; maxima of (x_c - x_0)/d0: " + ", ".join(f"{v:+.4f}" for v in res["maxima_over_d0"][-1]),
                   bool(soft.min() > stiff.max()))]
 
 

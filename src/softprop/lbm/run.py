@@ -43,7 +43,8 @@ def build_engine(cfg: RbcLbmConfig):
                               subdivisions=cfg.subdivisions)
     wf = cfg.make_waveform()
     engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
-                           origin=(0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), check_every=CHECK_EVERY, start=cfg.start)
+                           origin=(0.5 * cfg.Sx, cfg.y0, 0.5 * cfg.Sz), check_every=CHECK_EVERY, start=cfg.start,
+                           rotation=cfg.start_rotation())
     return engine, wf
 
 

@@ -88,9 +88,18 @@ class ParticleType:
                 return float(t.volume(x) / t.V0 - 1.0)
         return None
 
-    def instance(self, origin=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """Bead positions (3, N) of an undeformed particle centred at ``origin``."""
-        return np.ascontiguousarray(self.reference + np.asarray(origin, float)[:, None])
+    def instance(self, origin=(0.0, 0.0, 0.0), rotation=None) -> np.ndarray:
+        """Bead positions (3, N) of an undeformed particle centred at ``origin``.
+
+        ``rotation`` (3, 3), optional, turns the reference about its centre first (a proper rotation: the
+        energies are invariant, so the rotated particle is stress-free too).
+        """
+        ref = self.reference
+        if rotation is not None:
+            R = np.asarray(rotation, float)
+            c = ref.mean(axis=1, keepdims=True)
+            ref = R @ (ref - c) + c
+        return np.ascontiguousarray(ref + np.asarray(origin, float)[:, None])
 
     def energy(self, x: np.ndarray) -> float:
         return float(sum(t.energy(x) for t in self.terms))
