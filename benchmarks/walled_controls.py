@@ -36,6 +36,7 @@ import h5py
 import numpy as np
 
 from softprop.api import run
+from softprop.io.hdf5 import read_trajectory
 from softprop.errors import SimulationError
 
 BASE = {"preset": "quick", "subdivisions": 3, "T1_over_tR": 87.0, "tau": 2.0, "collision": "trt",
@@ -58,6 +59,10 @@ CASES = {
     # over the slow cycle that the 8-period A = 1 control shows?
     "half_long": {"preset": "half", "periods": 16},
     "half_A1_long": {"preset": "half", "A": 1.0, "periods": 24},
+    # the symmetry lock (mesh and lattice mirror-symmetric in y and z: an untilted cell on the mid-plane cannot
+    # tilt or migrate by itself): the same runs started with the cell's axis turned by 5 degrees towards y
+    "half_tilt": {"preset": "half", "tilt": 5.0, "periods": 8},
+    "half_A1_tilt": {"preset": "half", "A": 1.0, "tilt": 5.0, "periods": 12},
 }
 
 
@@ -73,6 +78,31 @@ def section_velocities(traj: Path, sections: list[tuple[float, float]], u: list[
         i, j = np.searchsorted(t, a), np.searchsorted(t, b, side="right") - 1
         out.append(float((xc[j] - xc[i]) / (t[j] - t[i]) / amp) if j > i else float("nan"))
     return out
+
+
+def shape_series(traj: Path) -> dict:
+    """The cell's shape at every stored snapshot: time, centre y (off the mid-plane), extents along y and z, and
+    the tilt of its axis (the gyration tensor's smallest axis; 0 = along the flow) towards y, in degrees."""
+    tr = read_trajectory(traj)
+    t, X = tr["snapshot_time"], tr["snapshots"]  # (S,), (S, 3, N)
+    c = X.mean(axis=2, keepdims=True)
+    d = X - c
+    tilt = []
+    for G in np.einsum("sin,sjn->sij", d, d):
+        w, v = np.linalg.eigh(G)
+        a = v[:, 0] * np.sign(v[0, 0] or 1.0)
+        tilt.append(float(np.degrees(np.arctan2(a[1], a[0]))))
+    return {"t": t.tolist(), "yc": c[:, 1, 0].tolist(), "ext_y": np.ptp(X[:, 1], axis=1).tolist(),
+            "ext_z": np.ptp(X[:, 2], axis=1).tolist(), "tilt_deg": tilt}
+
+
+def period_table(row: dict, last: int = 8) -> str:
+    """Delta x / d0 per period, and the mean and spread of the last ``last`` periods (the slow cycle averaged)."""
+    dx = np.asarray(row["dx_over_d0"])
+    tail = dx[-min(last, dx.size):]
+    return ("dx/d0 per period " + ", ".join(f"{v:+.4f}" for v in dx)
+            + f"; last {tail.size}: mean {tail.mean():+.4f}, std {tail.std(ddof=1) if tail.size > 1 else 0:.4f},"
+              f" std of the mean {tail.std(ddof=1) / np.sqrt(tail.size) if tail.size > 1 else 0:.4f}")
 
 
 def quarter_velocities(row: dict) -> list[dict]:
@@ -117,13 +147,14 @@ def run_case(name: str, folder: Path | None = None) -> dict:
         with h5py.File(Path(scratch) / "trajectory.h5") as f:
             c = f["observables/centre/value"][:]
             tc = f["observables/centre/time"][:]
+        shape = shape_series(Path(scratch) / "trajectory.h5")
     return {"case": name, "params": params, "groups": lat["groups"], "lattice": r["params"], "steps": r["steps"],
             "dx_over_d0": [d / r.d0 for d in r["dx"]], "dx_over_d0_mean": r["dx_over_d0_mean"],
             "v_over_u_last": r["v_over_u"], "v_half_over_u": v_half, "dy_over_d0": r["dy_over_d0"],
             "centre_drift_yz": [float(c[-1, 1] - c[0, 1]), float(c[-1, 2] - c[0, 2])],
             "volume_change": r["volume_change"], "mlups": r["mlups"], "wall_s": time.perf_counter() - t0,
             # the centre samples (for the velocity within each section: how steady it is)
-            "centre_t": tc.tolist(), "centre": c.tolist()}
+            "centre_t": tc.tolist(), "centre": c.tolist(), "shape": shape}
 
 
 def main() -> None:
@@ -142,6 +173,7 @@ def main() -> None:
             if "error" in row:
                 print(f"{name}: {row['error']}")
                 continue
+            print(f"{name}: {period_table(row)}")
             for q in quarter_velocities(row):
                 print(f"{name} period {q['period']} {q['section']:8s} v/u per quarter "
                       + " ".join(f"{v:.5f}" for v in q["v_over_u_quarters"])
