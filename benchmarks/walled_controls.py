@@ -59,6 +59,7 @@ CASES = {
     # over the slow cycle that the 8-period A = 1 control shows?
     "half_long": {"preset": "half", "periods": 16},
     "half_A1_long": {"preset": "half", "A": 1.0, "periods": 24},
+    "half_C06_long": {"preset": "half", "C1": 0.06, "periods": 16},  # twice as stiff (same u1, Re; T1/t_R fixed)
     # the symmetry lock (mesh and lattice mirror-symmetric in y and z: an untilted cell on the mid-plane cannot
     # tilt or migrate by itself): the same runs started with the cell's axis turned by 5 degrees towards y
     "half_tilt": {"preset": "half", "tilt": 5.0, "periods": 8},
