@@ -18,11 +18,15 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
 * ``half``: the paper's groups at half its resolution (preset ``half``: kB/(kS r0^2) = 0.0039, box 7.1 d0,
   Re = 0.45, C1 = 0.12; the quick preset halves the lengths but not kB or Re).
 
+* ``half_long``, ``half_A1_long``, ``half_C06_long``: the paper's groups over 16-24 periods (A = 4, A = 1, and twice
+  as stiff); ``half_tilt``, ``half_A1_tilt``: started with the cell turned by 5 degrees (the symmetry lock).
+
 Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
 second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the
 centre samples themselves.
 
-    python -m benchmarks.walled_controls --out benchmarks/results/walled_controls.json [--case soft ...]
+    python -m benchmarks.walled_controls --out benchmarks/results/walled_controls.json [--case soft ...] [--keep]
+    python -m benchmarks.walled_controls --report --out ...   # per-period steps, shapes across the gap, velocities
 """
 from __future__ import annotations
 
@@ -106,6 +110,29 @@ def period_table(row: dict, last: int = 8) -> str:
               f" std of the mean {tail.std(ddof=1) / np.sqrt(tail.size) if tail.size > 1 else 0:.4f}")
 
 
+def shape_table(row: dict, shape: dict) -> dict:
+    """Per period: the step, the lag difference v1/u1 - |v2/u2| (v averaged over the second half of each section)
+    and the lateral extension across the wall normal averaged over the same halves (forward, backward), with the
+    correlations of the step with the lag difference and with dy_b - dy_f: does the shape across the gap set the
+    step?"""
+    p = row["lattice"]
+    T1, A, d0 = float(p["T1"]), float(p["A"]), 2 * float(p["r0"])
+    T = T1 * (1 + A)
+    t, ey = np.asarray(shape["t"]), np.asarray(shape["ext_y"]) / d0
+    dx, v = np.asarray(row["dx_over_d0"]), row["v_half_over_u"]
+    lag, dyf, dyb = [], [], []
+    for k in range(dx.size):
+        f = (t > k * T + T1 / 2) & (t <= k * T + T1)
+        b = (t > k * T + T1 + A * T1 / 2) & (t <= (k + 1) * T)
+        lag.append(v[2 * k] - v[2 * k + 1])
+        dyf.append(float(ey[f].mean()))
+        dyb.append(float(ey[b].mean()))
+    lag, dyf, dyb = map(np.asarray, (lag, dyf, dyb))
+    return {"lag": lag.tolist(), "dy_forward": dyf.tolist(), "dy_backward": dyb.tolist(),
+            "corr_step_lag": float(np.corrcoef(dx, lag)[0, 1]),
+            "corr_step_dy": float(np.corrcoef(dx, dyb - dyf)[0, 1])}
+
+
 def quarter_velocities(row: dict) -> list[dict]:
     """Centre velocity / section amplitude in each quarter of every section of a row (from its centre samples),
     the drift from the second to the last quarter and the section's stroke / d0: how steady the cell is within
@@ -175,6 +202,17 @@ def main() -> None:
                 print(f"{name}: {row['error']}")
                 continue
             print(f"{name}: {period_table(row)}")
+            folder = out.parent / "walled_runs" / name
+            shape = row.get("shape") or (shape_series(folder / "trajectory.h5")
+                                         if (folder / "trajectory.h5").exists() else None)
+            if shape is not None and len(row["dx_over_d0"]) > 2:
+                st = shape_table(row, shape)
+                for k, (d, lg, f, b) in enumerate(zip(row["dx_over_d0"], st["lag"], st["dy_forward"],
+                                                      st["dy_backward"])):
+                    print(f"  period {k + 1:2d} dx/d0 {d:+.4f}  v1/u1 - |v2/u2| {lg:+.4f}  dy/d0 forward {f:.3f} "
+                          f"backward {b:.3f}")
+                print(f"  correlation of the step with the lag difference {st['corr_step_lag']:.3f}, "
+                      f"with dy_b - dy_f {st['corr_step_dy']:.3f}")
             for q in quarter_velocities(row):
                 print(f"{name} period {q['period']} {q['section']:8s} v/u per quarter "
                       + " ".join(f"{v:.5f}" for v in q["v_over_u_quarters"])
