@@ -63,7 +63,10 @@ CASES = {
     # over the slow cycle that the 8-period A = 1 control shows?
     "half_long": {"preset": "half", "periods": 16},
     "half_A1_long": {"preset": "half", "A": 1.0, "periods": 24},
-    "half_C06_long": {"preset": "half", "C1": 0.06, "periods": 16},  # twice as stiff (same u1, Re; T1/t_R fixed)
+    # twice as stiff (same u1, Re and T1/t_R): at tau = 2 the explicit coupling is unstable (kS / eta = 0.044,
+    # stops at step 142), at tau = 1 it runs (3x the steps)
+    "half_C06_long": {"preset": "half", "C1": 0.06, "periods": 16},
+    "half_C06_tau1_long": {"preset": "half", "C1": 0.06, "tau": 1.0, "periods": 12},
     # the symmetry lock (mesh and lattice mirror-symmetric in y and z: an untilted cell on the mid-plane cannot
     # tilt or migrate by itself): the same runs started with the cell's axis turned by 5 degrees towards y
     "half_tilt": {"preset": "half", "tilt": 5.0, "periods": 8},
