@@ -41,7 +41,8 @@ def _period_progress(t, rel, T: float, periods: int) -> list[list[float]]:
 
 def _resolve(values: dict, quick: bool = True) -> dict:
     cfg, x0, kS = _setup(values, quick)
-    return {"model": "rbc-suspension", **cfg.as_dict(), "x0": x0, "kS_list": kS}
+    # kalpha_list keys the cells' moduli completely (results computed with kalpha scaled with kS are not reused)
+    return {"model": "rbc-suspension", **cfg.as_dict(), "x0": x0, "kS_list": kS, "kalpha_list": [cfg.kalpha] * 4}
 
 
 def suspension_point(values: dict, quick: bool = True) -> dict:
