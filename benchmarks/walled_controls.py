@@ -31,12 +31,12 @@ centre samples themselves.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import tempfile
 import time
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from softprop.api import run
@@ -74,24 +74,29 @@ CASES = {
 }
 
 
-def section_velocities(traj: Path, sections: list[tuple[float, float]], u: list[float]) -> list[float]:
-    """Centre x-velocity / section amplitude averaged over the second half of each section (from the stored
-    centre samples)."""
-    with h5py.File(traj) as f:
-        t = f["observables/centre/time"][:]
-        xc = f["observables/centre/value"][:, 0]
+def sections(p: dict) -> list[tuple[int, str, float, float, float]]:
+    """(period, name, start, end, amplitude) of every section of a run's rectangular waveform, from its resolved
+    lattice parameters ``p`` (T1, A, u1, periods)."""
+    T1, A, u1 = float(p["T1"]), float(p["A"]), float(p["u1"])
+    T = T1 * (1 + A)
+    return [s for k in range(int(p["periods"])) for s in ((k + 1, "forward", k * T, k * T + T1, u1),
+                                                           (k + 1, "backward", k * T + T1, (k + 1) * T, -u1 / A))]
+
+
+def section_velocities(t: np.ndarray, xc: np.ndarray, secs: list) -> list[float]:
+    """Centre x-velocity / section amplitude averaged over the second half of each section of ``secs``
+    (:func:`sections`), from the centre samples t (T,), xc (T,)."""
     out = []
-    for (t0, t1), amp in zip(sections, u):
-        a, b = 0.5 * (t0 + t1), t1
-        i, j = np.searchsorted(t, a), np.searchsorted(t, b, side="right") - 1
+    for _, _, t0, t1, amp in secs:
+        i, j = np.searchsorted(t, 0.5 * (t0 + t1)), np.searchsorted(t, t1, side="right") - 1
         out.append(float((xc[j] - xc[i]) / (t[j] - t[i]) / amp) if j > i else float("nan"))
     return out
 
 
-def shape_series(traj: Path) -> dict:
-    """The cell's shape at every stored snapshot: time, centre y (off the mid-plane), extents along y and z, and
-    the tilt of its axis (the gyration tensor's smallest axis; 0 = along the flow) towards y, in degrees."""
-    tr = read_trajectory(traj)
+def shape_series(tr: dict) -> dict:
+    """The cell's shape at every stored snapshot of a trajectory (:func:`softprop.io.hdf5.read_trajectory`): time,
+    centre y (off the mid-plane), extents along y and z, and the tilt of its axis (the gyration tensor's smallest
+    axis; 0 = along the flow) towards y, in degrees."""
     t, X = tr["snapshot_time"], tr["snapshots"]  # (S,), (S, 3, N)
     c = X.mean(axis=2, keepdims=True)
     d = X - c
@@ -118,18 +123,13 @@ def shape_table(row: dict, shape: dict) -> dict:
     and the lateral extension across the wall normal averaged over the same halves (forward, backward), with the
     correlations of the step with the lag difference and with dy_b - dy_f: does the shape across the gap set the
     step?"""
-    p = row["lattice"]
-    T1, A, d0 = float(p["T1"]), float(p["A"]), 2 * float(p["r0"])
-    T = T1 * (1 + A)
+    d0 = 2 * float(row["lattice"]["r0"])
     t, ey = np.asarray(shape["t"]), np.asarray(shape["ext_y"]) / d0
     dx, v = np.asarray(row["dx_over_d0"]), row["v_half_over_u"]
-    lag, dyf, dyb = [], [], []
-    for k in range(dx.size):
-        f = (t > k * T + T1 / 2) & (t <= k * T + T1)
-        b = (t > k * T + T1 + A * T1 / 2) & (t <= (k + 1) * T)
-        lag.append(v[2 * k] - v[2 * k + 1])
-        dyf.append(float(ey[f].mean()))
-        dyb.append(float(ey[b].mean()))
+    # the second half of each section, as for v_half_over_u
+    half = [ey[(t > 0.5 * (t0 + t1)) & (t <= t1)].mean() for _, _, t0, t1, _ in sections(row["lattice"])]
+    lag = [v[2 * k] - v[2 * k + 1] for k in range(dx.size)]
+    dyf, dyb = half[0::2], half[1::2]
     lag, dyf, dyb = map(np.asarray, (lag, dyf, dyb))
     return {"lag": lag.tolist(), "dy_forward": dyf.tolist(), "dy_backward": dyb.tolist(),
             "corr_step_lag": float(np.corrcoef(dx, lag)[0, 1]),
@@ -142,20 +142,17 @@ def quarter_velocities(row: dict) -> list[dict]:
     a section, which decides whether the fast-forward can skip part of it."""
     t = np.asarray(row["centre_t"])
     x = np.asarray(row["centre"])[:, 0]
-    p = row["lattice"]
-    T1, A, u1 = float(p["T1"]), float(p["A"]), float(p["u1"])
-    T, d0 = T1 * (1 + A), 2 * float(p["r0"])
+    d0 = 2 * float(row["lattice"]["r0"])
     out = []
-    for k in range(int(p["periods"])):
-        for name, a, b, amp in (("forward", k * T, k * T + T1, u1), ("backward", k * T + T1, (k + 1) * T, -u1 / A)):
-            q = []
-            for m in range(4):
-                i = np.searchsorted(t, a + (b - a) * m / 4)
-                j = np.searchsorted(t, a + (b - a) * (m + 1) / 4, side="right") - 1
-                q.append(float((x[j] - x[i]) / (t[j] - t[i]) / amp))
-            i, j = np.searchsorted(t, a), np.searchsorted(t, b, side="right") - 1
-            out.append({"period": k + 1, "section": name, "v_over_u_quarters": q, "drift": (q[3] - q[1]) / q[1],
-                        "stroke_over_d0": float((x[j] - x[i]) / d0)})
+    for k, name, a, b, amp in sections(row["lattice"]):
+        q = []
+        for m in range(4):
+            i = np.searchsorted(t, a + (b - a) * m / 4)
+            j = np.searchsorted(t, a + (b - a) * (m + 1) / 4, side="right") - 1
+            q.append(float((x[j] - x[i]) / (t[j] - t[i]) / amp))
+        i, j = np.searchsorted(t, a), np.searchsorted(t, b, side="right") - 1
+        out.append({"period": k, "section": name, "v_over_u_quarters": q, "drift": (q[3] - q[1]) / q[1],
+                    "stroke_over_d0": float((x[j] - x[i]) / d0)})
     return out
 
 
@@ -164,21 +161,13 @@ def run_case(name: str, folder: Path | None = None) -> dict:
     batch resumes the case where it stopped)."""
     params = {**BASE, **CASES[name]}
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        scratch = str(folder) if folder is not None else tmp
+    with tempfile.TemporaryDirectory() if folder is None else contextlib.nullcontext(str(folder)) as scratch:
         r = run("rbc", params, out_dir=scratch)
         lat = r["lattice"]
-        T1, A, u1 = float(r["params"]["T1"]), float(r["params"]["A"]), float(r["params"]["u1"])
-        T = T1 * (1 + A)
-        secs, amps = [], []
-        for p in range(int(r["params"]["periods"])):
-            secs += [(p * T, p * T + T1), (p * T + T1, (p + 1) * T)]
-            amps += [u1, -u1 / A]
-        v_half = section_velocities(Path(scratch) / "trajectory.h5", secs, amps)
-        with h5py.File(Path(scratch) / "trajectory.h5") as f:
-            c = f["observables/centre/value"][:]
-            tc = f["observables/centre/time"][:]
-        shape = shape_series(Path(scratch) / "trajectory.h5")
+        tr = read_trajectory(Path(scratch) / "trajectory.h5")
+    tc, c = tr["time"], tr["centre"]
+    v_half = section_velocities(tc, c[:, 0], sections(r["params"]))
+    shape = shape_series(tr)
     return {"case": name, "params": params, "groups": lat["groups"], "lattice": r["params"], "steps": r["steps"],
             "dx_over_d0": [d / r.d0 for d in r["dx"]], "dx_over_d0_mean": r["dx_over_d0_mean"],
             "v_over_u_last": r["v_over_u"], "v_half_over_u": v_half, "dy_over_d0": r["dy_over_d0"],
@@ -206,7 +195,7 @@ def main() -> None:
                 continue
             print(f"{name}: {period_table(row)}")
             folder = out.parent / "walled_runs" / name
-            shape = row.get("shape") or (shape_series(folder / "trajectory.h5")
+            shape = row.get("shape") or (shape_series(read_trajectory(folder / "trajectory.h5"))
                                          if (folder / "trajectory.h5").exists() else None)
             if shape is not None and len(row["dx_over_d0"]) > 2:
                 st = shape_table(row, shape)
