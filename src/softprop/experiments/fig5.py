@@ -75,14 +75,6 @@ def run(params: dict | None = None) -> dict:
     return run_figure(sys.modules[__name__], params)
 
 
-def _value(p: dict, key: str) -> float:
-    if key in p:
-        return p[key]
-    # a result assembled before q was recorded: from its steps
-    stroke = abs(p["u1"]) * float(p["params"]["T1"])
-    return p["dx"][-1] / stroke if key == "q" else sum(p["dx"]) / len(p["dx"]) / stroke
-
-
 def checks(res: dict) -> list:
     """The paper's two claims, each judged on the last-period step and on the mean over the periods (the sign
     claim), and on Delta x/d0 and on q (the chi claim); the verdict is the last period's Delta x/d0, the other
@@ -91,7 +83,7 @@ def checks(res: dict) -> list:
     for label, pts in res["series"].items():
         if len(pts) < 2:
             continue
-        obs = "; ".join(f"{name}: " + ", ".join(f"{p['C1']:.3g}: {_value(p, key):+.3g}" for p in pts)
+        obs = "; ".join(f"{name}: " + ", ".join(f"{p['C1']:.3g}: {p[key]:+.3g}" for p in pts)
                         for key, name in MEASURES[:2])
         dx = [p["dx_over_d0"] for p in pts]
         mean = [p["dx_over_d0_mean"] for p in pts]
@@ -100,7 +92,7 @@ def checks(res: dict) -> list:
     a, b = res["series"].get("0.38", []), res["series"].get("0.5", [])
     if a and b:
         n = min(len(a), len(b))
-        counts = {key: sum(abs(_value(a[i], key)) > abs(_value(b[i], key)) for i in range(n)) for key, _ in MEASURES}
+        counts = {key: sum(abs(a[i][key]) > abs(b[i][key]) for i in range(n)) for key, _ in MEASURES}
         obs = "; ".join(f"{name}: {counts[key]} of {n} C1 values" for key, name in MEASURES)
         out.append(check("|Delta x| larger at chi = 0.38 than at chi = 0.5 for most C1", obs,
                          counts["dx_over_d0"] > n / 2))
@@ -117,8 +109,8 @@ def plot(res: dict, out_dir) -> list[Path]:
             pts = res["series"].get(label, [])
             name = rf"$\chi$ = {pts[0]['chi']:.2f}" if pts else label
             C = [p["C1"] for p in pts]
-            ax.plot(C, [_value(p, last) for p in pts], "-o", color=color, label=f"{name}, last period")
-            ax.plot(C, [_value(p, mean) for p in pts], ":s", color=color, mfc="none", label=f"{name}, mean")
+            ax.plot(C, [p[last] for p in pts], "-o", color=color, label=f"{name}, last period")
+            ax.plot(C, [p[mean] for p in pts], ":s", color=color, mfc="none", label=f"{name}, mean")
         ax.axhline(0, color="gray", lw=0.5)
         ax.set_xlabel(r"$C_1$")
         ax.set_ylabel(ylabel)

@@ -74,10 +74,7 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     cen = susp.centres(snaps)[..., 0]  # (S, 4)
     rel = (cen - cen[0]) / susp.d0
     T = wf.period
-    t = np.asarray(st.snap_t)
-    # the first snapshot is the start (t = 0): the period ends are samples too
-    if t[0] > 0:
-        t, rel = np.concatenate([[0.0], t]), np.vstack([np.zeros(rel.shape[1]), rel])
+    t = np.asarray(st.snap_t)  # from t = 0 (the run records its start), every sample: the period ends are in it
     maxima = []
     for p in range(cfg.periods):
         sel = (t >= p * T) & (t < (p + 1) * T)
@@ -117,8 +114,7 @@ CLAIM = "soft RBCs (1, 3) progress further per period than stiff ones (2, 4)"
 def checks(res: dict) -> list:
     m = res.get("progress_over_d0")
     if not m:
-        return [check(CLAIM, "point failed" if res.get("maxima_over_d0") is None else
-                      "no per-period progress in this result (computed before it was recorded)", None)]
+        return [check(CLAIM, "point failed", None)]
     last = np.asarray(m[-1])
     soft, stiff = last[res["soft"]], last[res["stiff"]]
     tr = res.get("T1_over_tR")
