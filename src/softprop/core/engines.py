@@ -225,9 +225,7 @@ class LatticeEngine:
             forces = [poiseuille_force(s.amplitude, cfg.w, cfg.eta) for s in secs]
             self.channel.set_velocity_profile(periodic_profile(self.channel.y, forces, [s.t1 - s.t0 for s in secs],
                                                                cfg.w, cfg.eta, cfg.rho))
-        if self.rotation is not None:
-            return self.particle.instance(self.origin, self.rotation)
-        return self.particle.instance(self.origin)
+        return self.particle.instance(self.origin, self.rotation)
 
     def begin(self, state) -> None:
         self.drive.integral = state.drive_integral

@@ -25,8 +25,10 @@ class Suspension:
         self.n_beads = int(edges[-1])
         self.name = "suspension"
 
-    def instance(self, origin=None) -> np.ndarray:
-        return np.ascontiguousarray(np.hstack([t.instance(o) for t, o in zip(self.types, self.origins)]))
+    def instance(self, origin=None, rotation=None) -> np.ndarray:
+        """Bead positions (3, N) of the cells at their own origins (``origin`` is not used), each turned about its
+        centre by ``rotation`` (3, 3) if given."""
+        return np.ascontiguousarray(np.hstack([t.instance(o, rotation) for t, o in zip(self.types, self.origins)]))
 
     def relaxation_time(self, eta: float) -> float:
         return max(t.relaxation_time(eta) for t in self.types)
