@@ -20,6 +20,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
 
 * ``half_long``, ``half_A1_long``, ``half_C06_long``: the paper's groups over 16-24 periods (A = 4, A = 1, and twice
   as stiff); ``half_tilt``, ``half_A1_tilt``: started with the cell turned by 5 degrees (the symmetry lock).
+* ``half_C06_tau1_A1``, ``half_C03_tau1``, ``half_C015_tau075``, ``half_C06_tau1_tilt``: the stiff branch (C1 <= 0.06,
+  smaller tau where the explicit coupling needs it), its A = 1 control and a tilted start.
 
 Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
 second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the
@@ -71,6 +73,13 @@ CASES = {
     # tilt or migrate by itself): the same runs started with the cell's axis turned by 5 degrees towards y
     "half_tilt": {"preset": "half", "tilt": 5.0, "periods": 8},
     "half_A1_tilt": {"preset": "half", "A": 1.0, "tilt": 5.0, "periods": 12},
+    # the stiff branch of Fig. 5 at half resolution, where the step settles: the A = 1 control of the settled
+    # C1 = 0.06 point, and C1 = 0.03 (tau 1, kS / eta 0.029) and 0.015 (tau 0.75, kS / eta 0.029: the explicit
+    # coupling needs kS / eta < ~0.04, and kS / eta grows as nu / C1 at fixed groups)
+    "half_C06_tau1_A1": {"preset": "half", "C1": 0.06, "tau": 1.0, "A": 1.0, "periods": 12},
+    "half_C03_tau1": {"preset": "half", "C1": 0.03, "tau": 1.0, "periods": 12},
+    "half_C015_tau075": {"preset": "half", "C1": 0.015, "tau": 0.75, "periods": 12},
+    "half_C06_tau1_tilt": {"preset": "half", "C1": 0.06, "tau": 1.0, "tilt": 5.0, "periods": 8},
 }
 
 
