@@ -1,6 +1,8 @@
 """Figure experiments run (tiny grids) and reproduce the paper's qualitative claims."""
 import json
 
+import numpy as np
+
 import pytest
 from typer.testing import CliRunner
 
@@ -41,9 +43,25 @@ def test_fig4_A1_gives_zero_and_grows_with_A(tmp_path):
 def test_fig2_capsule_widens_and_lags_more_with_C(tmp_path):
     r = fig2.run({"quick": True, "C": [0.49, 0.98]})
     a, b = r["runs"]["0.49"], r["runs"]["0.98"]
-    assert b["plateau_dy_over_d0"] > a["plateau_dy_over_d0"]
+    # the paper's mesh in --quick too, and both shapes stationary within the run
+    assert a["nodes"] == b["nodes"] == 642 and a["stationary"] and b["stationary"]
+    assert b["plateau_dy_over_d0"] > a["plateau_dy_over_d0"] > 1.0
     assert b["v_over_u"] < a["v_over_u"] < 1
+    # the shape relaxes over many t_R (the paper: ~t_R), but well inside the run
+    assert 3.0 < b["settling_tR"] < 0.75 * b["t_over_tR"][-1]
+    names = {c["claim"]: c["agrees"] for c in fig2.checks(r)}
+    assert names["Delta y' > Delta y'' > d0 (capsule widens with C, bullet shape)"]
     fig2.plot(r, tmp_path)
+
+
+def test_fig2_settling_time_of_an_exponential_approach():
+    tau, tol = 4.0, 0.01
+    t = np.linspace(0.0, 60.0, 60001)
+    y = 1.0 - np.exp(-t / tau)
+    # |y - y_end| = exp(-t/tau) - exp(-T/tau) <= tol
+    expect = -tau * np.log(tol + np.exp(-t[-1] / tau))
+    assert abs(fig2.settling_time(t, y, tol) - expect) < 2e-3
+    assert fig2.settling_time(t, np.ones_like(t), tol) == 0.0
 
 
 def test_figure_cli(tmp_path):

@@ -11,8 +11,10 @@ DEVIATIONS = {
         "CPU (docs/lbm.md).",
     ],
     "fig2": [
-        "On the 162-node quick mesh Delta y(t) at C' = 0.98 keeps growing slowly (a rear fold) over 12 t_R instead of "
-        "the paper's plateau within ~t_R (docs/membranes.md).",
+        "Both presets run the paper's 642-node capsule (the 162-node quick mesh gave Delta y'' < d0, a mesh "
+        "artefact). Delta y settles to 0.01 d0 after ~21-23 t_R, not within ~t_R as the paper says; the runs last "
+        "60 t_R. At C = 1.25 there is no stationary shape (Delta y peaks at 1.15 d0 near 30 t_R, then the capsule "
+        "folds) (docs/membranes.md).",
     ],
     "fig3": [
         "The supplement's closed form (eq. 7, v1 and v2) for the minimal model does not follow from its own force "

@@ -29,8 +29,30 @@ CAPTION = ("Shape-dependent entrainment of capsules in stationary Poiseuille flo
            "v/u~ against C: increasing Delta y gives decreasing v/u~.")
 
 
-def startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
-    pre = {k: v for k, v in model_presets()[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
+#: duration of each start-up run: on the paper's 642-node mesh Delta y settles (to 0.01 d0) after ~20 t_R, not ~t_R
+#: (docs/membranes.md "Fig. 2 on the paper's mesh"), so 60 t_R leaves a plateau over the last quarter
+DURATION_TR = 60.0
+#: a run is stationary when Delta y changes by less than this over its last quarter (units of d0); the settling time
+#: is the first time after which Delta y stays this close to its final value
+PLATEAU_TOL = 0.01
+
+
+def _startup_options(preset: str) -> dict:
+    """Mesh and tolerance of Fig. 2: the paper's 642-node capsule in both presets (a dopri5 start-up run costs a few
+    seconds; the quick Stokesian preset's 162-node mesh gives Delta y'' < d0, a mesh artefact); the preset sets rtol."""
+    pre = model_presets()[preset]["capsule"]
+    return {"rtol": pre.get("rtol", 1e-6)}
+
+
+def settling_time(t: np.ndarray, y: np.ndarray, tol: float = PLATEAU_TOL) -> float:
+    """First time after which ``y`` stays within ``tol`` of its final value (same units as ``t``); 0 if it always
+    does. ``t``, ``y``: (n,) samples of one run."""
+    off = np.flatnonzero(np.abs(np.asarray(y) - y[-1]) > tol)
+    return float(t[off[-1] + 1]) if off.size else float(t[0])
+
+
+def startup(C: float, preset: str = "quick", duration_tR: float = DURATION_TR) -> dict:
+    pre = _startup_options(preset)
     cfg = RunConfig.from_flat("capsule", pre)
     p = cfg.particle.make_particle()
     eta = cfg.fluid.eta
@@ -38,20 +60,24 @@ def startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
     w = cfg.flow.w
     u = velocity_for_capillary(C, p.r0, t_R, w)
     system = StokesianSystem(p, cfg.flow.make_profile(), Steady(u, duration_tR * t_R), Mobility("rpy", eta, p.radius))
-    opts = DriverOptions(integrator="dopri5", rtol=pre.get("rtol", 1e-6), samples_per_period=240, snapshot_every=240)
+    opts = DriverOptions(integrator="dopri5", rtol=pre["rtol"], samples_per_period=240, snapshot_every=240)
     st = drive(StokesianEngine.from_options(system, opts), system.waveform, 1, opts)
     v = system.velocity(st.x, u).mean(axis=1)[0]
-    return {"C": C, "u": u, "t_R": t_R, "d0": p.d0, "t_over_tR": (np.asarray(st.sample_t) / t_R).tolist(),
-            "dy_over_d0": (np.asarray(st.sample_dy) / p.d0).tolist(), "plateau_dy_over_d0": st.sample_dy[-1] / p.d0,
+    t = np.asarray(st.sample_t) / t_R
+    dy = np.asarray(st.sample_dy) / p.d0
+    drift = float(abs(dy[-1] - dy[int(0.75 * len(dy))]))
+    return {"C": C, "u": u, "t_R": t_R, "d0": p.d0, "nodes": p.n_beads, "t_over_tR": t.tolist(),
+            "dy_over_d0": dy.tolist(), "plateau_dy_over_d0": float(dy[-1]), "drift_last_quarter": drift,
+            "stationary": drift < PLATEAU_TOL, "settling_tR": settling_time(t, dy),
             "v_over_u": float(v / u), "final_shape": st.x.tolist(), "faces": p.faces.tolist()}
 
 
-def _resolve_startup(C: float, preset: str = "quick", duration_tR: float = 12.0) -> dict:
-    pre = {k: v for k, v in model_presets()[preset]["capsule"].items() if k in ("subdivisions", "b", "a", "rtol")}
+def _resolve_startup(C: float, preset: str = "quick", duration_tR: float = DURATION_TR) -> dict:
+    pre = _startup_options(preset)
     cfg = RunConfig.from_flat("capsule", pre)
     return {"C": C, "duration_tR": duration_tR, "flow": "steady", "integrator": "dopri5",
             "particle": cfg.particle.as_dict(), "fluid": cfg.fluid.as_dict(),
-            "w": cfg.flow.w, "rtol": pre.get("rtol", 1e-6), "samples": 240}
+            "w": cfg.flow.w, "rtol": pre["rtol"], "samples": 240}
 
 
 startup.resolve = _resolve_startup
@@ -89,20 +115,23 @@ def checks(res: dict) -> list:
         a, b = runs["0.49"], runs["0.98"]
         out.append(check("Delta y' > Delta y'' > d0 (capsule widens with C, bullet shape)",
                          f"Delta y/d0 = {b['plateau_dy_over_d0']:.4g} (C' = 0.98), {a['plateau_dy_over_d0']:.4g} "
-                         "(C'' = 0.49)", b["plateau_dy_over_d0"] > a["plateau_dy_over_d0"] > 1.0))
-        # plateau within ~t_R: the last quarter of the run changes Delta y by less than 1% of d0
-        def drift(r):
-            y = np.asarray(r["dy_over_d0"])
-            return float(abs(y[-1] - y[int(0.75 * len(y))]))
+                         f"(C'' = 0.49), {b['nodes']} nodes", b["plateau_dy_over_d0"] > a["plateau_dy_over_d0"] > 1.0))
+        # 'a time of the order of t_R': settled (to PLATEAU_TOL) within 3 t_R, and a plateau over the run's last quarter
+        ts = max(a["settling_tR"], b["settling_tR"])
         out.append(check("Delta y reaches a plateau after a time of order t_R",
-                         f"change over the last quarter of {res['runs']['0.98']['t_over_tR'][-1]:.0f} t_R: "
-                         f"{drift(b):.2e} d0 (C'), {drift(a):.2e} d0 (C'')", max(drift(a), drift(b)) < 0.01))
-    Cs = sorted(runs, key=float)
-    if len(Cs) >= 2:
-        v = [runs[c]["v_over_u"] for c in Cs]
+                         f"settles to {PLATEAU_TOL:g} d0 after {b['settling_tR']:.1f} t_R (C'), {a['settling_tR']:.1f} "
+                         f"t_R (C''); change over the last quarter of {b['t_over_tR'][-1]:.0f} t_R: "
+                         f"{b['drift_last_quarter']:.1e} d0 (C'), {a['drift_last_quarter']:.1e} d0 (C'')",
+                         ts <= 3.0 and a["stationary"] and b["stationary"]))
+    steady = sorted((r for r in runs.values() if r["stationary"]), key=lambda r: r["plateau_dy_over_d0"])
+    moving = [f"{c}" for c, r in runs.items() if not r["stationary"]]
+    if len(steady) >= 2:
+        v = [r["v_over_u"] for r in steady]
         # an increase below 5e-4 is the mesh's tank-treading noise (docs/membranes.md), not a trend
-        out.append(check("v/u~ decreases with increasing Delta y (increasing C)",
-                         ", ".join(f"C {c}: {x:.4f}" for c, x in zip(Cs, v)),
+        out.append(check("v/u~ decreases with increasing Delta y",
+                         ", ".join(f"Delta y {r['plateau_dy_over_d0']:.4f} (C {r['C']:g}): {r['v_over_u']:.4f}"
+                                   for r in steady)
+                         + (f"; no plateau within the run at C = {', '.join(moving)}" if moving else ""),
                          bool(np.all(np.diff(v) < 5e-4) and v[-1] < v[0])))
     return out
 
@@ -123,11 +152,17 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax_b.set_xlabel(r"$(x - x_c)/d_0$")
     ax_b.set_ylabel(r"$y / d_0$")
     ax_b.set_title("stationary shapes: mid-plane section z = z_c", fontsize=8)
-    Cs = [float(c) for c in res["runs"]]
-    ax_c.plot(Cs, [res["runs"][c]["plateau_dy_over_d0"] for c in res["runs"]], "o-", color="tab:blue")
-    ax_c.set_xlabel("C")
-    ax_c.set_ylabel(r"plateau $\Delta y / d_0$", color="tab:blue")
+    runs = sorted(res["runs"].values(), key=lambda r: r["C"])
+    Cs = [r["C"] for r in runs]
     ax2 = ax_c.twinx()
-    ax2.plot(Cs, [res["runs"][c]["v_over_u"] for c in res["runs"]], "s--", color="tab:red")
+    ax_c.plot(Cs, [r["plateau_dy_over_d0"] for r in runs], "-", color="tab:blue")
+    ax2.plot(Cs, [r["v_over_u"] for r in runs], "--", color="tab:red")
+    # open markers: no plateau within the run (the value at its end)
+    for r in runs:
+        face = None if r["stationary"] else "none"
+        ax_c.plot(r["C"], r["plateau_dy_over_d0"], "o", color="tab:blue", mfc=face)
+        ax2.plot(r["C"], r["v_over_u"], "s", color="tab:red", mfc=face)
+    ax_c.set_xlabel("C")
+    ax_c.set_ylabel(r"plateau $\Delta y / d_0$ (open: no plateau)", color="tab:blue")
     ax2.set_ylabel(r"$v / \tilde u$", color="tab:red")
     return save(fig, out_dir, "fig2")
