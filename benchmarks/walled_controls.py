@@ -21,7 +21,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
 * ``half_long``, ``half_A1_long``, ``half_C06_long``: the paper's groups over 16-24 periods (A = 4, A = 1, and twice
   as stiff); ``half_tilt``, ``half_A1_tilt``: started with the cell turned by 5 degrees (the symmetry lock).
 * ``half_C06_tau1_A1``, ``half_C03_tau1``, ``half_C015_tau075``, ``half_C06_tau1_tilt``: the stiff branch (C1 <= 0.06,
-  smaller tau where the explicit coupling needs it), its A = 1 control and a tilted start.
+  smaller tau where the explicit coupling needs it), its A = 1 control and a tilted start; ``r3_C03_tau1``,
+  ``r675_C03_tau1``, ``half_C03_tau075``: the C1 = 0.03 point at r0 = 3.375 and 6.75 and at tau = 0.75.
 
 Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
 second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the
@@ -80,6 +81,11 @@ CASES = {
     "half_C03_tau1": {"preset": "half", "C1": 0.03, "tau": 1.0, "periods": 12},
     "half_C015_tau075": {"preset": "half", "C1": 0.015, "tau": 0.75, "periods": 12},
     "half_C06_tau1_tilt": {"preset": "half", "C1": 0.06, "tau": 1.0, "tilt": 5.0, "periods": 8},
+    # convergence of the settled C1 = 0.03 point: resolution (r0 = 3.375, 4.5, 6.75 at the same groups; 2w = 18,
+    # 24, 35: chi = 0.375, 0.375, 0.386) and tau (1, 0.75)
+    "r3_C03_tau1": {"preset": "half", "r0": 3.375, "C1": 0.03, "tau": 1.0, "periods": 12},
+    "r675_C03_tau1": {"preset": "half", "r0": 6.75, "C1": 0.03, "tau": 1.0, "periods": 6},
+    "half_C03_tau075": {"preset": "half", "C1": 0.03, "tau": 0.75, "periods": 10},
 }
 
 
