@@ -23,7 +23,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
 * ``half_C06_tau1_A1``, ``half_C03_tau1``, ``half_C015_tau075``, ``half_C06_tau1_tilt``: the stiff branch (C1 <= 0.06,
   smaller tau where the explicit coupling needs it), its A = 1 control and a tilted start; ``r3_C03_tau1``,
   ``r675_C03_tau1``, ``half_C03_tau075``: the C1 = 0.03 point at r0 = 3.375 and 6.75 and at tau = 0.75;
-  ``half_chi05_C03_tau07``: the same point at chi = 0.5 (Fig. 5's second confinement).
+  ``half_chi05_C03_tau07``: the same point at chi = 0.5 (Fig. 5's second confinement); ``half_C03_tau1_Re_half``:
+  at half the Reynolds number.
 
 Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
 second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the
@@ -87,6 +88,8 @@ CASES = {
     "r3_C03_tau1": {"preset": "half", "r0": 3.375, "C1": 0.03, "tau": 1.0, "periods": 12},
     "r675_C03_tau1": {"preset": "half", "r0": 6.75, "C1": 0.03, "tau": 1.0, "periods": 6},
     "half_C03_tau075": {"preset": "half", "C1": 0.03, "tau": 0.75, "periods": 10},
+    # inertia at the settled point: half the Reynolds number at the same C1 and T1/t_R (u1 / 2, 2x the steps)
+    "half_C03_tau1_Re_half": {"preset": "half", "C1": 0.03, "tau": 1.0, "Re": 0.2256, "periods": 10},
     # the paper's second confinement at the settled C1 = 0.03 (2w = 18; kS / eta 0.028 needs tau 0.7)
     "half_chi05_C03_tau07": {"preset": "half", "chi": 0.5, "C1": 0.03, "tau": 0.7, "periods": 12},
 }
