@@ -131,12 +131,16 @@ def shape_series(tr: dict) -> dict:
 
 
 def period_table(row: dict, last: int = 8) -> str:
-    """Delta x / d0 per period, and the mean and spread of the last ``last`` periods (the slow cycle averaged)."""
+    """Delta x / d0 per period, and the mean and spread of the last ``last`` periods (the slow cycle averaged), also
+    as q = Delta x / (u1 T1), the fraction of the forward stroke (comparable between cells of different T1)."""
     dx = np.asarray(row["dx_over_d0"])
     tail = dx[-min(last, dx.size):]
+    lat = row["lattice"]
+    stroke_over_d0 = abs(lat["u1"]) * float(lat["T1"]) / (2 * lat["r0"])
     return ("dx/d0 per period " + ", ".join(f"{v:+.4f}" for v in dx)
             + f"; last {tail.size}: mean {tail.mean():+.4f}, std {tail.std(ddof=1) if tail.size > 1 else 0:.4f},"
-              f" std of the mean {tail.std(ddof=1) / np.sqrt(tail.size) if tail.size > 1 else 0:.4f}")
+              f" std of the mean {tail.std(ddof=1) / np.sqrt(tail.size) if tail.size > 1 else 0:.4f};"
+              f" q = dx/(u1 T1) mean {tail.mean() / stroke_over_d0:+.5f} (u1 T1 = {stroke_over_d0:.3f} d0)")
 
 
 def shape_table(row: dict, shape: dict) -> dict:
