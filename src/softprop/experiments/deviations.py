@@ -34,6 +34,12 @@ DEVIATIONS = {
         "the standard sign is used (docs/membranes.md).",
         "The verdicts use the step of the last period (the first period carries the start-up from the biconcave "
         "rest shape); the paper's mean over three periods and q = Delta x/(u1 T1) are reported beside it.",
+        "The quick points (T1 = 10 t_R) are not quasi-static. At the paper's T1/t_R (87) three periods are not a "
+        "measurement: at C1 = 0.12 the step wanders in sign over 16 periods with a slow shape mode, as does the "
+        "A = 1 control; at C1 <= 0.06 it settles within ~5 periods (half resolution: +0.023, +0.014, +0.003 d0 at "
+        "C1 = 0.06, 0.03, 0.015, no negative branch), but at C1 = 0.03 it changes from +0.007 (r0 = 3.4) to "
+        "+0.014 (r0 = 4.5) to near zero, rising to +0.004 after 6 periods (r0 = 6.75): not converged in resolution "
+        "(docs/lbm.md \"The stiff branch\").",
     ],
     "fig5u": [
         "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
@@ -44,6 +50,10 @@ DEVIATIONS = {
         "Quick preset: half the paper's lengths (Sx = 64, 2w = 24, r0 = 4.5) with the initial positions scaled.",
         "The claim is judged on the progress per period, not on panel b's maxima (which include the forward "
         "stroke); the stiff cells share the soft cells' T1, i.e. they run at twice their T1/t_R (as in the paper).",
+        "At the paper's T1/t_R the soft cell (C1 = 0.12) has no periodic step; on the stiff branch (half resolution, "
+        "each cell at its own T1/t_R = 87, same u1) the softer cell steps more per period (+0.023 d0 at C1 = 0.06 "
+        "against +0.014 at 0.03) but the stiffer one is 1.2x faster per unit time (q = 0.30% against 0.25%) "
+        "(docs/lbm.md \"The stiff branch\").",
     ],
     "sickle": [
         "The paper does not state the period of its SI example; the planner uses the period-independent drift "
