@@ -45,8 +45,8 @@ def _startup_options(preset: str) -> dict:
 
 
 def settling_time(t: np.ndarray, y: np.ndarray, tol: float = PLATEAU_TOL) -> float:
-    """First time after which ``y`` stays within ``tol`` of its final value (same units as ``t``); 0 if it always
-    does. ``t``, ``y``: (n,) samples of one run."""
+    """First time after which ``y`` stays within ``tol`` of its final value (same units as ``t``); ``t[0]`` if it
+    always does. ``t``, ``y``: (n,) samples of one run."""
     off = np.flatnonzero(np.abs(np.asarray(y) - y[-1]) > tol)
     return float(t[off[-1] + 1]) if off.size else float(t[0])
 
