@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
+from softprop.analysis.observables import stroke_fraction
 from softprop.api import run
 from softprop.io.hdf5 import read_trajectory
 from softprop.errors import SimulationError
@@ -136,11 +137,12 @@ def period_table(row: dict, last: int = 8) -> str:
     dx = np.asarray(row["dx_over_d0"])
     tail = dx[-min(last, dx.size):]
     lat = row["lattice"]
-    stroke_over_d0 = abs(lat["u1"]) * float(lat["T1"]) / (2 * lat["r0"])
+    d0 = 2 * lat["r0"]
+    q = stroke_fraction(tail.mean() * d0, lat["u1"], lat["T1"])
     return ("dx/d0 per period " + ", ".join(f"{v:+.4f}" for v in dx)
             + f"; last {tail.size}: mean {tail.mean():+.4f}, std {tail.std(ddof=1) if tail.size > 1 else 0:.4f},"
               f" std of the mean {tail.std(ddof=1) / np.sqrt(tail.size) if tail.size > 1 else 0:.4f};"
-              f" q = dx/(u1 T1) mean {tail.mean() / stroke_over_d0:+.5f} (u1 T1 = {stroke_over_d0:.3f} d0)")
+              f" q = dx/(u1 T1) mean {q:+.5f} (u1 T1 = {abs(lat['u1']) * lat['T1'] / d0:.3f} d0)")
 
 
 def shape_table(row: dict, shape: dict) -> dict:

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.analysis.observables import membrane_relaxation_time, velocity_for_capillary
+from softprop.analysis.observables import membrane_relaxation_time, stroke_fraction, velocity_for_capillary
 from softprop.errors import ParameterError
 from softprop.units import UnitSystem, quantity, si_value
 
@@ -301,7 +301,7 @@ def regimes(study: Study) -> tuple[list[Regime], float]:
 def q_of_record(r: dict) -> float:
     """Net step per period as a fraction of the forward stroke, from an RBC point's result."""
     p = r["params"]
-    return float(r["dx_over_d0"] * r["d0"] / (abs(p["u1"]) * p["T1"]))
+    return float(stroke_fraction(r["dx_over_d0"] * r["d0"], p["u1"], p["T1"]))
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,12 @@ def velocity_for_capillary(C: float, r0: float, t_R: float, w: float) -> float:
     return C * w**2 / (2.0 * r0 * t_R)
 
 
+def stroke_fraction(dx: float, u1: float, T1: float) -> float:
+    r"""q = Delta x / (|u1| T1): a net step as a fraction of the forward stroke (any consistent units; the
+    period-independent measure of the ratchet in the quasi-static regime, docs/sorting.md)."""
+    return dx / (abs(u1) * float(T1))
+
+
 def membrane_relaxation_time(eta: float, r0: float, kS: float) -> float:
     r"""t_R = eta r0 / kappa_S of a membrane (paper, below eq. 5): viscosity, radius, strain modulus."""
     return eta * r0 / kS

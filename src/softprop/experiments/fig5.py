@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from softprop.analysis.observables import velocity_for_capillary
+from softprop.analysis.observables import stroke_fraction, velocity_for_capillary
 from softprop.experiments.common import check, legend_outside, run_figure, save
 from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
@@ -60,9 +60,10 @@ def assemble(params: dict, results: list) -> dict:
     for (label, _, _), r in zip(_spec(params), results):
         series.setdefault(label, [])
         if r is not None:
-            stroke = abs(r["u1"]) * float(r["params"]["T1"])  # u1 T1, lattice units
-            series[label].append({k: r[k] for k in KEEP} | {"u1": r["u1"], "q": r["dx"][-1] / stroke,
-                                                            "q_mean": sum(r["dx"]) / len(r["dx"]) / stroke})
+            T1 = r["params"]["T1"]
+            series[label].append({k: r[k] for k in KEEP} | {
+                "u1": r["u1"], "q": stroke_fraction(r["dx"][-1], r["u1"], T1),
+                "q_mean": stroke_fraction(sum(r["dx"]) / len(r["dx"]), r["u1"], T1)})
     return {"figure": "fig5", "caption": CAPTION, "series": series}
 
 
