@@ -87,7 +87,7 @@ CASES = {
     # convergence of the settled C1 = 0.03 point: resolution (r0 = 3.375, 4.5, 6.75 at the same groups; 2w = 18,
     # 24, 35: chi = 0.375, 0.375, 0.386) and tau (1, 0.75)
     "r3_C03_tau1": {"preset": "half", "r0": 3.375, "C1": 0.03, "tau": 1.0, "periods": 12},
-    "r675_C03_tau1": {"preset": "half", "r0": 6.75, "C1": 0.03, "tau": 1.0, "periods": 6},
+    "r675_C03_tau1": {"preset": "half", "r0": 6.75, "C1": 0.03, "tau": 1.0, "periods": 12},
     "half_C03_tau075": {"preset": "half", "C1": 0.03, "tau": 0.75, "periods": 10},
     # inertia at the settled point: half the Reynolds number at the same C1 and T1/t_R (u1 / 2, 2x the steps)
     "half_C03_tau1_Re_half": {"preset": "half", "C1": 0.03, "tau": 1.0, "Re": 0.2256, "periods": 10},
@@ -189,7 +189,8 @@ def run_case(name: str, folder: Path | None = None) -> dict:
     params = {**BASE, **CASES[name]}
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() if folder is None else contextlib.nullcontext(str(folder)) as scratch:
-        r = run("rbc", params, out_dir=scratch)
+        # a kept folder of a case whose periods were raised continues where it ended
+        r = run("rbc", params, out_dir=scratch, extend=folder is not None)
         lat = r["lattice"]
         tr = read_trajectory(Path(scratch) / "trajectory.h5")
     tc, c = tr["time"], tr["centre"]

@@ -35,7 +35,8 @@ def resolve(model: str, params: dict | None = None):
     return RunConfig.from_flat(model, params)
 
 
-def run(model: str, params: dict | None = None, out_dir=None, progress=None, restart: bool = False) -> Result:
+def run(model: str, params: dict | None = None, out_dir=None, progress=None, restart: bool = False,
+        extend: bool = False) -> Result:
     """Run ``model`` with ``params``; the :class:`~softprop.core.result.Result`.
 
     Parameters
@@ -49,14 +50,17 @@ def run(model: str, params: dict | None = None, out_dir=None, progress=None, res
     progress : callable(float), optional
     restart : bool
         Discard the folder's checkpoint and start afresh.
+    extend : bool
+        Continue the folder's checkpoint of the same parameters with another ``periods`` (a finished run made
+        longer): exactly the result of an uninterrupted run of ``periods``.
     """
     cfg = resolve(model, params)
     if model == "rbc":
         from softprop.lbm.run import execute_rbc
 
-        state, summary = execute_rbc(cfg, out_dir=out_dir, progress=progress, restart=restart)
+        state, summary = execute_rbc(cfg, out_dir=out_dir, progress=progress, restart=restart, extend=extend)
     else:
         from softprop.simulate import execute_config
 
-        state, summary = execute_config(cfg, out_dir=out_dir, progress=progress, restart=restart)
+        state, summary = execute_config(cfg, out_dir=out_dir, progress=progress, restart=restart, extend=extend)
     return Result(summary=summary, state=state, out_dir=Path(out_dir) if out_dir is not None else None)

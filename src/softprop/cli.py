@@ -27,6 +27,9 @@ OutOpt = Annotated[Optional[Path], typer.Option("--out", help="output directory 
 JsonOpt = Annotated[bool, typer.Option("--json", help="print one JSON object on stdout")]
 RestartOpt = Annotated[bool, typer.Option("--restart", help="discard the checkpoint in --out (also one of "
                                           "another configuration) and start afresh")]
+ExtendOpt = Annotated[bool, typer.Option("--extend", help="continue the checkpoint in --out of the same parameters "
+                                         "with fewer periods (or a killed longer run) to --set periods=N: "
+                                         "exactly the uninterrupted N-period run")]
 
 
 def check_out_dir(path: Path, name: str = "--out") -> Path:
@@ -85,7 +88,7 @@ def run(ctx: typer.Context,
             help="particle model: minimal | ring | capsule | rbc (lattice Boltzmann) | rbc_stokes (the RBC, "
                  "unbounded Stokesian flow); `softprop run MODEL --help` lists its parameters")] = None,
         set_: SetOpt = None, config: ConfigOpt = None, out: OutOpt = None, json_: JsonOpt = False,
-        restart: RestartOpt = False,
+        restart: RestartOpt = False, extend: ExtendOpt = False,
         help_: Annotated[bool, typer.Option("--help", "-h", help="show this message (and MODEL's parameters "
                                             "with units, defaults and ranges) and exit")] = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
@@ -107,7 +110,8 @@ def run(ctx: typer.Context,
             check_out_dir(out)
         prog = LazyProgress(model if model != "rbc" else "rbc (lbm)", enabled=(not json_) and sys.stderr.isatty())
         try:
-            summary = run_api(model, values, out_dir=out, progress=prog, restart=restart).summary
+            summary = run_api(model, values, out_dir=out, progress=prog, restart=restart,
+                             extend=extend).summary
         finally:
             prog.close()
     except ParameterError as e:

@@ -40,7 +40,8 @@ def params_hash(cfg: RunConfig) -> str:
     """Hash of the complete resolved parameter set (identifies a run's checkpoint).
 
     Every parameter counts, ``periods`` included: a rerun with any other value into the same folder is refused
-    instead of silently continuing (or overwriting) another run.
+    instead of silently continuing (or overwriting) another run; a longer one continues it when asked to
+    (``extend``, keyed by :func:`softprop.io.checkpoint.base_hash`).
     """
     return ckpt_io.config_hash(cfg.flat())
 
@@ -53,13 +54,13 @@ def regime(cfg: RunConfig, system: StokesianSystem) -> Regime:
 
 
 def simulate(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=None, resume: bool = True,
-             restart: bool = False) -> dict:
+             restart: bool = False, extend: bool = False) -> dict:
     """Run ``cfg`` and return its summary dict (see :func:`execute_config`)."""
-    return execute_config(cfg, out_dir, progress, resume, restart)[1]
+    return execute_config(cfg, out_dir, progress, resume, restart, extend)[1]
 
 
 def execute_config(cfg: RunConfig, out_dir: str | os.PathLike | None = None, progress=None, resume: bool = True,
-                   restart: bool = False):
+                   restart: bool = False, extend: bool = False):
     """Run ``cfg``; its final :class:`~softprop.core.state.RunState` and summary dict.
 
     Parameters
@@ -72,11 +73,15 @@ def execute_config(cfg: RunConfig, out_dir: str | os.PathLike | None = None, pro
         Resume from a checkpoint of the same configuration in ``out_dir`` (default).
     restart : bool
         Discard any checkpoint in ``out_dir`` (also one of another configuration) and start afresh.
+    extend : bool
+        Continue the checkpoint of this configuration with another number of periods (exactly the uninterrupted
+        run of ``cfg``'s periods).
 
     Raises
     ------
     ParameterError
-        ``out_dir`` holds the checkpoint of another configuration (and ``restart`` is false).
+        ``out_dir`` holds the checkpoint of another configuration (and ``restart`` is false), or of this one
+        with other periods (and ``extend`` is false), or one past ``cfg``'s periods.
     SimulationError
         The run blew up (the last good state is written; see the message).
     """
@@ -86,5 +91,6 @@ def execute_config(cfg: RunConfig, out_dir: str | os.PathLike | None = None, pro
     opts = driver_options(cfg)
     engine = StokesianEngine.from_options(system, opts)
     return execute(engine, system.waveform, cfg.numerics.periods, opts, model=cfg.model, params=cfg.flat(),
-                   regime=regime(cfg, system), out=out_dir, restart=restart or not resume, progress=progress,
+                   regime=regime(cfg, system), out=out_dir, restart=restart or not resume, extend=extend,
+                   progress=progress,
                    extras=lambda s: {"volume_change": particle.volume_change(s.x)})

@@ -1,7 +1,8 @@
 """One run from start (or checkpoint) to summary and files: the resume path of every model and engine.
 
 :func:`execute` loads the output folder's checkpoint (refusing one of another configuration unless
-``restart``), restores the engine from it, runs :func:`softprop.core.loop.run` with the period writers
+``restart``; one of the same configuration with fewer periods is continued with ``extend``), restores the engine
+from it, runs :func:`softprop.core.loop.run` with the period writers
 (checkpoint), builds the summary (:mod:`softprop.core.summary`) and calls the final writers. Without an output
 folder nothing is written except, on a blow-up, the last good state (working directory, else temp dir).
 """
@@ -13,11 +14,12 @@ from softprop.core import writers as W
 from softprop.core.loop import run
 from softprop.core.state import RunState
 from softprop.core.summary import summarise
+from softprop.errors import ParameterError
 from softprop.io import checkpoint as ckpt_io
 
 
 def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, regime, out=None,
-            restart: bool = False, progress=None, writers=None, extras=None, units=None):
+            restart: bool = False, extend: bool = False, progress=None, writers=None, extras=None, units=None):
     """Run ``periods`` periods and return ``(state, summary)``.
 
     Parameters
@@ -34,6 +36,9 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
         Output folder: checkpoint after every period, resume from it, the standard files at the end.
     restart : bool
         Discard the folder's checkpoint (also one of another configuration).
+    extend : bool
+        Continue a checkpoint of this configuration with another number of periods (a finished shorter run, or a
+        longer one killed before ``periods``): the result is exactly that of an uninterrupted run of ``periods``.
     progress : callable(float), optional
     writers : list, optional
         Writers instead of :func:`softprop.core.writers.standard_writers` (needs ``out`` for the defaults).
@@ -45,10 +50,17 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
     Raises
     ------
     softprop.io.checkpoint.CheckpointMismatch
-        ``out`` holds another configuration's checkpoint.
+        ``out`` holds another configuration's checkpoint (or, without ``extend``, this one's with other periods).
+    ParameterError
+        ``extend`` and ``restart`` together, or the checkpoint is already past ``periods``.
     SimulationError
         The run failed; the message names where the last good state was written.
     """
+    if extend and restart:
+        raise ParameterError("--extend", "conflicts with --restart (one continues the checkpoint, the other "
+                                         "discards it)")
+    if extend and out is None:
+        raise ParameterError("--extend", "needs --out (the folder whose checkpoint it continues)")
     h = ckpt_io.config_hash(params)
     out = Path(out) if out is not None else None
     state = None
@@ -60,14 +72,18 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
 
         def parse(a) -> RunState:
             st = RunState.from_arrays(a)
-            if st.x.shape != (3, n_beads) or not 0 <= st.period <= periods:
+            if st.x.shape != (3, n_beads) or st.period < 0:
                 raise ValueError(f"state of shape {st.x.shape} at period {st.period}")
             if hasattr(engine, "restore"):
                 engine.restore(a, st.t)
             return st
 
-        state = ckpt_io.load(out / W.CHECKPOINT, config_hash=h, engine=engine.name, restart=restart, parse=parse)
-
+        state = ckpt_io.load(out / W.CHECKPOINT, config_hash=h, engine=engine.name, restart=restart, parse=parse,
+                             base_hash=ckpt_io.base_hash(params), extend=extend)
+        if state is not None and state.period > periods:
+            # a shorter rerun cannot be cut from the longer one's state, and must not overwrite its checkpoint
+            raise ParameterError("periods", f"must be >= {state.period} to extend the checkpoint in {out} (it has "
+                                            f"{state.period} periods done), got {periods}; or use --restart")
     def on_blowup(s: RunState):
         name = W.LAST_GOOD if out is not None else "softprop-last-good-state.npz"
         return ckpt_io.save_last_good(out, name, W.checkpoint_arrays(s, engine), config_hash=h, engine=engine.name)

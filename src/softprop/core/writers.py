@@ -52,15 +52,17 @@ def checkpoint_arrays(state, engine) -> dict:
 class CheckpointWriter:
     """The resumable state after every period (:mod:`softprop.io.checkpoint`)."""
 
-    def __init__(self, path, config_hash: str, trigger=Periodic(1)):
+    def __init__(self, path, config_hash: str, trigger=Periodic(1), base_hash: str | None = None):
         self.path = Path(path)
         self.config_hash = config_hash
+        self.base_hash = base_hash
         self.trigger = trigger
 
     def write(self, state, engine, summary=None) -> None:
         from softprop.io import checkpoint as ckpt_io
 
-        ckpt_io.save(self.path, checkpoint_arrays(state, engine), config_hash=self.config_hash, engine=engine.name)
+        ckpt_io.save(self.path, checkpoint_arrays(state, engine), config_hash=self.config_hash, engine=engine.name,
+                     base_hash=self.base_hash)
 
 
 class SummaryWriter:
@@ -124,6 +126,9 @@ class CentrePlotWriter:
 
 def standard_writers(out, params: dict, config_hash: str, units: dict | None = None) -> list:
     """The writers of ``softprop run --out OUT`` (the same files for every model and engine)."""
+    from softprop.io import checkpoint as ckpt_io
+
     out = Path(out)
-    return [CheckpointWriter(out / CHECKPOINT, config_hash), SummaryWriter(out / SUMMARY),
+    return [CheckpointWriter(out / CHECKPOINT, config_hash, base_hash=ckpt_io.base_hash(params)),
+            SummaryWriter(out / SUMMARY),
             TrajectoryWriter(out / TRAJECTORY, params, units), MembraneWriter(out), CentrePlotWriter(out / PLOT)]

@@ -2,14 +2,18 @@
 
 A checkpoint is an ``.npz`` archive of named arrays plus a ``__meta__`` entry (JSON) holding the format name,
 :data:`CHECKPOINT_VERSION`, the engine (``stokesian``, ``lbm``), the run's configuration hash and a SHA-256 of
-every array (name, dtype, shape and bytes). :func:`save` writes it through a unique temporary file (fsync, then
+every array (name, dtype, shape and bytes), and the hash of the configuration without its length
+(:func:`base_hash`: ``periods`` dropped), which lets a finished or killed run be *extended* to more periods. :func:`save` writes it through a unique temporary file (fsync, then
 rename) and keeps the previous good checkpoint beside it as ``<name>.prev.npz``, so a kill at any moment -
 during the write or between the two renames - leaves at least one complete checkpoint.
 
 :func:`load` reads the newest good one: a file that is truncated, zero-length, not an archive, of another
 format version, or whose checksum does not match (a hand edit) is reported in one line naming the file and
 skipped, and the previous one is tried, then a fresh start. A good checkpoint of *another* configuration is
-not corruption: it raises :class:`CheckpointMismatch` (the caller refuses the run unless asked to restart).
+not corruption: it raises :class:`CheckpointMismatch` (the caller refuses the run unless asked to restart) -
+unless the caller asks to extend and the two configurations differ in ``periods`` only: the checkpoint at period
+k of a run is the state at period k of every longer run of the same configuration (the loop does not depend on
+the number of periods), so continuing it gives exactly the longer run.
 """
 from __future__ import annotations
 
@@ -39,14 +43,29 @@ class CheckpointWarning(UserWarning):
 class CheckpointMismatch(ParameterError):
     """The output folder holds a checkpoint of a different run configuration."""
 
-    def __init__(self, path: Path, found: str, expected: str):
-        super().__init__("--out", f"{path} is the checkpoint of another run (config hash {found}, this run "
-                                  f"{expected}); use another --out or --restart to discard it")
+    def __init__(self, path: Path, found: str, expected: str, other_length: bool = False):
+        if other_length:
+            super().__init__("--out", f"{path} is the checkpoint of this configuration with another number of "
+                                      "periods; use --extend to continue it to this run's periods, --restart to "
+                                      "discard it, or another --out")
+        else:
+            super().__init__("--out", f"{path} is the checkpoint of another run (config hash {found}, this run "
+                                      f"{expected}); use another --out or --restart to discard it")
+
+
+#: the parameters that set only how long a run is; :func:`base_hash` leaves them out
+RUN_LENGTH = ("periods",)
 
 
 def config_hash(params: dict) -> str:
     """Hash (16 hex digits) of a parameter mapping in the normal form of :mod:`softprop.hashing`."""
     return digest(params, 16)
+
+
+def base_hash(params: dict) -> str:
+    """:func:`config_hash` of ``params`` without :data:`RUN_LENGTH`: equal for two runs that differ only in their
+    number of periods (the key under which a run may be extended)."""
+    return config_hash({k: v for k, v in params.items() if k not in RUN_LENGTH})
 
 
 def _checksum(arrays: dict[str, np.ndarray]) -> str:
@@ -65,12 +84,19 @@ def prev_path(path: str | os.PathLike) -> Path:
     return path.with_name(path.stem + ".prev" + path.suffix)
 
 
-def save(path: str | os.PathLike, arrays: dict[str, Any], *, config_hash: str, engine: str) -> None:
-    """Write a checkpoint atomically; the one it replaces is kept as ``<name>.prev.npz``."""
+def save(path: str | os.PathLike, arrays: dict[str, Any], *, config_hash: str, engine: str,
+         base_hash: str | None = None) -> None:
+    """Write a checkpoint atomically; the one it replaces is kept as ``<name>.prev.npz``.
+
+    ``base_hash`` (:func:`base_hash` of the configuration) is stored too when given: without it the checkpoint
+    cannot be extended.
+    """
     path = Path(path)
     arrs = {k: np.asarray(v) for k, v in arrays.items()}
     meta = {"format": FORMAT, "version": CHECKPOINT_VERSION, "engine": engine, "config_hash": config_hash,
             "checksum": _checksum(arrs)}
+    if base_hash is not None:
+        meta["base_hash"] = base_hash
     with atomic_path(path, fsync=True) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, __meta__=np.array(json.dumps(meta)), **arrs)
@@ -103,7 +129,8 @@ def read(path: str | os.PathLike, *, engine: str) -> tuple[dict[str, np.ndarray]
     return arrays, meta
 
 
-def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: bool = False, parse=None):
+def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: bool = False, parse=None,
+         base_hash: str | None = None, extend: bool = False):
     """The newest good checkpoint at ``path`` (or its ``.prev``), or None to start afresh.
 
     Parameters
@@ -119,6 +146,12 @@ def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: boo
     parse : callable(arrays) -> state, optional
         Builds the engine's state from the arrays (returned instead of the arrays); raises ValueError,
         KeyError, TypeError or IndexError if they do not fit this run (shapes), and the file then counts as bad.
+    base_hash : str, optional
+        :func:`base_hash` of the run: a checkpoint of the same configuration with another number of periods is
+        named as such in the refusal, or, with ``extend``, accepted (the caller checks that its period is not past
+        the run's end).
+    extend : bool
+        Accept a checkpoint whose :func:`base_hash` is ``base_hash``.
 
     Returns
     -------
@@ -144,7 +177,9 @@ def load(path: str | os.PathLike, *, config_hash: str, engine: str, restart: boo
             warnings.warn(f"checkpoint {p}: {e}; ignored", CheckpointWarning, stacklevel=2)
             continue
         if meta.get("config_hash") != config_hash:
-            raise CheckpointMismatch(p, meta.get("config_hash"), config_hash)
+            same_base = base_hash is not None and meta.get("base_hash") == base_hash
+            if not (extend and same_base):
+                raise CheckpointMismatch(p, meta.get("config_hash"), config_hash, other_length=same_base)
         if parse is None:
             return arrays
         try:

@@ -15,9 +15,9 @@ __all__ = ["CS", "MACH_MAX", "PRESETS", "RbcLbmConfig", "resolve", "simulate_rbc
            "measure_mlups"]
 
 
-def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False) -> dict:
+def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False, extend: bool = False) -> dict:
     """The summary dict of :func:`execute_rbc`."""
-    return execute_rbc(cfg, out_dir, progress, restart)[1]
+    return execute_rbc(cfg, out_dir, progress, restart, extend)[1]
 
 
 #: steps between the fluid's NaN/Mach checks and the membrane checks of a walled run
@@ -49,11 +49,12 @@ def build_engine(cfg: RbcLbmConfig):
 
 
 
-def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False):
+def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False, extend: bool = False):
     """Run one RBC in the walled channel; its final state and summary dict (``softprop run rbc --json``).
 
     With ``out_dir`` the run checkpoints after every period (fluid PDFs, velocity field, cell, detector and
-    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint. The
+    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint, ``extend`` continues
+    one of this configuration with fewer periods. The
     files are those of every model (:func:`softprop.core.writers.standard_writers`).
     """
     from softprop.core.execute import execute
@@ -80,7 +81,7 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
                 "mlups": nodes * st.steps / max(st.wall_s, 1e-9) / 1e6, "lattice": lattice}
 
     return execute(engine, wf, cfg.periods, opts, model="rbc", params=cfg.as_dict(), regime=regime,
-                   out=out_dir, restart=restart, progress=progress, extras=extras,
+                   out=out_dir, restart=restart, extend=extend, progress=progress, extras=extras,
                    units={"length": "dx", "time": "dt"})
 
 
