@@ -93,6 +93,13 @@ CASES = {
     "half_C03_tau1_Re_half": {"preset": "half", "C1": 0.03, "tau": 1.0, "Re": 0.2256, "periods": 10},
     # the paper's second confinement at the settled C1 = 0.03 (2w = 18; kS / eta 0.028 needs tau 0.7)
     "half_chi05_C03_tau07": {"preset": "half", "chi": 0.5, "C1": 0.03, "tau": 0.7, "periods": 12},
+    # Fig. 5's C1 range at chi = 0.38, r0 = 4.5 (tau: the largest with kS/eta <= 0.03, decision 27; at C1 = 0.09
+    # tau = 2 gives the same T1 in steps as C1 = 0.03 at tau = 1)
+    "half_C01_tau067": {"preset": "half", "C1": 0.01, "tau": 0.6667, "periods": 12},
+    "half_C02_tau08": {"preset": "half", "C1": 0.02, "tau": 0.8, "periods": 12},
+    "half_C09": {"preset": "half", "C1": 0.09, "periods": 12},
+    "half_C2": {"preset": "half", "C1": 0.2, "periods": 8},
+    "half_C3": {"preset": "half", "C1": 0.3, "periods": 8},
 }
 
 
