@@ -84,6 +84,10 @@ def test_other_config_into_same_folder_is_refused_and_restart_starts_afresh(tmp_
     longer = cli([*MINIMAL, "--set", "periods=3", "--out", str(out), "--json"])
     assert longer.returncode == 2 and "Traceback" not in longer.stderr
     assert len(longer.stderr.strip().splitlines()) == 1 and "--out" in longer.stderr and "--restart" in longer.stderr
+    # a longer run of the same parameters is named as such, with the option that continues it
+    assert "--extend" in longer.stderr and "another number of periods" in longer.stderr
+    other = cli([*MINIMAL, "--set", "periods=3", "--set", "A=3", "--out", str(out), "--json", "--extend"])
+    assert other.returncode == 2 and "another run" in other.stderr and "--extend" not in other.stderr
     fresh = cli([*MINIMAL, "--set", "periods=3", "--out", str(out), "--json", "--restart"])
     assert fresh.returncode == 0, fresh.stderr
     direct = cli([*MINIMAL, "--set", "periods=3", "--json"])
@@ -91,6 +95,35 @@ def test_other_config_into_same_folder_is_refused_and_restart_starts_afresh(tmp_
     # the same value spelled as int or float is the same configuration
     again = cli([*MINIMAL, "--set", "periods=3", "--set", "u1=40", "--set", "T1=0.6", "--out", str(out), "--json"])
     assert again.returncode == 0, again.stderr
+
+
+@pytest.mark.parametrize("args", [MINIMAL, LBM_AA], ids=["minimal", "lbm-aa-single"])
+def test_extended_run_is_the_uninterrupted_longer_run(tmp_path, args):
+    """A finished 2-period run continued with --extend to 4 periods gives every output of a 4-period run."""
+    ref, _ = reference([*args, "--set", "periods=4"], tmp_path / "ref")
+    out = tmp_path / "ext"
+    assert cli([*args, "--set", "periods=2", "--out", str(out), "--json"]).returncode == 0
+    ext = cli([*args, "--set", "periods=4", "--out", str(out), "--json", "--extend"])
+    assert ext.returncode == 0, ext.stderr
+    got = json.loads(ext.stdout)
+    assert len(got["dx"]) == 4 and strip_timing(got) == strip_timing(ref)
+    assert_same_outputs(tmp_path / "ref", out)
+
+
+def test_extend_refuses_to_shorten_and_conflicting_options(tmp_path):
+    out = tmp_path / "run"
+    assert cli([*MINIMAL, "--set", "periods=3", "--out", str(out), "--json"]).returncode == 0
+    before = (out / "checkpoint.npz").read_bytes()
+    cases = {"periods": [*MINIMAL, "--set", "periods=2", "--out", str(out), "--extend"],
+             "--extend": [*MINIMAL, "--set", "periods=4", "--out", str(out), "--extend", "--restart"]}
+    for name, args in cases.items():
+        p = cli(args)
+        assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+        assert len(p.stderr.strip().splitlines()) == 1 and f"error: {name}:" in p.stderr, p.stderr
+    p = cli([*MINIMAL, "--set", "periods=4", "--extend"])
+    assert p.returncode == 2 and "--extend: needs --out" in p.stderr
+    # the refused runs left the 3-period checkpoint as it was
+    assert (out / "checkpoint.npz").read_bytes() == before
 
 
 @pytest.mark.slow
