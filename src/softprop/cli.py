@@ -258,9 +258,17 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
         check_out_dir(out)
         if cache is not None:
             check_out_dir(cache, "--cache")
-        if not quick and set(names or ORDER) & {"fig1", "fig5", "figS1", "sickle"}:
-            warnings.warn("--full runs the RBC figures at the paper's lattice (3e6 steps of 770k nodes per point, "
-                          "about 40 h each on one CPU core); the GPU path is not wired in yet", stacklevel=1)
+        if not quick:
+            from softprop.lattice import CPU_CORE_MLUPS
+            from softprop.reproduce import figure_points, lattice_updates
+
+            n_lat, updates = lattice_updates([p for n in names or ORDER for p in figure_points(
+                n, {"quick": False, **overrides.get(n, {})})])
+            if n_lat:
+                warnings.warn(f"--full runs {n_lat} walled-lattice point(s) at the paper's lattice, {updates:.3g} "
+                              f"node updates: about {updates / (CPU_CORE_MLUPS * 1e6 * 3600):.0f} core-hours at "
+                              f"{CPU_CORE_MLUPS} MLUPS (one CPU core, measured; docs/performance.md); the points are "
+                              "cached, a killed run continues", stacklevel=1)
         rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
                       progress=sys.stderr.isatty(), overrides=overrides)
     except ParameterError as e:

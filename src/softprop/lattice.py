@@ -115,6 +115,12 @@ def apply_groups(base, given: dict, explicit: dict) -> dict:
     return lattice_values(groups, A, r0, tau, sign=1.0 if base.u1 > 0 else -1.0)
 
 
+#: coupled lattice updates per second (millions) of one CPU core on the paper's lattice (128x47x128, 642-node cell,
+#: aa streaming, double; measured 2026-12-16, docs/performance.md): the size of a run in hours before it starts
+#: (``softprop lattice --measure`` measures this machine instead)
+CPU_CORE_MLUPS = 42.1
+
+
 def plan(cfg, mlups: float | None = None) -> dict:
     """What a run of ``cfg`` is: its lattice values, groups, Mach number, node updates and (with a measured
     ``mlups``) the estimated wall time."""

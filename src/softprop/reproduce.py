@@ -106,6 +106,22 @@ def figure_points(name: str, params: dict) -> list:
         raise ParameterError(f"[{name}]", f"invalid parameters ({type(e).__name__}: {e})") from None
 
 
+def lattice_updates(points: list) -> tuple[int, float]:
+    """(number, node updates) of the walled-lattice points among ``points``, each point counted once (Fig. 1's run
+    is also a Fig. 5 point, the sickle example's lattice rows are Fig. 5's): the size of a run before it starts.
+    A four-cell run (Fig. S1) counts its lattice once."""
+    from softprop.config import RbcLbmConfig
+
+    seen: dict[str, float] = {}
+    for p in points:
+        r = dict(p.resolved or {})
+        if r.pop("model", None) not in ("rbc", "rbc-suspension") or p.key in seen:
+            continue
+        cfg = RbcLbmConfig(**{k: v for k, v in r.items() if k in RbcLbmConfig.model_fields})
+        seen[p.key] = float(cfg.Sx * cfg.ny * cfg.Sz) * cfg.periods * cfg.period
+    return len(seen), sum(seen.values())
+
+
 def parse_only(text: str | None) -> list[str] | None:
     """The figure names of ``--only A,B`` (None: all); an empty or unknown name is refused."""
     if text is None:

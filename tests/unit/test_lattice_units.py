@@ -97,3 +97,22 @@ def test_half_preset_is_the_paper_point_at_half_resolution():
     assert resolve_rbc_lbm({"preset": "half", "C1": 0.06}).kS == pytest.approx(half.kS * g["C1"] / 0.06, rel=1e-9)  # C1 ~ 1/kS
     with pytest.raises(ParameterError, match="kS.*C1"):
         resolve_rbc_lbm({"preset": "half", "kS": 0.01})
+
+
+def test_full_reproduce_counts_each_lattice_point_once_with_its_node_updates():
+    """The size of `reproduce --full` before it starts: Fig. 1's run is a Fig. 5 point, counted once, and each
+    point's node updates are those `softprop lattice` reports for it."""
+    from softprop.lattice import plan
+    from softprop.lbm.run import resolve
+    from softprop.reproduce import figure_points, lattice_updates
+
+    fig5 = figure_points("fig5", {"quick": False})
+    fig1 = figure_points("fig1", {"quick": False})
+    n5, u5 = lattice_updates(fig5)
+    assert n5 == len({p.key for p in fig5}) == 10
+    assert lattice_updates(fig1 + fig5) == (n5, u5)
+    one = resolve(fig5[0].kwargs["values"])
+    assert lattice_updates(fig5[:1]) == (1, plan(one)["node_updates"])
+    # the sickle example's Stokesian rows are not lattice points
+    sickle = figure_points("sickle", {"quick": False})
+    assert lattice_updates(sickle)[0] == len({p.key for p in sickle if p.resolved.get("model") == "rbc"})
