@@ -11,6 +11,7 @@ All values are in simulation units (see :mod:`softprop.units` for SI).
 from __future__ import annotations
 
 import math
+import sys
 import tomllib
 import typing
 import warnings
@@ -207,6 +208,13 @@ class FlowConfig(Validated):
                                      f"{-self.u1 / self.A:.6g}; set allow_net_flow=true for a net flow")
         if self.waveform != "smoothed" or self.tau_s > 0:
             self.make_waveform()  # refuses parameters of another waveform, a net flow, bad levels or samples
+        if self.waveform not in ("piecewise", "table") and self.u2 is None and not math.isfinite(self.U2):
+            raise ParameterError("A", f"must keep u2 = -u1/A finite, i.e. A > {abs(self.u1) / sys.float_info.max:.3g} "
+                                      f"at u1 = {self.u1:.6g}, got {self.A:.6g}")
+        if self.waveform not in ("piecewise", "table") and not math.isfinite(self.period):
+            # each of T1 and A finite, their period T1 (1 + A) beyond a float (and u2 = -u1/A then 0)
+            raise ParameterError("A", f"must keep the period T1 (1 + A) finite, i.e. A < "
+                                      f"{sys.float_info.max / self.T1 - 1:.3g} at T1 = {self.T1:.6g}, got {self.A:.6g}")
 
     def make_waveform(self):
         from softprop.flows.waveforms import make_waveform
@@ -714,7 +722,8 @@ class RbcLbmConfig(Validated):
                           hi_open=False)
     u1: float = P(1.6e-3, "dx/dt", "forward centre-line velocity amplitude")
     A: float = P(4.0, "1", "asymmetry T2/T1 = -u1/u2 (rectangular)", lo=0)
-    T1: int = P(200000, "dt", "forward section length (steps); the time scale of piecewise", lo=1, lo_open=False)
+    T1: int = P(200000, "dt", "forward section length (steps); the time scale of piecewise", lo=1, lo_open=False,
+                hi=2**53, hi_open=False)
     waveform: str = P("rectangular", "-", "rectangular (the paper's) or piecewise (levels, durations)",
                       choices=("rectangular", "piecewise"))
     levels: tuple[float, ...] | None = P(None, "u1", "piecewise: section amplitudes in units of u1")
@@ -757,11 +766,20 @@ class RbcLbmConfig(Validated):
                                        f"must start inside the channel), got {self.y0!r}")
         wf = self.make_waveform()
         if wf.peak() >= MACH_MAX * CS:
+            if self.levels is None:  # u1 alone passed above: the backward velocity u1/A is the fast one
+                raise ParameterError("A", f"must keep the backward velocity |u1|/A below Mach {MACH_MAX}, i.e. "
+                                          f"A > {abs(self.u1) / (MACH_MAX * CS):.4g} at u1 = {self.u1:.4g}, got "
+                                          f"{self.A:.4g}")
             raise ParameterError("levels", f"the largest section velocity {wf.peak():.4g} must stay below Mach "
                                            f"{MACH_MAX} ({MACH_MAX * CS:.4g} lattice units)")
         for sec in wf.sections():
+            name = "A" if self.waveform == "rectangular" else "durations"
+            # the loop's time is a float64: whole steps are exact up to 2^53
+            if not sec.t1 <= 2**53:
+                raise ParameterError(name, f"must keep every section end <= 2^53 steps (exact in float64 time) at "
+                                           f"T1 = {self.T1}, got "
+                                           f"{self.A if self.waveform == 'rectangular' else self.durations}")
             if abs(sec.t1 - round(sec.t1)) > 1e-6:
-                name = "A" if self.waveform == "rectangular" else "durations"
                 what = "A * T1" if self.waveform == "rectangular" else "every section end T1 * sum(durations[:i])"
                 raise ParameterError(name, f"{what} must be an integer number of steps, got {sec.t1}")
 

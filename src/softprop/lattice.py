@@ -25,6 +25,7 @@ from the asked ones by the rounding; :func:`plan` reports both).
 from __future__ import annotations
 
 import math
+import sys
 from fractions import Fraction
 
 from softprop.analysis.observables import capillary_number
@@ -38,6 +39,10 @@ MACH_MAX = 0.1
 GROUP_SETS = {"chi": "ny", "Re": "u1", "C1": "kS", "T1_over_tR": "T1", "kalpha_over_kS": "kalpha",
               "kB_over_kS_r0sq": "kB", "kV_over_kS": "kV", "box_x": "Sx", "box_z": "Sz"}
 GROUPS = tuple(GROUP_SETS)
+
+
+#: the most nodes along one lattice axis (the generated kernels index with 32-bit integers)
+MAX_AXIS = 2**31 - 1
 
 
 def _nu(tau: float) -> float:
@@ -89,15 +94,38 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
         raise ParameterError("tau", f"must be in (0.5, inf), got {tau!r}")
     nu = _nu(tau)
     d0 = 2.0 * r0
-    ny = max(4, int(round(d0 / groups["chi"])))
+
+    def axis(group: str, n: float) -> int:
+        # a lattice axis is indexed with 32-bit integers by the generated kernels
+        if not n < MAX_AXIS:
+            raise ParameterError(group, f"gives {n:.3g} nodes along an axis at r0 = {r0:g}, more than {MAX_AXIS}; "
+                                        f"valid: {group} {'>' if group == 'chi' else '<'} "
+                                        f"{(d0 / MAX_AXIS) if group == 'chi' else (MAX_AXIS / d0):.3g}")
+        return int(round(n))
+
+    def positive(group: str, name: str, v: float) -> float:
+        # two finite groups can still give a lattice value beyond a float (or one that underflows to 0)
+        if not (math.isfinite(v) and v > 0 and abs(v) >= sys.float_info.min):
+            raise ParameterError(group, f"gives {name} = {v:.3g} in lattice units with the other groups "
+                                        f"({', '.join(f'{g} = {groups[g]:.4g}' for g in GROUPS)}); choose {group} "
+                                        "so that it is a finite positive float")
+        return v
+
+    ny = max(4, axis("chi", d0 / groups["chi"]))
     w = 0.5 * ny
-    u1 = groups["Re"] * nu / ny
-    t_R = groups["C1"] * w**2 / (2.0 * u1 * r0)
-    kS = nu * r0 / t_R  # eta = rho nu with rho = 1
-    return {"Sx": max(8, int(round(groups["box_x"] * d0))), "ny": ny, "Sz": max(8, int(round(groups["box_z"] * d0))),
-            "tau": float(tau), "r0": float(r0), "u1": math.copysign(u1, sign), "kS": kS,
-            "kalpha": groups["kalpha_over_kS"] * kS, "kB": groups["kB_over_kS_r0sq"] * kS * r0**2,
-            "kV": groups["kV_over_kS"] * kS, "T1": _whole_T1(groups["T1_over_tR"] * t_R, A)}
+    u1 = positive("Re", "u1", groups["Re"] * nu / ny)
+    t_R = positive("C1", "t_R", groups["C1"] * w**2 / (2.0 * u1 * r0))
+    kS = positive("C1", "kS", nu * r0 / t_R)  # eta = rho nu with rho = 1
+    moduli = {k: positive(g, k, groups[g] * kS * (r0**2 if k == "kB" else 1.0))
+              for k, g in (("kalpha", "kalpha_over_kS"), ("kB", "kB_over_kS_r0sq"), ("kV", "kV_over_kS"))}
+    T1 = groups["T1_over_tR"] * t_R
+    if not T1 <= 2**53:  # whole steps are exact in the loop's float64 time up to 2^53
+        raise ParameterError("T1_over_tR", f"gives T1 = {T1:.3g} steps (t_R = {t_R:.4g}), above 2^53; valid: "
+                                           f"T1_over_tR <= {2**53 / t_R:.4g}")
+    return {"Sx": max(8, axis("box_x", groups["box_x"] * d0)), "ny": ny,
+            "Sz": max(8, axis("box_z", groups["box_z"] * d0)),
+            "tau": float(tau), "r0": float(r0), "u1": math.copysign(u1, sign), "kS": kS, **moduli,
+            "T1": _whole_T1(T1, A)}
 
 
 def apply_groups(base, given: dict, explicit: dict) -> dict:

@@ -44,6 +44,19 @@ def assert_refused(r, name):
     (["run", "rbc", "--set", "preset=quick", "--set", "u1=0.3"], "u1"),
     (["run", "rbc", "--set", "periods=1.5"], "periods"),
     (["run", "rbc_stokes", "--set", "subdivisions=2.5"], "subdivisions"),
+    # each finite, the period T1 (1 + A) beyond a float (found by the slow fuzz campaign, 2026-12-16)
+    (["run", "capsule", "--set", "A=1.4381545078898528e+305"], "A"),
+    (["run", "minimal", "--set", "T1=1e308"], "A"),
+    # the lattice's time is a float64 of whole steps: section ends beyond 2^53 (was an OverflowError traceback)
+    (["run", "rbc", "--set", "A=1e305"], "A"),
+    (["run", "rbc", "--set", "T1=1e300"], "T1"),
+    (["run", "capsule", "--set", "A=5e-324"], "A"),  # u2 = -u1/A = -inf
+    (["run", "rbc", "--set", "A=0.01"], "A"),  # |u1|/A beyond Mach 0.1 (was named `levels`)
+    # finite groups whose lattice values are not (were OverflowError tracebacks in lattice.lattice_values)
+    (["run", "rbc", "--set", "Re=1e-308"], "Re"),
+    (["run", "rbc", "--set", "chi=1e-300"], "chi"),
+    (["run", "rbc", "--set", "T1_over_tR=1e300"], "T1_over_tR"),
+    (["lattice", "--set", "box_x=1e20", "--no-measure"], "box_x"),
     (["theory", "minimal", "--set", "u1=800"], "u1"),
     (["theory", "minimal", "--set", "u1=1e300"], "u1"),
     (["theory", "minimal", "--set", "A=1e-300"], "A"),

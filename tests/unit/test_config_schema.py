@@ -22,7 +22,7 @@ from softprop.errors import ParameterError
     (FlowConfig, {"k": 70.0}, "k: unknown parameter of FlowConfig"),
     (CapsuleConfig, {"a": 2.0}, "a: must be below the mean edge length"),
     # an int no float can hold: refused before the cross-field rules (A * T1) could overflow (found by CI's fuzz)
-    (RbcLbmConfig, {"T1": 10**400}, "T1: must be a finite number in \\[1, inf\\)"),
+    (RbcLbmConfig, {"T1": 10**400}, "T1: must be in \\[1, 9007199254740992\\]"),
 ])
 def test_direct_construction_is_strict(cls, kw, match):
     with pytest.raises(ParameterError, match=match):

@@ -194,3 +194,24 @@ def test_single_precision_poiseuille_and_unknown_options():
         ChannelConfig(streaming="push")
     with pytest.raises(ParameterError, match="^precision:"):
         ChannelConfig(precision="half")
+
+
+def test_loading_the_lattice_kernels_leaves_the_floating_point_environment_alone():
+    """pystencils' default -Ofast links gcc's crtfastmath.o, which turns on flush-to-zero for the whole process
+    when the module loads; softprop's kernels (and the wall kernels) are built without it. In a fresh process:
+    a subnormal survives building and stepping a channel with walls, in both precisions."""
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np\n"
+            "from softprop.lbm.channel import Channel, ChannelConfig\n"
+            "tiny = sys.float_info.min\n"
+            "assert np.float64(tiny) / 4.0 > 0.0\n"
+            "for p in ('single', 'double'):\n"
+            "    ch = Channel(ChannelConfig(Sx=8, ny=8, Sz=8, streaming='aa', precision=p))\n"
+            "    ch.step(2)\n"
+            "    assert np.float64(tiny) / 4.0 > 0.0, p\n"
+            "    assert np.float32(np.finfo(np.float32).tiny) / np.float32(4.0) > 0.0, p\n"
+            "print('ok')\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr

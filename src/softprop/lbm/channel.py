@@ -67,6 +67,45 @@ def codegen_cache_dir() -> Path:
     return p
 
 
+def cpu_jit():
+    """pystencils' CPU JIT with this package's compiler flags and code cache.
+
+    pystencils compiles with ``-Ofast``; gcc then links ``crtfastmath.o`` into the module (also with
+    ``-shared``), whose constructor switches the loading process to flush-to-zero / denormals-are-zero: every
+    later numpy or numba computation of the process (a Stokesian point after a lattice point in one sweep worker)
+    would flush subnormals. ``-O3`` with the parts of fast-math that leave the floating-point environment alone
+    instead (measured equally fast, docs/performance.md; tested: subnormals survive loading a kernel).
+    """
+    from pystencils.jit import CpuJit
+    from pystencils.jit.cpu.compiler_info import CompilerInfo
+
+    info = CompilerInfo.get_default(optlevel="3", extra_cxxflags=["-fno-math-errno", "-fno-trapping-math"])
+    return CpuJit(compiler_info=info, objcache=codegen_cache_dir())
+
+
+def _boundary_handling(gpu: bool):
+    """lbmpy's boundary handling, its CPU kernels compiled by :func:`cpu_jit` (lbmpy takes no JIT argument, so
+    its one kernel factory is overridden; without it the wall kernels are built with pystencils' default
+    ``-Ofast`` and set flush-to-zero for the process)."""
+    from lbmpy.boundaries import LatticeBoltzmannBoundaryHandling
+    from lbmpy.boundaries.boundaryhandling import create_lattice_boltzmann_boundary_kernel
+
+    if gpu:
+        return LatticeBoltzmannBoundaryHandling
+
+    class WallHandling(LatticeBoltzmannBoundaryHandling):
+        def _create_boundary_kernel(self, symbolic_field, symbolic_index_field, boundary_obj, prev_timestep=None):
+            from lbmpy.advanced_streaming import Timestep
+
+            return create_lattice_boltzmann_boundary_kernel(
+                symbolic_field, symbolic_index_field, self._lb_method, boundary_obj,
+                prev_timestep=Timestep.BOTH if prev_timestep is None else prev_timestep,
+                streaming_pattern=self._streaming_pattern, target=self._target, cpu_openmp=self._openmp,
+                default_dtype=self._default_dtype, jit=cpu_jit())
+
+    return WallHandling
+
+
 def cpu_vector_target():
     """The widest x86 vector target this CPU supports (read from /proc/cpuinfo; no py-cpuinfo needed)."""
     import pystencils as ps
@@ -285,9 +324,7 @@ def _kernels(shape, tau, vectorize, collision="bgk", threads=1, streaming="pull"
         kc = ps.CreateKernelConfig(target=ps.Target.CUDA, default_dtype=dtype)
         updates = {ts: ps.create_kernel(rule, config=kc).compile() for ts, rule in rules.items()}
         return method, updates, ps.create_kernel(init_rule, config=kc).compile(), str(ps.Target.CUDA)
-    from pystencils.jit import CpuJit
-
-    jit = CpuJit(objcache=codegen_cache_dir())
+    jit = cpu_jit()
     tgt = cpu_vector_target() if vectorize is not False else ps.Target.GenericCPU
 
     def config(t):
@@ -321,7 +358,7 @@ class Channel:
 
     def __init__(self, cfg: ChannelConfig):
         import pystencils as ps
-        from lbmpy.boundaries import LatticeBoltzmannBoundaryHandling, NoSlip
+        from lbmpy.boundaries import NoSlip
 
         self.cfg = cfg
         gpu = cfg.target == "gpu"
@@ -336,7 +373,7 @@ class Channel:
         for name in dh.array_names:
             dh.fill(name, 0.0, ghost_layers=True)
         dtype = np.dtype(PRECISIONS[cfg.precision]).name
-        self._bh = LatticeBoltzmannBoundaryHandling(self.method, dh, "src", name="walls",
+        self._bh = _boundary_handling(gpu)(self.method, dh, "src", name="walls",
                                                     target=ps.Target.GPU if gpu else ps.Target.CPU,
                                                     streaming_pattern=cfg.streaming, default_dtype=dtype)
         # slices that include ghost layers: index 0 and -1 along y are the ghost layers, i.e. halfway walls
