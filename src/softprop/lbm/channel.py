@@ -74,7 +74,8 @@ def cpu_jit():
     ``-shared``), whose constructor switches the loading process to flush-to-zero / denormals-are-zero: every
     later numpy or numba computation of the process (a Stokesian point after a lattice point in one sweep worker)
     would flush subnormals. ``-O3`` with the parts of fast-math that leave the floating-point environment alone
-    instead (measured equally fast, docs/performance.md; tested: subnormals survive loading a kernel).
+    instead (single precision measured as fast, ``benchmarks/jit_flags.py``; tested: subnormals survive loading a
+    kernel).
     """
     from pystencils.jit import CpuJit
     from pystencils.jit.cpu.compiler_info import CompilerInfo
