@@ -37,9 +37,10 @@ DEVIATIONS = {
         "The quick points (T1 = 10 t_R) are not quasi-static. At the paper's T1/t_R (87) three periods are not a "
         "measurement: at C1 = 0.12 the step wanders in sign over 16 periods with a slow shape mode, as does the "
         "A = 1 control; at C1 <= 0.06 it settles within ~5 periods (half resolution: +0.023, +0.014, +0.003 d0 at "
-        "C1 = 0.06, 0.03, 0.015, no negative branch), but at C1 = 0.03 it changes from +0.007 (r0 = 3.4) to "
-        "+0.014 (r0 = 4.5) to near zero, rising to +0.004 after 6 periods (r0 = 6.75): not converged in resolution "
-        "(docs/lbm.md \"The stiff branch\").",
+        "C1 = 0.06, 0.03, 0.015, and +0.0013 at 0.01: no negative branch), and stops settling between C1 = 0.06 "
+        "and 0.09; at C1 = 0.03 it is +0.007 (r0 = 3.4), +0.014 (r0 = 4.5) and +0.005 (r0 = 6.75, settled over 12 "
+        "periods): positive at every resolution, its size uncertain by a factor ~3 (docs/lbm.md \"The stiff "
+        "branch\", \"Fig. 5's C1 range\").",
     ],
     "fig5u": [
         "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
