@@ -103,6 +103,9 @@ CASES = {
     # the IB kernel at fixed r0: the dimple (0.1 d0 = 0.9 dx at r0 = 4.5) lies inside peskin4's 4 dx support; does
     # a narrower support move the step as the resolution does?
     "half_C03_tau1_roma3": {"preset": "half", "C1": 0.03, "tau": 1.0, "kernel": "roma3", "periods": 12},
+    # (it stops in period 1, Mach 0.12: the narrower kernel needs a smaller kS/eta) - at tau = 0.75, beside
+    # half_C03_tau075 with the Peskin kernel
+    "half_C03_tau075_roma3": {"preset": "half", "C1": 0.03, "tau": 0.75, "kernel": "roma3", "periods": 10},
 }
 
 
