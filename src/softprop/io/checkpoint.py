@@ -3,9 +3,10 @@
 A checkpoint is an ``.npz`` archive of named arrays plus a ``__meta__`` entry (JSON) holding the format name,
 :data:`CHECKPOINT_VERSION`, the engine (``stokesian``, ``lbm``), the run's configuration hash and a SHA-256 of
 every array (name, dtype, shape and bytes), and the hash of the configuration without its length
-(:func:`base_hash`: ``periods`` dropped), which lets a finished or killed run be *extended* to more periods. :func:`save` writes it through a unique temporary file (fsync, then
-rename) and keeps the previous good checkpoint beside it as ``<name>.prev.npz``, so a kill at any moment -
-during the write or between the two renames - leaves at least one complete checkpoint.
+(:func:`base_hash`: ``periods`` dropped), which lets a finished or killed run be *extended* to more periods.
+:func:`save` writes it through a unique temporary file (fsync, then rename) and keeps the previous good
+checkpoint beside it as ``<name>.prev.npz``, so a kill at any moment - during the write or between the two
+renames - leaves at least one complete checkpoint.
 
 :func:`load` reads the newest good one: a file that is truncated, zero-length, not an archive, of another
 format version, or whose checksum does not match (a hand edit) is reported in one line naming the file and

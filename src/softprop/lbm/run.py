@@ -15,7 +15,8 @@ __all__ = ["CS", "MACH_MAX", "PRESETS", "RbcLbmConfig", "resolve", "simulate_rbc
            "measure_mlups"]
 
 
-def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False, extend: bool = False) -> dict:
+def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False,
+                 extend: bool = False) -> dict:
     """The summary dict of :func:`execute_rbc`."""
     return execute_rbc(cfg, out_dir, progress, restart, extend)[1]
 
@@ -53,9 +54,9 @@ def execute_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = 
     """Run one RBC in the walled channel; its final state and summary dict (``softprop run rbc --json``).
 
     With ``out_dir`` the run checkpoints after every period (fluid PDFs, velocity field, cell, detector and
-    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint, ``extend`` continues
-    one of this configuration with fewer periods. The
-    files are those of every model (:func:`softprop.core.writers.standard_writers`).
+    drive state) and a rerun resumes from it bit for bit; ``restart`` discards the folder's checkpoint,
+    ``extend`` continues one of this configuration with fewer periods. The files are those of every model
+    (:func:`softprop.core.writers.standard_writers`).
     """
     from softprop.core.execute import execute
     from softprop.core.state import DriverOptions
