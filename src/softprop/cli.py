@@ -240,7 +240,7 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
               cache: Annotated[Optional[Path], typer.Option("--cache", help="point cache (default OUT/cache)")] = None,
               config: ConfigOpt = None):
     """Reproduce the paper: every figure's sweep (cached, on Dask), PNG/PDF figures, data and a report."""
-    from softprop.reproduce import ORDER, parse_only, read_config, reproduce as run_all
+    from softprop.reproduce import parse_only, read_config, reproduce as run_all
 
     try:
         overrides = {}
@@ -258,17 +258,6 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
         check_out_dir(out)
         if cache is not None:
             check_out_dir(cache, "--cache")
-        if not quick:
-            from softprop.lattice import CPU_CORE_MLUPS
-            from softprop.reproduce import figure_points, lattice_updates
-
-            n_lat, updates = lattice_updates([p for n in names or ORDER for p in figure_points(
-                n, {"quick": False, **overrides.get(n, {})})])
-            if n_lat:
-                warnings.warn(f"--full runs {n_lat} walled-lattice point(s) at the paper's lattice, {updates:.3g} "
-                              f"node updates: about {updates / (CPU_CORE_MLUPS * 1e6 * 3600):.0f} core-hours at "
-                              f"{CPU_CORE_MLUPS} MLUPS (one CPU core, measured; docs/performance.md); the points are "
-                              "cached, a killed run continues", stacklevel=1)
         rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
                       progress=sys.stderr.isatty(), overrides=overrides)
     except ParameterError as e:

@@ -20,7 +20,7 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from softprop.errors import ParameterError
-from softprop.lattice import CS, GROUP_SETS, GROUPS, MACH_MAX, apply_groups
+from softprop.lattice import CS, GROUP_SETS, GROUPS, MACH_MAX, MAX_STEPS, apply_groups
 
 
 #: the samples of a run are kept in memory: at most this many per period, and MAX_SAMPLES in all
@@ -208,13 +208,16 @@ class FlowConfig(Validated):
                                      f"{-self.u1 / self.A:.6g}; set allow_net_flow=true for a net flow")
         if self.waveform != "smoothed" or self.tau_s > 0:
             self.make_waveform()  # refuses parameters of another waveform, a net flow, bad levels or samples
-        if self.waveform not in ("piecewise", "table") and self.u2 is None and not math.isfinite(self.U2):
-            raise ParameterError("A", f"must keep u2 = -u1/A finite, i.e. A > {abs(self.u1) / sys.float_info.max:.3g} "
-                                      f"at u1 = {self.u1:.6g}, got {self.A:.6g}")
-        if self.waveform not in ("piecewise", "table") and not math.isfinite(self.period):
-            # each of T1 and A finite, their period T1 (1 + A) beyond a float (and u2 = -u1/A then 0)
-            raise ParameterError("A", f"must keep the period T1 (1 + A) finite, i.e. A < "
-                                      f"{sys.float_info.max / self.T1 - 1:.3g} at T1 = {self.T1:.6g}, got {self.A:.6g}")
+        if self.waveform not in ("piecewise", "table"):
+            # each of u1, T1 and A finite, u2 = -u1/A or the period T1 (1 + A) can still be beyond a float
+            if self.u2 is None and not math.isfinite(self.U2):
+                raise ParameterError("A", f"must keep u2 = -u1/A finite, i.e. A > "
+                                          f"{abs(self.u1) / sys.float_info.max:.3g} at u1 = {self.u1:.6g}, got "
+                                          f"{self.A:.6g}")
+            if not math.isfinite(self.period):
+                raise ParameterError("A", f"must keep the period T1 (1 + A) finite, i.e. A < "
+                                          f"{sys.float_info.max / self.T1 - 1:.3g} at T1 = {self.T1:.6g}, got "
+                                          f"{self.A:.6g}")
 
     def make_waveform(self):
         from softprop.flows.waveforms import make_waveform
@@ -723,7 +726,7 @@ class RbcLbmConfig(Validated):
     u1: float = P(1.6e-3, "dx/dt", "forward centre-line velocity amplitude")
     A: float = P(4.0, "1", "asymmetry T2/T1 = -u1/u2 (rectangular)", lo=0)
     T1: int = P(200000, "dt", "forward section length (steps); the time scale of piecewise", lo=1, lo_open=False,
-                hi=2**53, hi_open=False)
+                hi=MAX_STEPS, hi_open=False)
     waveform: str = P("rectangular", "-", "rectangular (the paper's) or piecewise (levels, durations)",
                       choices=("rectangular", "piecewise"))
     levels: tuple[float, ...] | None = P(None, "u1", "piecewise: section amplitudes in units of u1")
@@ -774,8 +777,7 @@ class RbcLbmConfig(Validated):
                                            f"{MACH_MAX} ({MACH_MAX * CS:.4g} lattice units)")
         for sec in wf.sections():
             name = "A" if self.waveform == "rectangular" else "durations"
-            # the loop's time is a float64: whole steps are exact up to 2^53
-            if not sec.t1 <= 2**53:
+            if not sec.t1 <= MAX_STEPS:
                 raise ParameterError(name, f"must keep every section end <= 2^53 steps (exact in float64 time) at "
                                            f"T1 = {self.T1}, got "
                                            f"{self.A if self.waveform == 'rectangular' else self.durations}")

@@ -41,6 +41,9 @@ GROUP_SETS = {"chi": "ny", "Re": "u1", "C1": "kS", "T1_over_tR": "T1", "kalpha_o
 GROUPS = tuple(GROUP_SETS)
 
 
+#: the most steps a section may end at: whole steps are exact in the loop's float64 time up to 2^53
+MAX_STEPS = 2**53
+
 #: the most nodes along one lattice axis (the generated kernels index with 32-bit integers)
 MAX_AXIS = 2**31 - 1
 
@@ -105,7 +108,7 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
 
     def positive(group: str, name: str, v: float) -> float:
         # two finite groups can still give a lattice value beyond a float (or one that underflows to 0)
-        if not (math.isfinite(v) and v > 0 and abs(v) >= sys.float_info.min):
+        if not (math.isfinite(v) and v >= sys.float_info.min):
             raise ParameterError(group, f"gives {name} = {v:.3g} in lattice units with the other groups "
                                         f"({', '.join(f'{g} = {groups[g]:.4g}' for g in GROUPS)}); choose {group} "
                                         "so that it is a finite positive float")
@@ -119,9 +122,9 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
     moduli = {k: positive(g, k, groups[g] * kS * (r0**2 if k == "kB" else 1.0))
               for k, g in (("kalpha", "kalpha_over_kS"), ("kB", "kB_over_kS_r0sq"), ("kV", "kV_over_kS"))}
     T1 = groups["T1_over_tR"] * t_R
-    if not T1 <= 2**53:  # whole steps are exact in the loop's float64 time up to 2^53
+    if not T1 <= MAX_STEPS:
         raise ParameterError("T1_over_tR", f"gives T1 = {T1:.3g} steps (t_R = {t_R:.4g}), above 2^53; valid: "
-                                           f"T1_over_tR <= {2**53 / t_R:.4g}")
+                                           f"T1_over_tR <= {MAX_STEPS / t_R:.4g}")
     return {"Sx": max(8, axis("box_x", groups["box_x"] * d0)), "ny": ny,
             "Sz": max(8, axis("box_z", groups["box_z"] * d0)),
             "tau": float(tau), "r0": float(r0), "u1": math.copysign(u1, sign), "kS": kS, **moduli,

@@ -8,6 +8,7 @@ import math
 import platform
 import sys
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -111,6 +112,7 @@ def lattice_updates(points: list) -> tuple[int, float]:
     is also a Fig. 5 point, the sickle example's lattice rows are Fig. 5's): the size of a run before it starts.
     A four-cell run (Fig. S1) counts its lattice once."""
     from softprop.config import RbcLbmConfig
+    from softprop.lattice import plan
 
     seen: dict[str, float] = {}
     for p in points:
@@ -118,7 +120,7 @@ def lattice_updates(points: list) -> tuple[int, float]:
         if r.pop("model", None) not in ("rbc", "rbc-suspension") or p.key in seen:
             continue
         cfg = RbcLbmConfig(**{k: v for k, v in r.items() if k in RbcLbmConfig.model_fields})
-        seen[p.key] = float(cfg.Sx * cfg.ny * cfg.Sz) * cfg.periods * cfg.period
+        seen[p.key] = float(plan(cfg)["node_updates"])
     return len(seen), sum(seen.values())
 
 
@@ -186,6 +188,15 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
             if n not in point_groups[p.key]:
                 point_groups[p.key].append(n)
     all_pts = [p for n in names for p in pts[n]]
+    if not quick:
+        from softprop.lattice import CPU_CORE_MLUPS
+
+        n_lat, updates = lattice_updates(all_pts)
+        if n_lat:
+            warnings.warn(f"--full runs {n_lat} walled-lattice point(s) at the paper's lattice, {updates:.3g} node "
+                          f"updates: about {updates / (CPU_CORE_MLUPS * 1e6 * 3600):.0f} core-hours at "
+                          f"{CPU_CORE_MLUPS} MLUPS (one CPU core, measured; docs/performance.md); the points are "
+                          "cached, a killed run continues", stacklevel=2)
     unique = {p.key: p for p in all_pts}
     counts = {n: len({p.key for p in pts[n]}) for n in names}
     on_done, stop = _progress(counts, len(unique), progress, point_groups)
