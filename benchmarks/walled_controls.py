@@ -106,6 +106,14 @@ CASES = {
     # (it stops in period 1, Mach 0.12: the narrower kernel needs a smaller kS/eta) - at tau = 0.75, beside
     # half_C03_tau075 with the Peskin kernel
     "half_C03_tau075_roma3": {"preset": "half", "C1": 0.03, "tau": 0.75, "kernel": "roma3", "periods": 10},
+    # box size at the settled C1 = 0.03 point (the half preset's box is 64 dx = 7.1 d0 in x and z; the cell's
+    # periodic images sit one box apart)
+    "half_C03_tau1_box5": {"preset": "half", "C1": 0.03, "tau": 1.0, "box_x": 5.0, "box_z": 5.0, "periods": 12},
+    "half_C03_tau1_box10": {"preset": "half", "C1": 0.03, "tau": 1.0, "box_x": 10.0, "box_z": 10.0, "periods": 12},
+    # Fig. 5 at chi = 0.5 (2w = 18), tau by the same kS/eta <= 0.03 rule (the C1/nu ratio, so T1 in steps, is
+    # that of half_chi05_C03_tau07)
+    "half_chi05_C01": {"preset": "half", "chi": 0.5, "C1": 0.01, "tau": 0.5667, "periods": 12},
+    "half_chi05_C06": {"preset": "half", "chi": 0.5, "C1": 0.06, "tau": 0.9, "periods": 12},
 }
 
 
