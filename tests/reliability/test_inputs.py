@@ -57,6 +57,9 @@ def assert_refused(r, name):
     (["run", "rbc", "--set", "chi=1e-300"], "chi"),
     (["run", "rbc", "--set", "T1_over_tR=1e300"], "T1_over_tR"),
     (["lattice", "--set", "box_x=1e20", "--no-measure"], "box_x"),
+    # below the 2^31 axis bound but beyond any memory: refused before numpy's allocation traceback
+    (["run", "rbc", "--set", "preset=half", "--set", "box_x=1e8"], "Sx"),
+    (["run", "rbc", "--set", "preset=half", "--set", "box_z=1e8"], "Sz"),
     (["theory", "minimal", "--set", "u1=800"], "u1"),
     (["theory", "minimal", "--set", "u1=1e300"], "u1"),
     (["theory", "minimal", "--set", "A=1e-300"], "A"),

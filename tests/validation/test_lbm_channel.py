@@ -215,3 +215,11 @@ def test_loading_the_lattice_kernels_leaves_the_floating_point_environment_alone
             "print('ok')\n")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr
+
+
+@pytest.mark.parametrize("streaming,precision", [("aa", "double"), ("pull", "single")])
+def test_field_bytes_is_what_the_channel_allocates(streaming, precision):
+    # the memory refusal (a box beyond this machine's memory) is computed from field_bytes before allocating
+    cfg = ChannelConfig(Sx=6, ny=5, Sz=4, streaming=streaming, precision=precision)
+    ch = Channel(cfg)
+    assert sum(a.nbytes for a in ch.dh.cpu_arrays.values()) == cfg.field_bytes

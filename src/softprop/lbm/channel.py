@@ -190,6 +190,14 @@ class ChannelConfig:
             raise ParameterError("threads", "OpenMP threads are for target=cpu; leave threads = 1 on the GPU")
 
     @property
+    def field_bytes(self) -> int:
+        """Bytes of the channel's fields, ghost layers included: 19 PDFs (twice with the pull pattern), force,
+        velocity and density per node, and the walls' 32-bit flags (the boundary index lists come on top)."""
+        values = 19 * (2 if self.streaming == "pull" else 1) + 7
+        per_node = values * np.dtype(PRECISIONS[self.precision]).itemsize + 4
+        return (self.Sx + 2) * (self.ny + 2) * (self.Sz + 2) * per_node
+
+    @property
     def w(self) -> float:
         return 0.5 * self.ny
 
@@ -232,6 +240,29 @@ STREAMING = ("pull", "aa")
 PRECISIONS = {"double": np.float64, "single": np.float32}
 #: where the fields live and the kernels run
 TARGETS = ("cpu", "gpu")
+
+
+def host_memory_bytes() -> int | None:
+    """This machine's physical memory in bytes (None where the OS does not say)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def _refuse_size(cfg: ChannelConfig, have: int | None, why: str) -> None:
+    """A one-line :class:`ParameterError` for a lattice too large for this machine's memory, naming its longest
+    axis and the largest value that fits (with the other two axes kept)."""
+    n = {"Sx": cfg.Sx, "ny": cfg.ny, "Sz": cfg.Sz}
+    axis = max(n, key=n.get)
+    others = math.prod(v + 2 for k, v in n.items() if k != axis)
+    valid = ""
+    if have:
+        most = int(have // (cfg.field_bytes / ((n[axis] + 2) * others)) // others) - 2
+        valid = f"; valid at {', '.join(f'{k} = {v}' for k, v in n.items() if k != axis)}: {axis} <= {max(most, 0)}"
+    raise ParameterError(axis, f"the {cfg.Sx} x {cfg.ny} x {cfg.Sz} lattice needs {cfg.field_bytes / 2**30:.3g} GiB "
+                               f"for its fields ({cfg.precision}, {cfg.streaming}), {why}{valid} (a walled "
+                               "RBC run sets the axes from box_x, box_z, chi and r0)")
 
 
 def gpu_array_module(name: str = "backend"):
@@ -366,13 +397,21 @@ class Channel:
         #: the array module of the fields: numpy, or cupy on the GPU
         self.xp = gpu_array_module("target") if gpu else np
         shape = (int(cfg.Sx), int(cfg.ny), int(cfg.Sz))
-        self.method, self._updates, self._init, self.target = _kernels(
-            shape, float(cfg.tau), cfg.vectorize, cfg.collision, int(cfg.threads), cfg.streaming, cfg.precision,
-            cfg.target)
-        self._timesteps = _timesteps(cfg.streaming)
-        self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision, cfg.target)
-        for name in dh.array_names:
-            dh.fill(name, 0.0, ghost_layers=True)
+        have = host_memory_bytes()
+        # the fields have a host copy on every target; refused here, a too-large box is a one-line error instead
+        # of numpy's allocation traceback deep inside pystencils
+        if have is not None and cfg.field_bytes > have:
+            _refuse_size(cfg, have, f"more than this machine's {have / 2**30:.3g} GiB of memory")
+        try:
+            self.method, self._updates, self._init, self.target = _kernels(
+                shape, float(cfg.tau), cfg.vectorize, cfg.collision, int(cfg.threads), cfg.streaming,
+                cfg.precision, cfg.target)
+            self._timesteps = _timesteps(cfg.streaming)
+            self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision, cfg.target)
+            for name in dh.array_names:
+                dh.fill(name, 0.0, ghost_layers=True)
+        except MemoryError:
+            _refuse_size(cfg, have, "and the allocation failed (memory in use by other jobs?)")
         dtype = np.dtype(PRECISIONS[cfg.precision]).name
         self._bh = _boundary_handling(gpu)(self.method, dh, "src", name="walls",
                                                     target=ps.Target.GPU if gpu else ps.Target.CPU,
