@@ -300,7 +300,7 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
     est = (f"; {p['mlups']:.1f} MLUPS measured -> about {p['wall_s_estimate'] / 3600:.2f} h"
            if p["mlups"] else "")
     typer.echo(f"{lat['periods']} periods = {p['steps']:.4g} steps x {p['nodes']} nodes = "
-               f"{p['node_updates']:.3g} node updates{est}")
+               f"{p['node_updates']:.3g} node updates, fields {p['field_bytes'] / 2**30:.3g} GiB{est}")
 
 
 @app.command()

@@ -153,11 +153,17 @@ CPU_CORE_MLUPS = 42.1
 
 
 def plan(cfg, mlups: float | None = None) -> dict:
-    """What a run of ``cfg`` is: its lattice values, groups, Mach number, node updates and (with a measured
-    ``mlups``) the estimated wall time."""
+    """What a run of ``cfg`` is: its lattice values, groups, Mach number, node updates, the bytes of its fluid
+    fields (:attr:`~softprop.lbm.channel.ChannelConfig.field_bytes`: the memory a device needs at least) and
+    (with a measured ``mlups``) the estimated wall time."""
+    from softprop.lbm.channel import ChannelConfig
+
     steps = cfg.periods * cfg.period
     nodes = cfg.Sx * cfg.ny * cfg.Sz
     updates = nodes * steps
+    fields = ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, streaming=cfg.streaming,
+                           precision=cfg.precision).field_bytes
     return {"lattice": cfg.as_dict(), "groups": groups_of(cfg), "A": cfg.A, "t_R_steps": cfg.t_R,
             "mach": abs(cfg.u1) / CS, "nodes": nodes, "steps": steps, "node_updates": updates,
+            "field_bytes": fields,
             "mlups": mlups, "wall_s_estimate": updates / (mlups * 1e6) if mlups else None}
