@@ -25,6 +25,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
   ``r675_C03_tau1``, ``half_C03_tau075``: the C1 = 0.03 point at r0 = 3.375 and 6.75 and at tau = 0.75;
   ``half_chi05_C03_tau07``: the same point at chi = 0.5 (Fig. 5's second confinement); ``half_C03_tau1_Re_half``:
   at half the Reynolds number.
+* ``half_C03_tau1_box5``, ``half_C03_tau1_box10``: the C1 = 0.03 point in boxes of 5 and 10 d0 (x and z; the
+  preset's is 7.1 d0); ``half_chi05_C01``, ``half_chi05_C06``: Fig. 5 at chi = 0.5, C1 = 0.01 and 0.06.
 
 Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
 second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the

@@ -40,7 +40,10 @@ DEVIATIONS = {
         "C1 = 0.06, 0.03, 0.015, and +0.0013 at 0.01: no negative branch), and stops settling between C1 = 0.06 "
         "and 0.09; at C1 = 0.03 it is +0.007 (r0 = 3.4), +0.014 (r0 = 4.5) and +0.005 (r0 = 6.75, settled over 12 "
         "periods): positive at every resolution, its size uncertain by a factor ~3 (docs/lbm.md \"The stiff "
-        "branch\", \"Fig. 5's C1 range\").",
+        "branch\", \"Fig. 5's C1 range\"); box (7.1 against 10 d0: 2%), tau (0.75 against 1: 0.2%) and Re (1%) "
+        "are converged there. At chi = 0.5 the settled steps equal those at chi = 0.375 within 2-15% (C1 = 0.01, "
+        "0.03, 0.06) and are 1.7-2x larger in q: |Delta x| is not larger at chi = 0.38 (docs/lbm.md \"Box size, "
+        "tau, and Fig. 5 at chi = 0.5\").",
     ],
     "fig5u": [
         "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
