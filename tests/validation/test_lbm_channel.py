@@ -223,3 +223,15 @@ def test_field_bytes_is_what_the_channel_allocates(streaming, precision):
     cfg = ChannelConfig(Sx=6, ny=5, Sz=4, streaming=streaming, precision=precision)
     ch = Channel(cfg)
     assert sum(a.nbytes for a in ch.dh.cpu_arrays.values()) == cfg.field_bytes
+
+
+def test_a_failed_allocation_is_a_one_line_parameter_error(monkeypatch):
+    import softprop.lbm.channel as channel
+
+    def no_memory(*args, **kwargs):
+        raise MemoryError
+
+    monkeypatch.setattr(channel, "_data_handling", no_memory)
+    with pytest.raises(ParameterError, match=r"^Sx: the 9 x 5 x 4 lattice .* allocation failed") as e:
+        Channel(ChannelConfig(Sx=9, ny=5, Sz=4))
+    assert e.value.__suppress_context__

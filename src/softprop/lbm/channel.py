@@ -250,8 +250,8 @@ def host_memory_bytes() -> int | None:
         return None
 
 
-def _refuse_size(cfg: ChannelConfig, have: int | None, why: str) -> None:
-    """A one-line :class:`ParameterError` for a lattice too large for this machine's memory, naming its longest
+def _size_error(cfg: ChannelConfig, have: int | None, why: str) -> ParameterError:
+    """The one-line :class:`ParameterError` for a lattice too large for this machine's memory, naming its longest
     axis and the largest value that fits (with the other two axes kept)."""
     n = {"Sx": cfg.Sx, "ny": cfg.ny, "Sz": cfg.Sz}
     axis = max(n, key=n.get)
@@ -260,9 +260,9 @@ def _refuse_size(cfg: ChannelConfig, have: int | None, why: str) -> None:
     if have:
         most = int(have // (cfg.field_bytes / ((n[axis] + 2) * others)) // others) - 2
         valid = f"; valid at {', '.join(f'{k} = {v}' for k, v in n.items() if k != axis)}: {axis} <= {max(most, 0)}"
-    raise ParameterError(axis, f"the {cfg.Sx} x {cfg.ny} x {cfg.Sz} lattice needs {cfg.field_bytes / 2**30:.3g} GiB "
-                               f"for its fields ({cfg.precision}, {cfg.streaming}), {why}{valid} (a walled "
-                               "RBC run sets the axes from box_x, box_z, chi and r0)")
+    return ParameterError(axis, f"the {cfg.Sx} x {cfg.ny} x {cfg.Sz} lattice needs {cfg.field_bytes / 2**30:.3g} "
+                                f"GiB for its fields ({cfg.precision}, {cfg.streaming}), {why}{valid} (a walled "
+                                "RBC run sets the axes from box_x, box_z, chi and r0)")
 
 
 def gpu_array_module(name: str = "backend"):
@@ -401,7 +401,7 @@ class Channel:
         # the fields have a host copy on every target; refused here, a too-large box is a one-line error instead
         # of numpy's allocation traceback deep inside pystencils
         if have is not None and cfg.field_bytes > have:
-            _refuse_size(cfg, have, f"more than this machine's {have / 2**30:.3g} GiB of memory")
+            raise _size_error(cfg, have, f"more than this machine's {have / 2**30:.3g} GiB of memory")
         try:
             self.method, self._updates, self._init, self.target = _kernels(
                 shape, float(cfg.tau), cfg.vectorize, cfg.collision, int(cfg.threads), cfg.streaming,
@@ -410,8 +410,8 @@ class Channel:
             self.dh = dh = _data_handling(shape, cfg.streaming, cfg.precision, cfg.target)
             for name in dh.array_names:
                 dh.fill(name, 0.0, ghost_layers=True)
-        except MemoryError:
-            _refuse_size(cfg, have, "and the allocation failed (memory in use by other jobs?)")
+        except MemoryError:  # numpy's, or cupy's OutOfMemoryError (a MemoryError) on a GPU's smaller memory
+            raise _size_error(cfg, have, "and the allocation failed (memory in use by other jobs?)") from None
         dtype = np.dtype(PRECISIONS[cfg.precision]).name
         self._bh = _boundary_handling(gpu)(self.method, dh, "src", name="walls",
                                                     target=ps.Target.GPU if gpu else ps.Target.CPU,
