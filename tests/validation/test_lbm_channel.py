@@ -235,3 +235,5 @@ def test_a_failed_allocation_is_a_one_line_parameter_error(monkeypatch):
     with pytest.raises(ParameterError, match=r"^Sx: the 9 x 5 x 4 lattice .* allocation failed") as e:
         Channel(ChannelConfig(Sx=9, ny=5, Sz=4))
     assert e.value.__suppress_context__
+    # no bound from the physical memory here: the allocation failed below it
+    assert "valid" not in str(e.value)

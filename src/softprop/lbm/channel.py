@@ -190,12 +190,16 @@ class ChannelConfig:
             raise ParameterError("threads", "OpenMP threads are for target=cpu; leave threads = 1 on the GPU")
 
     @property
+    def node_bytes(self) -> int:
+        """Bytes of the fields per node: 19 PDFs (twice with the pull pattern), force, velocity, density and the
+        walls' 32-bit flag."""
+        return (19 * (2 if self.streaming == "pull" else 1) + 7) * np.dtype(PRECISIONS[self.precision]).itemsize + 4
+
+    @property
     def field_bytes(self) -> int:
-        """Bytes of the channel's fields, ghost layers included: 19 PDFs (twice with the pull pattern), force,
-        velocity and density per node, and the walls' 32-bit flags (the boundary index lists come on top)."""
-        values = 19 * (2 if self.streaming == "pull" else 1) + 7
-        per_node = values * np.dtype(PRECISIONS[self.precision]).itemsize + 4
-        return (self.Sx + 2) * (self.ny + 2) * (self.Sz + 2) * per_node
+        """Bytes of the channel's fields, ghost layers included (:attr:`node_bytes` per node; the boundary index
+        lists come on top)."""
+        return (self.Sx + 2) * (self.ny + 2) * (self.Sz + 2) * self.node_bytes
 
     @property
     def w(self) -> float:
@@ -251,14 +255,14 @@ def host_memory_bytes() -> int | None:
 
 
 def _size_error(cfg: ChannelConfig, have: int | None, why: str) -> ParameterError:
-    """The one-line :class:`ParameterError` for a lattice too large for this machine's memory, naming its longest
-    axis and the largest value that fits (with the other two axes kept)."""
+    """The one-line :class:`ParameterError` for a lattice too large for memory, naming its longest axis and,
+    given ``have`` bytes, the largest value that fits in them (with the other two axes kept)."""
     n = {"Sx": cfg.Sx, "ny": cfg.ny, "Sz": cfg.Sz}
     axis = max(n, key=n.get)
     others = math.prod(v + 2 for k, v in n.items() if k != axis)
     valid = ""
     if have:
-        most = int(have // (cfg.field_bytes / ((n[axis] + 2) * others)) // others) - 2
+        most = have // (cfg.node_bytes * others) - 2
         valid = f"; valid at {', '.join(f'{k} = {v}' for k, v in n.items() if k != axis)}: {axis} <= {max(most, 0)}"
     return ParameterError(axis, f"the {cfg.Sx} x {cfg.ny} x {cfg.Sz} lattice needs {cfg.field_bytes / 2**30:.3g} "
                                 f"GiB for its fields ({cfg.precision}, {cfg.streaming}), {why}{valid} (a walled "
@@ -411,7 +415,8 @@ class Channel:
             for name in dh.array_names:
                 dh.fill(name, 0.0, ghost_layers=True)
         except MemoryError:  # numpy's, or cupy's OutOfMemoryError (a MemoryError) on a GPU's smaller memory
-            raise _size_error(cfg, have, "and the allocation failed (memory in use by other jobs?)") from None
+            # no bound: the physical memory it would be computed from is more than what the allocation found
+            raise _size_error(cfg, None, "and the allocation failed (memory in use by other jobs?)") from None
         dtype = np.dtype(PRECISIONS[cfg.precision]).name
         self._bh = _boundary_handling(gpu)(self.method, dh, "src", name="walls",
                                                     target=ps.Target.GPU if gpu else ps.Target.CPU,
