@@ -27,6 +27,8 @@ and writes them to a JSON file (a case already in the file is not rerun, so an i
   at half the Reynolds number.
 * ``half_C03_tau1_box5``, ``half_C03_tau1_box10``: the C1 = 0.03 point in boxes of 5 and 10 d0 (x and z; the
   preset's is 7.1 d0); ``half_chi05_C01``, ``half_chi05_C06``: Fig. 5 at chi = 0.5, C1 = 0.01 and 0.06.
+* ``half_C03_tau1_T174``, ``half_C06_tau1_T174``: Fig. S1's stiff cell at the soft cell's T1 (174 of its own t_R);
+  ``half_sickle``: the sickle example's sickle cell at its C1 and T1/t_R (``half_C2`` is its healthy cell).
 
 Per row: Delta x / d0 per period, the mean over the periods, the centre velocity relative to u1 averaged over the
 second half of each section (``v_half``), the lateral extension, the drift of the centre off the axis and the
@@ -116,6 +118,15 @@ CASES = {
     # that of half_chi05_C03_tau07)
     "half_chi05_C01": {"preset": "half", "chi": 0.5, "C1": 0.01, "tau": 0.5667, "periods": 12},
     "half_chi05_C06": {"preset": "half", "chi": 0.5, "C1": 0.06, "tau": 0.9, "periods": 12},
+    # Fig. S1 at the paper's one T1 on the settled branch: the 2x stiffer cell (C1 = 0.03) at the T1 of the
+    # C1 = 0.06 cell (half_C06_tau1_long), i.e. 174 of its own t_R; also the step's T1/t_R dependence at C1 = 0.03
+    "half_C03_tau1_T174": {"preset": "half", "C1": 0.03, "tau": 1.0, "T1_over_tR": 174.0, "periods": 10},
+    # the paper's Fig. S1 pair at one T1: the stiff cell (C1 = 0.06) at the T1 of the C1 = 0.12 cell (half_long)
+    "half_C06_tau1_T174": {"preset": "half", "C1": 0.06, "tau": 1.0, "T1_over_tR": 174.0, "periods": 8},
+    # the sickle example's cells at their own groups (docs/sorting.md: C1 = 0.199 at T1 = 87 t_R healthy, 0.139
+    # at 124 t_R sickle; chi 0.381 -> the preset's 0.375, Re 0.45 instead of the example's ~0.05, which does not
+    # enter the step at C1 = 0.03); half_C2 is within 0.5% of the healthy cell's C1
+    "half_sickle": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "periods": 8},
 }
 
 
