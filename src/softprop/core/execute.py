@@ -4,10 +4,12 @@
 ``restart``; one of the same configuration with fewer periods is continued with ``extend``), restores the engine
 from it, runs :func:`softprop.core.loop.run` with the period writers
 (checkpoint), builds the summary (:mod:`softprop.core.summary`) and calls the final writers. Without an output
-folder nothing is written except, on a blow-up, the last good state (working directory, else temp dir).
+folder nothing is written except, on a blow-up, the last good state (working directory, else temp dir). The
+output folder is locked for the whole run (:func:`softprop.io.lock.folder_lock`): a second run in it is refused.
 """
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 
 from softprop.core import writers as W
@@ -16,6 +18,7 @@ from softprop.core.state import RunState
 from softprop.core.summary import summarise
 from softprop.errors import ParameterError
 from softprop.io import checkpoint as ckpt_io
+from softprop.io.lock import folder_lock
 
 
 def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, regime, out=None,
@@ -52,7 +55,8 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
     softprop.io.checkpoint.CheckpointMismatch
         ``out`` holds another configuration's checkpoint (or, without ``extend``, this one's with other periods).
     ParameterError
-        ``extend`` and ``restart`` together, or the checkpoint is already past ``periods``.
+        ``extend`` and ``restart`` together, the checkpoint is already past ``periods``, or another process is
+        running in ``out``.
     SimulationError
         The run failed; the message names where the last good state was written.
     """
@@ -63,11 +67,22 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
         raise ParameterError("--extend", "needs --out (the folder whose checkpoint it continues)")
     h = ckpt_io.config_hash(params)
     out = Path(out) if out is not None else None
-    state = None
+    with contextlib.ExitStack() as held:
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            held.enter_context(folder_lock(out))
+        return _execute_locked(engine, waveform, periods, opts, model=model, params=params, regime=regime,
+                               out=out, h=h, restart=restart, extend=extend, progress=progress, writers=writers,
+                               extras=extras, units=units)
+
+
+def _execute_locked(engine, waveform, periods, opts, *, model, params, regime, out, h, restart, extend, progress,
+                    writers, extras, units):
+    """:func:`execute` once the output folder (if any) is locked by this process."""
     if writers is None:
         writers = W.standard_writers(out, params, h, units) if out is not None else []
+    state = None
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
         n_beads = engine.particle.n_beads
 
         def parse(a) -> RunState:
