@@ -239,16 +239,41 @@ def run_case(name: str, folder: Path | None = None) -> dict:
             "centre_t": tc.tolist(), "centre": c.tolist(), "shape": shape}
 
 
+def write_table(results: Path, path: Path) -> None:
+    """The study's table from every ``walled_*.json`` in ``results``: per case the longest run (a case continued
+    with more periods appears in two files), in the kept form of :func:`softprop.experiments.walled.table_row`."""
+    from softprop.experiments.walled import table_row
+    from softprop.io.atomic import write_text
+
+    best: dict[str, tuple[str, dict]] = {}
+    for f in sorted(results.glob("walled_*.json")):
+        for name, row in json.loads(f.read_text()).items():
+            n = len(row.get("dx_over_d0", []))
+            if name not in best or n > len(best[name][1].get("dx_over_d0", [])):
+                best[name] = (f.name, row)
+    rows = {name: {**table_row(row), "file": fname} for name, (fname, row) in sorted(best.items())}
+    doc = {"source": "benchmarks/walled_controls.py (python -m benchmarks.walled_controls --keep --case NAME); "
+                     "the cases' parameters are its CASES over its BASE; runs of 2026-12-16/17 on a 2-core CPU "
+                     "(docs/lbm.md)", "base": BASE, "rows": rows}
+    write_text(path, json.dumps(doc, indent=1) + "\n")
+    print(f"{path}: {len(rows)} runs")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--case", action="append", choices=sorted(CASES), help="cases to run (default: all)")
     ap.add_argument("--out", default="benchmarks/results/walled_controls.json")
     ap.add_argument("--keep", action="store_true", help="keep each case's run files (and checkpoints: a killed "
                     "case resumes) in <out's folder>/walled_runs/<case>")
+    ap.add_argument("--table", metavar="PATH", help="write the study's table (softprop/data/walled_study.json, "
+                    "read by `softprop reproduce`'s walled entry) from every walled_*.json beside --out (no runs)")
     ap.add_argument("--report", action="store_true", help="print the velocity within each section of the rows "
                     "in --out (no runs)")
     args = ap.parse_args()
     out = Path(args.out)
+    if args.table:
+        write_table(out.parent, Path(args.table))
+        return
     rows = json.loads(out.read_text()) if out.exists() else {}
     if args.report:
         for name, row in rows.items():

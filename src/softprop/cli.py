@@ -184,7 +184,7 @@ def theory(model: Annotated[str, typer.Argument(help="minimal")],
 
 
 @app.command()
-def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 | fig5 | fig5u | figS1 | sickle")],
+def figure(name: Annotated[str, typer.Argument(help="fig1 | fig2 | fig3 | fig4 | fig5 | fig5u | figS1 | sickle | walled")],
            quick: Annotated[bool, typer.Option("--quick/--full", help="quick preset (default) or the paper's mesh")] = True,
            out: Annotated[Path, typer.Option("--out", help="output directory")] = Path("softprop-figures")):
     """Run a paper figure's sweep, write its PNG/PDF and data (JSON)."""

@@ -15,7 +15,7 @@ from typing import Any
 from softprop.errors import ParameterError
 from softprop.io.atomic import write_text
 
-ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle")
+ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle", "walled")
 
 
 def module(name: str):

@@ -13,7 +13,8 @@ def test_reproduce_quick_end_to_end(tmp_path):
     r = CliRunner().invoke(app, ["reproduce", "--quick", "--out", str(tmp_path)])
     assert r.exit_code == 0, r.output
     rep = json.loads((tmp_path / "report.json").read_text())
-    assert set(rep["figures"]) == {"fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle"}
+    assert set(rep["figures"]) == {"fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle",
+                                   "walled"}
     for name, e in rep["figures"].items():
         assert not e.get("error") and not e["failed_points"], name
     agrees = {(n, c["claim"]): c["agrees"] for n, e in rep["figures"].items() for c in e["checks"]}

@@ -1,5 +1,5 @@
 """One module per paper figure: run(params) -> dict, plot(result, out_dir) -> paths."""
-FIGURES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle")
+FIGURES = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle", "walled")
 
 
 def get(name: str):

@@ -59,6 +59,13 @@ DEVIATIONS = {
         "against +0.014 at 0.03) but the stiffer one is 1.2x faster per unit time (q = 0.30% against 0.25%) "
         "(docs/lbm.md \"The stiff branch\").",
     ],
+    "walled": [
+        "Not a figure of the paper: the paper's walled claims tested on the long runs of the walled study "
+        "(benchmarks/walled_controls.py, packaged as softprop/data/walled_study.json; reproduce does not rerun "
+        "them). Half the paper's resolution (r0 = 4.5, 642 nodes): the step at the reference point C1 = 0.03 "
+        "changes by a factor ~3 between r0 = 3.4, 4.5 and 6.75 (the error bars), box, tau and Re by a few per cent "
+        "(docs/lbm.md). The chi = 0.5 channel is 2w = 18 at r0 = 4.5.",
+    ],
     "sickle": [
         "The paper does not state the period of its SI example; the planner uses the period-independent drift "
         "v = q u1 / (1 + A), q = Delta x / (u1 T1), valid for T1 >> t_R (docs/sorting.md). The paper's numbers "

@@ -1,0 +1,291 @@
+"""The walled RBC at the paper's T1/t_R: the paper's walled claims (Fig. 5, Fig. S1, the sickle example) tested on
+the long lattice runs of the walled study (docs/lbm.md, "The stiff branch" and later sections).
+
+Each of those runs takes 10-80 minutes of one core (12 periods of the half-resolution lattice at T1 = 87 t_R), too
+long for ``softprop reproduce``. Their per-period steps are kept in ``softprop/data/walled_study.json``, written
+from the runs' output by ``python -m benchmarks.walled_controls --table`` (each row names its case, whose
+parameters are ``benchmarks/walled_controls.py``'s ``CASES``); this entry computes from those steps the settled
+step of each run and tests the claims on it. It runs nothing.
+
+The settled step of a run is the mean of its last :data:`SETTLE` periods (the earlier ones carry the start-up from
+the rest shape), with their standard deviation; a run is *settled* when it has at least :data:`MIN_PERIODS`
+periods and those steps keep one sign with a spread below :data:`SPREAD` of their mean. A run that does not settle
+(the soft side, C1 >= 0.09, where a slow shape mode makes the step wander in sign) has no sign to test.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from softprop.analysis.observables import stroke_fraction
+from softprop.experiments.common import check, legend_outside, run_figure, save
+
+CAPTION = ("The walled RBC at the paper's T1 = 87 t_R (half resolution r0 = 4.5, 642 nodes, A = 4, 10-24 periods "
+           "per run): settled step per period against C1 at chi = 0.375 and 0.5, and the runs behind Fig. S1 and "
+           "the sickle example.")
+DATA = "walled_study.json"
+#: no parameters: the entry reads the packaged table (a ``[walled]`` table of a reproduce config must be empty)
+PARAMS: dict = {}
+#: periods averaged for the settled step (the last ones)
+SETTLE = 8
+#: periods a run needs before it can count as settled
+MIN_PERIODS = 10
+#: largest standard deviation of the settled periods, relative to their mean, of a settled run
+SPREAD = 0.25
+#: the case parameters that may differ from the half preset for a run to be a Fig. 5 point (tau and the number of
+#: periods are numerics; the T1 is the preset's 87 t_R, the box, resolution, kernel and start the preset's)
+FIG5_KEYS = {"preset", "C1", "chi", "tau", "periods"}
+#: the reference point of the convergence study (docs/lbm.md): its resolution series sets the error bars
+REF_C1, REF_CHI = 0.03, 0.375
+#: the lattice values a row keeps from its run
+LATTICE_KEYS = ("Sx", "ny", "Sz", "tau", "r0", "kS", "u1", "A", "T1", "kernel", "collision", "precision", "tilt",
+                "start", "y0")
+
+
+def table_row(row: dict) -> dict:
+    """The kept form of one ``benchmarks.walled_controls`` row: its case, parameters, groups, lattice values and
+    per-period results (no centre samples or shape series)."""
+    if "error" in row:
+        return {"case": row["case"], "params": row["params"], "error": row["error"]}
+    lat = row["lattice"]
+    return {"case": row["case"], "params": row["params"], "groups": row["groups"],
+            "lattice": {k: lat[k] for k in LATTICE_KEYS if k in lat}, "d0": 2.0 * lat["r0"],
+            "steps": row["steps"], "dx_over_d0": row["dx_over_d0"], "v_half_over_u": row["v_half_over_u"],
+            "dy_over_d0": row["dy_over_d0"], "volume_change": row["volume_change"], "mlups": row.get("mlups"),
+            "wall_s": row.get("wall_s")}
+
+
+def load(path=None) -> dict:
+    """The study's table: ``{"source": ..., "rows": {case: row}}`` (the packaged one unless ``path``)."""
+    text = Path(path).read_text() if path is not None else resources.files("softprop.data").joinpath(DATA).read_text()
+    return json.loads(text)
+
+
+def settled(row: dict) -> dict:
+    """Settled step of a row (mean and spread of its last :data:`SETTLE` periods, in d0) and q = Delta x/(u1 T1)."""
+    dx = np.asarray(row["dx_over_d0"], float)
+    last = dx[-SETTLE:] if len(dx) >= MIN_PERIODS else dx[len(dx) // 2:]
+    mean = float(last.mean())
+    std = float(last.std(ddof=1)) if len(last) > 1 else math.inf
+    ok = (len(dx) >= MIN_PERIODS and (np.all(last > 0) or np.all(last < 0)) and std <= SPREAD * abs(mean))
+    lat = row["lattice"]
+    return {"mean": mean, "std": std, "sem": std / math.sqrt(len(last)), "min": float(last.min()),
+            "max": float(last.max()), "periods": len(dx), "averaged": len(last), "settled": bool(ok),
+            "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
+
+
+def _summary(case: str, row: dict) -> dict:
+    g, lat = row["groups"], row["lattice"]
+    return {"case": case, "C1": g["C1"], "chi": g["chi"], "T1_over_tR": g["T1_over_tR"], "Re": g["Re"],
+            "A": lat["A"], "r0": lat["r0"], "tau": lat["tau"], "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
+            "u1": lat["u1"], "T1": lat["T1"], "dx_over_d0": row["dx_over_d0"], "wall_s": row.get("wall_s"),
+            **settled(row)}
+
+
+def _pick(rows: list[dict]) -> dict:
+    """One run per point: the longest (then the first case name)."""
+    return sorted(rows, key=lambda r: (-r["periods"], r["case"]))[0]
+
+
+def _near(a: float, b: float, rel: float = 0.02) -> bool:
+    return abs(a - b) <= rel * abs(b)
+
+
+def points(params: dict) -> list:
+    return []  # the study's runs are hours of CPU: their table is packaged (module docstring)
+
+
+def assemble(params: dict, results: list, path=None) -> dict:
+    data = load(path)
+    runs = {c: _summary(c, r) for c, r in data["rows"].items() if "error" not in r}
+    half = {c: s for c, s in runs.items() if data["rows"][c]["params"].get("preset") == "half"}
+    base = data.get("base", {})
+    # what each case sets beyond the batch's base parameters (by value: a case may override a base key)
+    keys = {c: {k for k, v in data["rows"][c]["params"].items() if k not in base or base[k] != v} for c in half}
+    fig5: dict[str, list] = {}
+    for c, s in half.items():
+        if keys[c] <= FIG5_KEYS and s["A"] == 4.0:
+            fig5.setdefault(f"{s['chi']:.3f}", []).append(s)
+    for chi, pts in fig5.items():
+        by_c1: dict[float, list] = {}
+        for s in pts:
+            by_c1.setdefault(round(s["C1"], 6), []).append(s)
+        fig5[chi] = [_pick(v) for _, v in sorted(by_c1.items())]
+    # the resolution series at the reference point: the error bar of the Fig. 5 steps
+    res_series = [s for c, s in half.items() if keys[c] <= FIG5_KEYS | {"r0"} and _near(s["C1"], REF_C1)
+                  and s["A"] == 4.0 and abs(s["chi"] - REF_CHI) < 0.015 and s["settled"]]
+    by_r0: dict[float, list] = {}
+    for s in res_series:
+        by_r0.setdefault(s["r0"], []).append(s)
+    resolution = [_pick(v) for _, v in sorted(by_r0.items())]
+    # Fig. S1 at one T1: the 2x stiffer cell (C1 / 2) at the soft cell's T1 (twice its own T1/t_R), same u1
+    one_t1 = []
+    for c, s in half.items():
+        if keys[c] <= FIG5_KEYS | {"T1_over_tR"} and s["A"] == 4.0:
+            soft = [p for p in fig5.get(f"{s['chi']:.3f}", []) if _near(p["C1"], 2 * s["C1"])
+                    and _near(s["T1_over_tR"], 2 * p["T1_over_tR"])]
+            if soft:
+                one_t1.append({"soft": soft[0], "stiff": s})
+    # each cell at its own T1/t_R (the pair of Fig. 5 points C1 and C1 / 2)
+    own_t1 = []
+    for chi, pts in fig5.items():
+        for s in pts:
+            soft = [p for p in pts if _near(p["C1"], 2 * s["C1"])]
+            if soft:
+                own_t1.append({"soft": soft[0], "stiff": s})
+    controls = []
+    for c, s in half.items():
+        if s["A"] == 1.0 and keys[c] <= FIG5_KEYS | {"A"}:
+            ref = [p for p in fig5.get(f"{s['chi']:.3f}", []) if _near(p["C1"], s["C1"])]
+            if ref:
+                controls.append({"A1": s, "A4": ref[0]})
+    return {"figure": "walled", "caption": CAPTION, "source": data.get("source", ""), "runs": runs, "fig5": fig5,
+            "resolution": resolution, "figS1_one_T1": one_t1, "figS1_own_T1": own_t1, "controls": controls,
+            "sickle": _sickle(half, keys), "table": _table(runs)}
+
+
+def _sickle(half: dict, keys: dict) -> dict | None:
+    """The paper's example (softprop.sorting.PAPER_EXAMPLE) from the runs at each cell's (C1, T1/t_R), if any."""
+    from softprop.sorting import PAPER_EXAMPLE, PAPER_EXAMPLE_PROGRESS_MM, Study, plan, regimes
+
+    study = Study.from_inputs(**PAPER_EXAMPLE)
+    regs, _ = regimes(study)
+    found = []
+    for reg in regs:
+        cand = [s for c, s in half.items() if keys[c] <= FIG5_KEYS | {"T1_over_tR"} and s["A"] == reg.A
+                and _near(s["C1"], reg.C1) and _near(s["T1_over_tR"], reg.T1_over_tR)
+                and abs(s["chi"] - reg.chi) < 0.01]
+        if not cand:
+            return None
+        found.append(_pick(cand))
+    results = [{"params": {"u1": s["u1"], "T1": s["T1"], "A": s["A"]}, "d0": s["d0"], "dx_over_d0": s["mean"],
+                "dx": [d * s["d0"] for d in s["dx_over_d0"]], "chi": s["chi"], "T1_over_tR": s["T1_over_tR"],
+                "wall_s": s["wall_s"]} for s in found]
+    p = plan(study, results=results, method="lbm", preset="half")
+    p = dataclasses.replace(p, source="walled study (half-resolution lattice, each cell at its own T1/t_R; the "
+                                      f"mean of its last {SETTLE} periods)")
+    return {"runs": found, "progress_mm": {c["name"]: c["progress_m"] * 1e3 for c in p.cells},
+            "paper_progress_mm": PAPER_EXAMPLE_PROGRESS_MM, "plan": p.as_dict()}
+
+
+def _table(runs: dict) -> str:
+    head = (f"{'case':24s} {'C1':>6s} {'chi':>5s} {'A':>3s} {'T1/tR':>5s} {'r0':>5s} {'tau':>6s} {'per':>3s} "
+            f"{'step/d0 (last)':>15s} {'std':>8s} {'q %':>7s}  settled")
+    lines = [head]
+    for c, s in sorted(runs.items(), key=lambda kv: (kv[1]["chi"], kv[1]["A"], kv[1]["C1"], kv[0])):
+        lines.append(f"{c:24s} {s['C1']:6.3f} {s['chi']:5.3f} {s['A']:3g} {s['T1_over_tR']:5.0f} {s['r0']:5.3g} "
+                     f"{s['tau']:6.4g} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {100 * s['q']:+7.3f}  "
+                     f"{'yes' if s['settled'] else 'no'}")
+    return "\n".join(lines)
+
+
+def run(params: dict | None = None) -> dict:
+    return run_figure(sys.modules[__name__], params)
+
+
+def _step(s: dict) -> str:
+    return (f"{s['mean']:+.4f} +- {s['std']:.4f}" + ("" if s["settled"] else
+                                                      f" (not settled: {s['min']:+.3f} to {s['max']:+.3f})"))
+
+
+def _larger(a: dict, b: dict) -> bool:
+    """``a``'s settled step exceeds ``b``'s by more than twice their combined standard error."""
+    return a["mean"] - b["mean"] > 2.0 * math.hypot(a["sem"], b["sem"])
+
+
+def checks(res: dict) -> list:
+    out = []
+    f5 = res["fig5"]
+    pts = [s for chi in sorted(f5) for s in f5[chi]]
+    settled_pts = [s for s in pts if s["settled"]]
+    obs = "; ".join(f"chi {chi}: " + ", ".join(f"{s['C1']:.3g}: {s['mean']:+.4f}{'' if s['settled'] else '?'}"
+                                               for s in f5[chi]) for chi in sorted(f5))
+    # the sign is tested where the step settles (the soft side wanders in sign: no sign to test there)
+    out.append(check("Fig. 5: Delta x < 0 at small C1 (the negative branch; '?': the run does not settle)",
+                     obs or "no runs", any(s["mean"] < 0 for s in settled_pts) if settled_pts else None))
+    pairs = []
+    chis = sorted(f5)
+    for a in f5[chis[0]] if len(chis) > 1 else []:
+        for b in f5[chis[-1]]:
+            if _near(a["C1"], b["C1"]) and a["settled"] and b["settled"]:
+                pairs.append((a, b))
+    out.append(check("Fig. 5: |Delta x| larger at chi = 0.38 than at chi = 0.5 (at equal C1)",
+                     "; ".join(f"C1 {a['C1']:.3g}: {abs(a['mean']):.4f} vs {abs(b['mean']):.4f} "
+                               f"(q {100 * a['q']:.3f}% vs {100 * b['q']:.3f}%)" for a, b in pairs) or "no pairs",
+                     all(_larger({**a, "mean": abs(a["mean"])}, {**b, "mean": abs(b["mean"])}) for a, b in pairs)
+                     if pairs else None))
+    for label, key in (("at one T1 (the paper's set-up; the stiff cell at twice its T1/t_R)", "figS1_one_T1"),
+                       ("each at its own T1/t_R (per period)", "figS1_own_T1")):
+        prs = res[key]
+        dec = [p for p in prs if p["soft"]["settled"] and p["stiff"]["settled"]]
+        obs = "; ".join(f"chi {p['soft']['chi']:.3g}, C1 {p['soft']['C1']:.3g} vs {p['stiff']['C1']:.3g}: "
+                        f"{_step(p['soft'])} vs {_step(p['stiff'])} (q {100 * p['soft']['q']:.3f}% vs "
+                        f"{100 * p['stiff']['q']:.3f}%)" for p in prs) or "no pairs"
+        out.append(check(f"Fig. S1: soft RBCs progress further than 2x stiffer ones, {label}", obs,
+                         all(_larger(p["soft"], p["stiff"]) for p in dec) if dec else None))
+    sk = res.get("sickle")
+    if sk is None:
+        out.append(check("sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)",
+                         "no walled runs at the example's groups", None))
+    else:
+        h, s = sk["runs"]
+        mm = sk["progress_mm"]
+        out.append(check("sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)",
+                         f"{mm['healthy']:.2f} mm vs {mm['sickle']:.2f} mm after 250 s (steps {_step(h)} and "
+                         f"{_step(s)} d0 per period)",
+                         _larger(h, s) if h["settled"] and s["settled"] else None))
+    for c in res["controls"]:
+        a1, a4 = c["A1"], c["A4"]
+        out.append(check(f"A = 1 (symmetric flow) gives no net step: |Delta x(A=1)| << Delta x(A=4) at C1 = "
+                         f"{a4['C1']:.3g}", f"{_step(a1)} vs {_step(a4)}",
+                         abs(a1["mean"]) + 2 * a1["sem"] < 0.1 * abs(a4["mean"])))
+    return out
+
+
+def plot(res: dict, out_dir) -> list[Path]:
+    from softprop.experiments.common import subplots
+
+    fig, ax = subplots(1, 2, figsize=(10, 3.8))
+    res_pts = res["resolution"]
+    # the resolution spread at the reference point, as a relative error bar of every chi = 0.375 point
+    if len(res_pts) > 1:
+        ref = [s for s in res_pts if abs(s["r0"] - 4.5) < 1e-9]
+        ref = ref[0]["mean"] if ref else res_pts[0]["mean"]
+        lo, hi = min(s["mean"] for s in res_pts) / ref, max(s["mean"] for s in res_pts) / ref
+    else:
+        lo = hi = 1.0
+    for chi, style in (("0.375", ("tab:red", "o")), ("0.500", ("tab:blue", "s"))):
+        pts = res["fig5"].get(chi, [])
+        for panel, val in ((0, lambda s: s["mean"]), (1, lambda s: s["q"])):
+            for ok in (True, False):
+                sel = [s for s in pts if s["settled"] == ok]
+                if not sel:
+                    continue
+                y = np.array([val(s) for s in sel])
+                if ok:
+                    scale = np.array([1.0 if panel == 0 else s["q"] / s["mean"] for s in sel])
+                    err = np.array([s["std"] for s in sel]) * scale
+                    if chi == "0.375" and hi > lo:
+                        err = np.vstack([np.maximum(err, y * (1 - lo)), np.maximum(err, y * (hi - 1))])
+                else:
+                    scale = np.array([1.0 if panel == 0 else s["q"] / s["mean"] for s in sel])
+                    err = np.vstack([(y - np.array([s["min"] for s in sel]) * scale).clip(0),
+                                     (np.array([s["max"] for s in sel]) * scale - y).clip(0)])
+                ax[panel].errorbar([s["C1"] for s in sel], y, yerr=err, fmt=style[1], color=style[0],
+                                   mfc=style[0] if ok else "none", capsize=3,
+                                   label=f"chi = {float(chi):.3g}" + ("" if ok else ", not settled (range)"))
+    for a, lab in zip(ax, (r"settled $\Delta x / d_0$ per period", r"$q = \Delta x / (u_1 T_1)$")):
+        a.axhline(0, color="gray", lw=0.5)
+        a.set_xscale("log")
+        a.set_xlabel(r"$C_1$")
+        a.set_ylabel(lab)
+    ax[0].set_title(f"walled, T1 = 87 t_R, r0 = 4.5; bars: spread, resolution x{lo:.2f}-{hi:.2f} (chi 0.375)",
+                    fontsize=8)
+    legend_outside(ax[1])
+    return save(fig, out_dir, "walled")

@@ -1,0 +1,97 @@
+"""The walled study's entry of `softprop reproduce`: its packaged table is the benchmark's runs, a run counts as
+settled only when its step does, and each of the paper's walled claims can be decided either way by the data."""
+import json
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from benchmarks.walled_controls import BASE, CASES
+from softprop.analysis.observables import stroke_fraction
+from softprop.cli import app
+from softprop.experiments import walled
+
+
+def test_packaged_rows_are_cases_of_the_benchmark_with_their_parameters():
+    data = walled.load()
+    assert data["base"] == BASE
+    for case, row in data["rows"].items():
+        assert case in CASES, case
+        assert row["params"] == {**BASE, **CASES[case]}, case
+        if "error" not in row:
+            assert row["d0"] == 2 * row["lattice"]["r0"]
+            assert len(row["dx_over_d0"]) == row["params"]["periods"], case
+
+
+def test_fig5_covers_the_issue_range_at_chi_038():
+    res = walled.assemble({}, [])
+    c1 = [s["C1"] for s in res["fig5"]["0.375"]]
+    assert len(c1) >= 7 and min(c1) <= 0.0101 and max(c1) >= 0.119
+    assert len(res["fig5"]["0.500"]) >= 3
+    # the resolution series of the reference point: three radii, the factor the docs quote (~3)
+    assert [s["r0"] for s in res["resolution"]] == [3.375, 4.5, 6.75]
+
+
+def _row(dx, C1=0.03, chi=0.375, A=4.0, T1_over_tR=87.0, **params):
+    r0, u1, T1 = 4.5, 3e-3, 13000
+    return {"params": {**BASE, "preset": "half", "C1": C1, "periods": len(dx), **params},
+            "groups": {"C1": C1, "chi": chi, "T1_over_tR": T1_over_tR, "Re": 0.45, "box_x": 7.1, "box_z": 7.1},
+            "lattice": {"r0": r0, "u1": u1, "T1": T1, "A": A, "tau": 1.0}, "d0": 2 * r0, "dx_over_d0": list(dx),
+            "wall_s": 1.0}
+
+
+def test_settled_needs_ten_periods_one_sign_and_a_small_spread():
+    steady = _row([0.05] + [0.01 + 1e-4 * (-1) ** k for k in range(11)])
+    s = walled.settled(steady)
+    assert s["settled"] and s["averaged"] == 8 and s["mean"] == pytest.approx(0.01, rel=1e-3)
+    assert s["q"] == pytest.approx(stroke_fraction(s["mean"] * 9.0, 3e-3, 13000))
+    assert not walled.settled(_row([0.01] * 8))["settled"]  # too short
+    assert not walled.settled(_row([0.02, -0.01] * 6))["settled"]  # wanders in sign
+    assert not walled.settled(_row([0.01, 0.03] * 6))["settled"]  # one sign, spread 70% of the mean
+
+
+def _table(tmp_path, rows):
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps({"source": "test", "base": BASE, "rows": rows}))
+    return path
+
+
+def test_the_claims_are_decided_by_the_data_either_way(tmp_path):
+    """A synthetic study with the paper's signs (negative branch, larger |Delta x| at chi = 0.38, soft ahead of
+    stiff at one T1, healthy ahead of sickle, A = 1 at rest) agrees; the same with the signs reversed does not."""
+    rng = np.random.default_rng(1)
+
+    def steps(v):
+        return [3 * v] + list(v * (1 + 0.01 * rng.standard_normal(11)))
+
+    def study(a, b, stiff, a1, healthy, sickle):
+        rows = {}
+        for C1, va, vb in zip((0.01, 0.03, 0.06), a, b):
+            rows[f"a{C1}"] = _row(steps(va), C1=C1, tau=1.0)
+            rows[f"b{C1}"] = _row(steps(vb), C1=C1, chi=0.5, tau=0.7)
+        rows["stiff"] = _row(steps(stiff), C1=0.03, T1_over_tR=174.0)  # beside the soft C1 = 0.06 at 87 t_R
+        rows["A1"] = _row(steps(a1), C1=0.06, A=1.0)
+        rows["healthy"] = _row(steps(healthy), C1=0.199, T1_over_tR=87.0)
+        rows["sickle"] = _row(steps(sickle), C1=0.139, T1_over_tR=124.0)
+        return {k: {**v, "case": k} for k, v in rows.items()}
+
+    paper = study(a=(-0.002, 0.02, 0.04), b=(-0.001, 0.01, 0.02), stiff=0.01, a1=1e-6, healthy=0.05, sickle=0.01)
+    other = study(a=(0.002, 0.03, 0.02), b=(0.004, 0.06, 0.04), stiff=0.05, a1=0.01, healthy=0.01, sickle=0.05)
+    good = walled.checks(walled.assemble({}, [], path=_table(tmp_path, paper)))
+    bad = walled.checks(walled.assemble({}, [], path=_table(tmp_path, other)))
+    for g, b in zip(good, bad):
+        assert g["claim"] == b["claim"]
+        assert (g["agrees"], b["agrees"]) == (True, False), (g, b)
+    res = walled.assemble({}, [], path=_table(tmp_path, paper))
+    mm = res["sickle"]["progress_mm"]
+    assert mm["healthy"] > mm["sickle"] > 0  # the planner's conversion of q to mm after 250 s
+
+
+def test_reproduce_only_walled_reports_the_claims(tmp_path):
+    r = CliRunner().invoke(app, ["reproduce", "--only", "walled", "--out", str(tmp_path)])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((tmp_path / "report.json").read_text())
+    checks = rep["figures"]["walled"]["checks"]
+    assert len(checks) >= 5 and rep["computed"] == 0
+    assert (tmp_path / "figures" / "walled.png").exists()
+    assert "half_C03_tau1" in (tmp_path / "report.md").read_text()
