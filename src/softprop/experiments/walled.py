@@ -8,7 +8,7 @@ parameters are ``benchmarks/walled_controls.py``'s ``CASES``); this entry comput
 step of each run and tests the claims on it. It runs nothing.
 
 The settled step of a run is the mean of its last :data:`SETTLE` periods (the earlier ones carry the start-up from
-the rest shape), with their standard deviation; a run is *settled* when it has at least :data:`MIN_PERIODS`
+the rest shape), with their standard deviation and trend (the later half's mean minus the earlier half's); a run is *settled* when it has at least :data:`MIN_PERIODS`
 periods and those steps keep one sign with a spread below :data:`SPREAD` of their mean. A run that does not settle
 (the soft side, C1 >= 0.09, where a slow shape mode makes the step wander in sign) has no sign to test.
 """
@@ -75,7 +75,10 @@ def settled(row: dict) -> dict:
     std = float(last.std(ddof=1)) if len(last) > 1 else math.inf
     ok = (len(dx) >= MIN_PERIODS and (np.all(last > 0) or np.all(last < 0)) and std <= SPREAD * abs(mean))
     lat = row["lattice"]
-    return {"mean": mean, "std": std, "sem": std / math.sqrt(len(last)), "min": float(last.min()),
+    half = len(last) // 2
+    # a step still rising or falling within the averaged periods: the later half's mean minus the earlier half's
+    trend = float(last[half:].mean() - last[:half].mean()) if half else math.nan
+    return {"mean": mean, "std": std, "sem": std / math.sqrt(len(last)), "trend": trend, "min": float(last.min()),
             "max": float(last.max()), "periods": len(dx), "averaged": len(last), "settled": bool(ok),
             "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
 
@@ -176,11 +179,12 @@ def _sickle(half: dict, keys: dict) -> dict | None:
 
 def _table(runs: dict) -> str:
     head = (f"{'case':24s} {'C1':>6s} {'chi':>5s} {'A':>3s} {'T1/tR':>5s} {'r0':>5s} {'tau':>6s} {'per':>3s} "
-            f"{'step/d0 (last)':>15s} {'std':>8s} {'q %':>7s}  settled")
+            f"{'step/d0 (last)':>15s} {'std':>8s} {'trend':>8s} {'q %':>7s}  settled")
     lines = [head]
     for c, s in sorted(runs.items(), key=lambda kv: (kv[1]["chi"], kv[1]["A"], kv[1]["C1"], kv[0])):
         lines.append(f"{c:24s} {s['C1']:6.3f} {s['chi']:5.3f} {s['A']:3g} {s['T1_over_tR']:5.0f} {s['r0']:5.3g} "
-                     f"{s['tau']:6.4g} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {100 * s['q']:+7.3f}  "
+                     f"{s['tau']:6.4g} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {s['trend']:+8.5f} "
+                     f"{100 * s['q']:+7.3f}  "
                      f"{'yes' if s['settled'] else 'no'}")
     return "\n".join(lines)
 
