@@ -25,13 +25,14 @@ TINY = {"fig1": TINY_LBM, "fig5": {**TINY_LBM, "factors": [0.5, 1.0]},
         "sickle": {**TINY_LBM, "factors": [0.5, 1.0], "stokes": {**TINY_STOKES, "T1": 5000.0}},
         "fig5u": {**TINY_STOKES, "C1": [0.06, 0.2], "T1": 23000.0},
         "figS1": {**TINY_LBM, "Sx": 40}, "fig2": {"C": [0.49, 0.98]},
-        "fig3": {"C1": {"minimal": [0.25, 0.75], "ring": [0.25, 0.75], "capsule": [0.75, 1.0]}}, "fig4": {"A": [1.0, 3.0]}}
+        "fig3": {"C1": {"minimal": [0.25, 0.75], "ring": [0.25, 0.75], "capsule": [0.75, 1.0]}}, "fig4": {"A": [1.0, 3.0]},
+        "walled": {}}
 
 
 def test_every_example_is_one_kind():
     assert len(RUNS) >= 3 and len(SORTS) >= 1
     assert {read_toml(p)["reproduce"]["only"][0] for p in FIGURES} == {"fig1", "fig2", "fig3", "fig4", "fig5", "fig5u",
-                                                                       "figS1", "sickle"}
+                                                                       "figS1", "sickle", "walled"}
     assert len(RUNS) + len(FIGURES) + len(SORTS) + len(DESIGNS) == len(EXAMPLES)
 
 

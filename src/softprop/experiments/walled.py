@@ -225,13 +225,13 @@ def checks(res: dict) -> list:
                      all(_larger({**a, "mean": abs(a["mean"])}, {**b, "mean": abs(b["mean"])}) for a, b in pairs)
                      if pairs else None))
     for label, key in (("at one T1 (the paper's set-up; the stiff cell at twice its T1/t_R)", "figS1_one_T1"),
-                       ("each at its own T1/t_R (per period)", "figS1_own_T1")):
+                       ("at each cell's own T1/t_R (per period)", "figS1_own_T1")):
         prs = res[key]
         dec = [p for p in prs if p["soft"]["settled"] and p["stiff"]["settled"]]
         obs = "; ".join(f"chi {p['soft']['chi']:.3g}, C1 {p['soft']['C1']:.3g} vs {p['stiff']['C1']:.3g}: "
                         f"{_step(p['soft'])} vs {_step(p['stiff'])} (q {100 * p['soft']['q']:.3f}% vs "
                         f"{100 * p['stiff']['q']:.3f}%)" for p in prs) or "no pairs"
-        out.append(check(f"Fig. S1: soft RBCs progress further than 2x stiffer ones, {label}", obs,
+        out.append(check(f"Fig. S1 {label}: soft RBCs progress further than 2x stiffer ones", obs,
                          all(_larger(p["soft"], p["stiff"]) for p in dec) if dec else None))
     sk = res.get("sickle")
     if sk is None:
@@ -246,8 +246,8 @@ def checks(res: dict) -> list:
                          _larger(h, s) if h["settled"] and s["settled"] else None))
     for c in res["controls"]:
         a1, a4 = c["A1"], c["A4"]
-        out.append(check(f"A = 1 (symmetric flow) gives no net step: |Delta x(A=1)| << Delta x(A=4) at C1 = "
-                         f"{a4['C1']:.3g}", f"{_step(a1)} vs {_step(a4)}",
+        out.append(check(f"A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
+                         "Delta x(A=4)", f"{_step(a1)} vs {_step(a4)}",
                          abs(a1["mean"]) + 2 * a1["sem"] < 0.1 * abs(a4["mean"])))
     return out
 
