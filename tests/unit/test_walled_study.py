@@ -95,3 +95,18 @@ def test_reproduce_only_walled_reports_the_claims(tmp_path):
     assert len(checks) >= 5 and rep["computed"] == 0
     assert (tmp_path / "figures" / "walled.png").exists()
     assert "half_C03_tau1" in (tmp_path / "report.md").read_text()
+
+
+def test_an_unsettled_run_is_ordered_only_where_every_period_is_beyond_the_other(tmp_path):
+    soft = _row([0.05] + [0.02] * 11, C1=0.06, tau=1.0)  # settled
+    rows = {"soft": soft, "far": _row([0.05] + [0.01 + 0.008 * k for k in range(11)], C1=0.03, T1_over_tR=174.0)}
+    claim = "Fig. S1 at one T1"
+
+    def verdict(rows):
+        res = walled.assemble({}, [], path=_table(tmp_path, {k: {**v, "case": k} for k, v in rows.items()}))
+        (c,) = [c for c in walled.checks(res) if c["claim"].startswith(claim)]
+        return c["agrees"], res["figS1_one_T1"][0]["stiff"]["settled"]
+
+    assert verdict(rows) == (False, False)  # the stiff cell wanders, but above the soft one in every period
+    rows["far"] = _row([0.05] + [0.03 * (-1) ** k for k in range(11)], C1=0.03, T1_over_tR=174.0)
+    assert verdict(rows) == (None, False)  # the ranges overlap: undecided

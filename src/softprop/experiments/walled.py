@@ -203,6 +203,19 @@ def _larger(a: dict, b: dict) -> bool:
     return a["mean"] - b["mean"] > 2.0 * math.hypot(a["sem"], b["sem"])
 
 
+def _ahead(a: dict, b: dict) -> bool | None:
+    """Does ``a`` step further than ``b``? Between settled runs: by more than twice the combined standard error;
+    otherwise only where the averaged periods' ranges do not overlap (every period of one beyond every period of
+    the other), else undecided (None)."""
+    if a["settled"] and b["settled"]:
+        return _larger(a, b)
+    if a["min"] > b["max"]:
+        return True
+    if a["max"] < b["min"]:
+        return False
+    return None
+
+
 def checks(res: dict) -> list:
     out = []
     f5 = res["fig5"]
@@ -227,12 +240,12 @@ def checks(res: dict) -> list:
     for label, key in (("at one T1 (the paper's set-up; the stiff cell at twice its T1/t_R)", "figS1_one_T1"),
                        ("at each cell's own T1/t_R (per period)", "figS1_own_T1")):
         prs = res[key]
-        dec = [p for p in prs if p["soft"]["settled"] and p["stiff"]["settled"]]
+        dec = [v for v in (_ahead(p["soft"], p["stiff"]) for p in prs) if v is not None]
         obs = "; ".join(f"chi {p['soft']['chi']:.3g}, C1 {p['soft']['C1']:.3g} vs {p['stiff']['C1']:.3g}: "
                         f"{_step(p['soft'])} vs {_step(p['stiff'])} (q {100 * p['soft']['q']:.3f}% vs "
                         f"{100 * p['stiff']['q']:.3f}%)" for p in prs) or "no pairs"
         out.append(check(f"Fig. S1 {label}: soft RBCs progress further than 2x stiffer ones", obs,
-                         all(_larger(p["soft"], p["stiff"]) for p in dec) if dec else None))
+                         all(dec) if dec else None))
     sk = res.get("sickle")
     if sk is None:
         out.append(check("sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)",
@@ -243,7 +256,7 @@ def checks(res: dict) -> list:
         out.append(check("sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)",
                          f"{mm['healthy']:.2f} mm vs {mm['sickle']:.2f} mm after 250 s (steps {_step(h)} and "
                          f"{_step(s)} d0 per period)",
-                         _larger(h, s) if h["settled"] and s["settled"] else None))
+                         _ahead(h, s)))
     for c in res["controls"]:
         a1, a4 = c["A1"], c["A4"]
         out.append(check(f"A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
