@@ -103,7 +103,7 @@ CASES = {
     "half_C02_tau08": {"preset": "half", "C1": 0.02, "tau": 0.8, "periods": 12},
     "half_C09": {"preset": "half", "C1": 0.09, "periods": 12},
     "half_C2": {"preset": "half", "C1": 0.2, "periods": 8},
-    "half_C3": {"preset": "half", "C1": 0.3, "periods": 8},
+    "half_C3": {"preset": "half", "C1": 0.3, "periods": 6},
     # the IB kernel at fixed r0: the dimple (0.1 d0 = 0.9 dx at r0 = 4.5) lies inside peskin4's 4 dx support; does
     # a narrower support move the step as the resolution does?
     "half_C03_tau1_roma3": {"preset": "half", "C1": 0.03, "tau": 1.0, "kernel": "roma3", "periods": 12},

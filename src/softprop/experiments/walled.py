@@ -8,9 +8,11 @@ parameters are ``benchmarks/walled_controls.py``'s ``CASES``); this entry comput
 step of each run and tests the claims on it. It runs nothing.
 
 The settled step of a run is the mean of its last :data:`SETTLE` periods (the earlier ones carry the start-up from
-the rest shape), with their standard deviation and trend (the later half's mean minus the earlier half's); a run is *settled* when it has at least :data:`MIN_PERIODS`
-periods and those steps keep one sign with a spread below :data:`SPREAD` of their mean. A run that does not settle
-(the soft side, C1 >= 0.09, where a slow shape mode makes the step wander in sign) has no sign to test.
+the rest shape), with their standard deviation and trend (the later half's mean minus the earlier half's); a run
+is *settled* when it has at least :data:`MIN_PERIODS` periods and those steps keep one sign with a spread below
+:data:`SPREAD` of their mean. A run that does not settle (the soft side, C1 >= 0.09, where a slow shape mode makes
+the step wander in sign) is compared with another only where every averaged period of one lies beyond every
+averaged period of the other.
 """
 from __future__ import annotations
 
