@@ -26,7 +26,7 @@ def test_packaged_rows_are_cases_of_the_benchmark_with_their_parameters():
 def test_fig5_covers_the_issue_range_at_chi_038():
     res = walled.assemble({}, [])
     c1 = [s["C1"] for s in res["fig5"]["0.375"]]
-    assert len(c1) >= 7 and min(c1) <= 0.0101 and max(c1) >= 0.119
+    assert len(c1) >= 9 and min(c1) <= 0.0101 and max(c1) >= 0.299  # the issue: >= 8 C1 in 0.01-0.3
     assert len(res["fig5"]["0.500"]) >= 3
     # the resolution series of the reference point: three radii, the factor the docs quote (~3)
     assert [s["r0"] for s in res["resolution"]] == [3.375, 4.5, 6.75]

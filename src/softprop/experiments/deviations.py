@@ -43,7 +43,8 @@ DEVIATIONS = {
         "branch\", \"Fig. 5's C1 range\"); box (7.1 against 10 d0: 2%), tau (0.75 against 1: 0.2%) and Re (1%) "
         "are converged there. At chi = 0.5 the settled steps equal those at chi = 0.375 within 2-15% (C1 = 0.01, "
         "0.03, 0.06) and are 1.7-2x larger in q: |Delta x| is not larger at chi = 0.38 (docs/lbm.md \"Box size, "
-        "tau, and Fig. 5 at chi = 0.5\").",
+        "tau, and Fig. 5 at chi = 0.5\"). At C1 = 0.2 the step is negative in periods 3-8 without settling. The "
+        "entry `walled` of this report tests the claims on those runs.",
     ],
     "fig5u": [
         "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
@@ -57,7 +58,9 @@ DEVIATIONS = {
         "At the paper's T1/t_R the soft cell (C1 = 0.12) has no periodic step; on the stiff branch (half resolution, "
         "each cell at its own T1/t_R = 87, same u1) the softer cell steps more per period (+0.023 d0 at C1 = 0.06 "
         "against +0.014 at 0.03) but the stiffer one is 1.2x faster per unit time (q = 0.30% against 0.25%) "
-        "(docs/lbm.md \"The stiff branch\").",
+        "(docs/lbm.md \"The stiff branch\"). At the paper's one T1 (the stiffer cell C1 = 0.03 at 174 of its t_R "
+        "beside C1 = 0.06 at 87 t_R) the stiffer cell steps further in every period from the second on (entry "
+        "`walled`).",
     ],
     "walled": [
         "Not a figure of the paper: the paper's walled claims tested on the long runs of the walled study "
@@ -71,6 +74,8 @@ DEVIATIONS = {
         "v = q u1 / (1 + A), q = Delta x / (u1 T1), valid for T1 >> t_R (docs/sorting.md). The paper's numbers "
         "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke. The primary estimate simulates each cell "
         "at its own regime (T1 = 87 and 124 t_R) as an RBC membrane in the unbounded Stokesian flow (no walls); the "
-        "walled quick LBM points (T1 = 10 t_R) are not quasi-static and underestimate q (docs/sorting.md).",
+        "walled quick LBM points (T1 = 10 t_R) are not quasi-static and underestimate q (docs/sorting.md). At the "
+        "example's own groups (C1, T1/t_R) the walled half-resolution runs drift backwards over periods 3-8 "
+        "without settling, healthy about twice as fast as sickle (entry `walled`).",
     ],
 }
