@@ -67,47 +67,38 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
         raise ParameterError("--extend", "needs --out (the folder whose checkpoint it continues)")
     h = ckpt_io.config_hash(params)
     out = Path(out) if out is not None else None
-    with contextlib.ExitStack() as held:
-        if out is not None:
-            out.mkdir(parents=True, exist_ok=True)
-            held.enter_context(folder_lock(out))
-        return _execute_locked(engine, waveform, periods, opts, model=model, params=params, regime=regime,
-                               out=out, h=h, restart=restart, extend=extend, progress=progress, writers=writers,
-                               extras=extras, units=units)
-
-
-def _execute_locked(engine, waveform, periods, opts, *, model, params, regime, out, h, restart, extend, progress,
-                    writers, extras, units):
-    """:func:`execute` once the output folder (if any) is locked by this process."""
-    if writers is None:
-        writers = W.standard_writers(out, params, h, units) if out is not None else []
-    state = None
     if out is not None:
-        n_beads = engine.particle.n_beads
+        out.mkdir(parents=True, exist_ok=True)
+    with folder_lock(out) if out is not None else contextlib.nullcontext():
+        if writers is None:
+            writers = W.standard_writers(out, params, h, units) if out is not None else []
+        state = None
+        if out is not None:
+            n_beads = engine.particle.n_beads
 
-        def parse(a) -> RunState:
-            st = RunState.from_arrays(a)
-            if st.x.shape != (3, n_beads) or st.period < 0:
-                raise ValueError(f"state of shape {st.x.shape} at period {st.period}")
-            if hasattr(engine, "restore"):
-                engine.restore(a, st.t)
-            return st
+            def parse(a) -> RunState:
+                st = RunState.from_arrays(a)
+                if st.x.shape != (3, n_beads) or st.period < 0:
+                    raise ValueError(f"state of shape {st.x.shape} at period {st.period}")
+                if hasattr(engine, "restore"):
+                    engine.restore(a, st.t)
+                return st
 
-        state = ckpt_io.load(out / W.CHECKPOINT, config_hash=h, engine=engine.name, restart=restart, parse=parse,
-                             base_hash=ckpt_io.base_hash(params), extend=extend)
-        if state is not None and state.period > periods:
-            # a shorter rerun cannot be cut from the longer one's state, and must not overwrite its checkpoint
-            raise ParameterError("periods", f"must be >= {state.period} to extend the checkpoint in {out} (it has "
-                                            f"{state.period} periods done), got {periods}; or use --restart")
-    def on_blowup(s: RunState):
-        name = W.LAST_GOOD if out is not None else "softprop-last-good-state.npz"
-        return ckpt_io.save_last_good(out, name, W.checkpoint_arrays(s, engine), config_hash=h, engine=engine.name)
+            state = ckpt_io.load(out / W.CHECKPOINT, config_hash=h, engine=engine.name, restart=restart, parse=parse,
+                                 base_hash=ckpt_io.base_hash(params), extend=extend)
+            if state is not None and state.period > periods:
+                # a shorter rerun cannot be cut from the longer one's state, and must not overwrite its checkpoint
+                raise ParameterError("periods", f"must be >= {state.period} to extend the checkpoint in {out} (it has "
+                                                f"{state.period} periods done), got {periods}; or use --restart")
+        def on_blowup(s: RunState):
+            name = W.LAST_GOOD if out is not None else "softprop-last-good-state.npz"
+            return ckpt_io.save_last_good(out, name, W.checkpoint_arrays(s, engine), config_hash=h, engine=engine.name)
 
-    state = run(engine, waveform, periods, opts, state=state, writers=writers, on_blowup=on_blowup,
-                progress=progress)
-    summary = summarise(model=model, engine=engine, params=params, regime=regime, state=state, periods=periods,
-                        **(extras(state) if extras is not None else {}))
-    for w in writers:
-        if w.trigger(state.period, True):
-            w.write(state, engine, summary)
-    return state, summary
+        state = run(engine, waveform, periods, opts, state=state, writers=writers, on_blowup=on_blowup,
+                    progress=progress)
+        summary = summarise(model=model, engine=engine, params=params, regime=regime, state=state, periods=periods,
+                            **(extras(state) if extras is not None else {}))
+        for w in writers:
+            if w.trigger(state.period, True):
+                w.write(state, engine, summary)
+        return state, summary
