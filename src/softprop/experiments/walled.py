@@ -281,19 +281,19 @@ def plot(res: dict, out_dir) -> list[Path]:
         lo = hi = 1.0
     for chi, style in (("0.375", ("tab:red", "o")), ("0.500", ("tab:blue", "s"))):
         pts = res["fig5"].get(chi, [])
-        for panel, val in ((0, lambda s: s["mean"]), (1, lambda s: s["q"])):
+        for panel in (0, 1):
             for ok in (True, False):
                 sel = [s for s in pts if s["settled"] == ok]
                 if not sel:
                     continue
-                y = np.array([val(s) for s in sel])
+                # the second panel in q: Delta x/d0 times each run's d0/(u1 T1)
+                scale = np.array([1.0 if panel == 0 else stroke_fraction(s["d0"], s["u1"], s["T1"]) for s in sel])
+                y = np.array([s["mean"] for s in sel]) * scale
                 if ok:
-                    scale = np.array([1.0 if panel == 0 else s["q"] / s["mean"] for s in sel])
                     err = np.array([s["std"] for s in sel]) * scale
                     if chi == "0.375" and hi > lo:
                         err = np.vstack([np.maximum(err, y * (1 - lo)), np.maximum(err, y * (hi - 1))])
                 else:
-                    scale = np.array([1.0 if panel == 0 else s["q"] / s["mean"] for s in sel])
                     err = np.vstack([(y - np.array([s["min"] for s in sel]) * scale).clip(0),
                                      (np.array([s["max"] for s in sel]) * scale - y).clip(0)])
                 ax[panel].errorbar([s["C1"] for s in sel], y, yerr=err, fmt=style[1], color=style[0],
