@@ -110,9 +110,14 @@ def _factor_banded(B, p, L, U):
             U[d, i] = W[i, p + d] if i + d < n else 0.0
 
 
+#: modes per block of the mode solves: the block's temporaries (a few (ny, BLOCK) complex rows) stay in cache
+BLOCK = 64
+
+
 @numba.njit(**_JIT)
 def _modes(F, a, b, q, cx, cz, eta, Lp, Up, Lv, Uv, out):
-    """Solve every Fourier mode k != 0, vectorised over the modes (the innermost, contiguous axis).
+    """Solve every Fourier mode k != 0, vectorised over the modes (the innermost, contiguous axis), in blocks of
+    :data:`BLOCK` modes.
 
     F, out : (3, ny, M) complex, the transformed force density and velocity (components x, y, z).
     a, b, q : (M,) kx, kz and |k| of each mode (q of the k = 0 mode is a placeholder; the caller solves it).
@@ -123,53 +128,61 @@ def _modes(F, a, b, q, cx, cz, eta, Lp, Up, Lv, Uv, out):
     """
     ny, M = F.shape[1], F.shape[2]
     n = ny - 1
-    fk = np.empty((ny, M), np.complex128)
-    up = np.empty((ny, M), np.complex128)
-    v = np.empty((n, M), np.complex128)
-    for j in range(ny):
-        for m in range(M):
-            qi = 1.0 / q[m]
-            f0 = F[0, j, m] * cx[m]
-            f2 = F[2, j, m] * cz[m]
-            fk[j, m] = (a[m] * f0 + b[m] * f2) * qi
-            up[j, m] = -(b[m] * f0 - a[m] * f2) * (qi / eta)
-    # u_perp: eta (D2 - q^2) u_perp = -f_perp (tridiagonal: forward elimination, back substitution)
-    for j in range(1, ny):
-        for m in range(M):
-            up[j, m] -= Lp[0, j - 1, m] * up[j - 1, m]
-    for m in range(M):
-        up[ny - 1, m] *= Up[0, ny - 1, m]
-    for j in range(ny - 2, -1, -1):
-        for m in range(M):
-            up[j, m] = (up[j, m] - Up[1, j, m] * up[j + 1, m]) * Up[0, j, m]
-    # u_y on the interior faces: f_y averaged to the faces, Dc f_k the faces' difference of f_k
+    fk = np.empty((ny, BLOCK), np.complex128)
+    up = np.empty((ny, BLOCK), np.complex128)
+    v = np.empty((n, BLOCK), np.complex128)
     ie = 1.0 / eta
-    for f in range(n):
-        for m in range(M):
-            v[f, m] = (-(q[m] * q[m] * ie * 0.5) * (F[1, f, m] + F[1, f + 1, m])
-                       - (1j * q[m] * ie) * (fk[f + 1, m] - fk[f, m]))
-    for f in range(1, n):
-        for m in range(M):
-            v[f, m] -= Lv[0, f - 1, m] * v[f - 1, m]
-            if f >= 2:
-                v[f, m] -= Lv[1, f - 2, m] * v[f - 2, m]
-    for f in range(n - 1, -1, -1):
-        for m in range(M):
-            s = v[f, m]
-            if f + 1 < n:
-                s -= Uv[1, f, m] * v[f + 1, m]
-            if f + 2 < n:
-                s -= Uv[2, f, m] * v[f + 2, m]
-            v[f, m] = s * Uv[0, f, m]
-    for j in range(ny):
-        for m in range(M):
-            vup = v[j, m] if j < n else 0j
-            vdn = v[j - 1, m] if j > 0 else 0j
-            qi = 1.0 / q[m]
-            uk = 1j * (vup - vdn) * qi
-            out[0, j, m] = (a[m] * uk + b[m] * up[j, m]) * (qi * cx[m])
-            out[2, j, m] = (b[m] * uk - a[m] * up[j, m]) * (qi * cz[m])
-            out[1, j, m] = 0.5 * (vup + vdn)
+    for m0 in range(0, M, BLOCK):
+        nb = min(BLOCK, M - m0)
+        for j in range(ny):
+            for i in range(nb):
+                m = m0 + i
+                qi = 1.0 / q[m]
+                f0 = F[0, j, m] * cx[m]
+                f2 = F[2, j, m] * cz[m]
+                fk[j, i] = (a[m] * f0 + b[m] * f2) * qi
+                up[j, i] = -(b[m] * f0 - a[m] * f2) * (qi * ie)
+        # u_perp: eta (D2 - q^2) u_perp = -f_perp (tridiagonal: forward elimination, back substitution)
+        for j in range(1, ny):
+            for i in range(nb):
+                up[j, i] -= Lp[0, j - 1, m0 + i] * up[j - 1, i]
+        for i in range(nb):
+            up[ny - 1, i] *= Up[0, ny - 1, m0 + i]
+        for j in range(ny - 2, -1, -1):
+            for i in range(nb):
+                m = m0 + i
+                up[j, i] = (up[j, i] - Up[1, j, m] * up[j + 1, i]) * Up[0, j, m]
+        # u_y on the interior faces: f_y averaged to the faces, Dc f_k the faces' difference of f_k
+        for f in range(n):
+            for i in range(nb):
+                m = m0 + i
+                v[f, i] = (-(q[m] * q[m] * ie * 0.5) * (F[1, f, m] + F[1, f + 1, m])
+                           - (1j * q[m] * ie) * (fk[f + 1, i] - fk[f, i]))
+        for f in range(1, n):
+            for i in range(nb):
+                m = m0 + i
+                v[f, i] -= Lv[0, f - 1, m] * v[f - 1, i]
+                if f >= 2:
+                    v[f, i] -= Lv[1, f - 2, m] * v[f - 2, i]
+        for f in range(n - 1, -1, -1):
+            for i in range(nb):
+                m = m0 + i
+                s = v[f, i]
+                if f + 1 < n:
+                    s -= Uv[1, f, m] * v[f + 1, i]
+                if f + 2 < n:
+                    s -= Uv[2, f, m] * v[f + 2, i]
+                v[f, i] = s * Uv[0, f, m]
+        for j in range(ny):
+            for i in range(nb):
+                m = m0 + i
+                vup = v[j, i] if j < n else 0j
+                vdn = v[j - 1, i] if j > 0 else 0j
+                qi = 1.0 / q[m]
+                uk = 1j * (vup - vdn) * qi
+                out[0, j, m] = (a[m] * uk + b[m] * up[j, i]) * (qi * cx[m])
+                out[2, j, m] = (b[m] * uk - a[m] * up[j, i]) * (qi * cz[m])
+                out[1, j, m] = 0.5 * (vup + vdn)
 
 
 def _factors(B: np.ndarray, p: int) -> tuple[np.ndarray, np.ndarray]:
@@ -238,13 +251,16 @@ class SlitStokes:
         Df, Dc = face_difference(ny)
         D2f = Dc @ Df
         M0 = -Dc @ D2 @ Df
-        kx = np.broadcast_to(self.kx[:, None], (self.Sx, self.kz.size)).ravel()
-        kz = np.broadcast_to(self.kz[None, :], (self.Sx, self.kz.size)).ravel()
+        # modes in (kz, kx) order, kx fastest: the spectral buffers are (3, ny, Kz, Sx), so the transform along x
+        # (the one over every plane and every kz) runs on contiguous rows
+        Kz = self.kz.size
+        kx = np.broadcast_to(self.kx[None, :], (Kz, self.Sx)).ravel()
+        kz = np.broadcast_to(self.kz[:, None], (Kz, self.Sx)).ravel()
         q2 = kx**2 + kz**2
         M = q2.size
         self._a, self._b = np.ascontiguousarray(kx), np.ascontiguousarray(kz)
-        self._cx = np.ascontiguousarray(np.broadcast_to(self.cx[:, None], (self.Sx, self.kz.size)).ravel())
-        self._cz = np.ascontiguousarray(np.broadcast_to(self.cz[None, :], (self.Sx, self.kz.size)).ravel())
+        self._cx = np.ascontiguousarray(np.broadcast_to(self.cx[None, :], (Kz, self.Sx)).ravel())
+        self._cz = np.ascontiguousarray(np.broadcast_to(self.cz[:, None], (Kz, self.Sx)).ravel())
         self._q = np.sqrt(q2)
         self._q[q2 == 0] = 1.0  # a placeholder: the k = 0 mode is solved apart (self._mean in solve_view)
         self._Lv, self._Uv = np.zeros((2, ny - 1, M)), np.zeros((3, ny - 1, M))
@@ -257,14 +273,15 @@ class SlitStokes:
             self._Lv[:, :, m], self._Uv[:, :, m] = _factors(B4[0] + 2 * s * B4[1] - s * s * B4[2], 2)
             self._Lp[:, :, m], self._Up[:, :, m] = _factors(B2[0] - s * B2[1], 1)
         self._mean = np.linalg.inv(D2)  # the k = 0 mode: u = D2^-1 (-<f> / eta)
-        self._nyquist = np.zeros((self.Sx, self.kz.size), bool)
+        self._nyquist = np.zeros((Kz, self.Sx), bool)
         if self.nyq_x >= 0:
-            self._nyquist[self.nyq_x] = True
+            self._nyquist[:, self.nyq_x] = True
         if self.nyq_z >= 0:
-            self._nyquist[:, self.nyq_z] = True
+            self._nyquist[self.nyq_z] = True
         self._buf = np.zeros((3, ny, self.Sx, self.Sz), self.real)
-        self._F = np.zeros((3, ny, self.Sx, self.kz.size), np.complex128)
+        self._F = np.zeros((3, ny, Kz, self.Sx), np.complex128)
         self._out = np.zeros_like(self._F)
+        self._planes = (0, ny)  # the node planes of F that the last solve filled (the rest is zero)
         self._U = np.zeros((3, ny, self.Sx, self.Sz), self.real)
 
     @property
@@ -295,18 +312,24 @@ class SlitStokes:
         if f.shape != self.shape:
             raise ValueError(f"force field {f.shape} does not match the solver's {self.shape}")
         j0, j1 = (0, self.ny) if planes is None else (max(0, int(planes[0])), min(self.ny, int(planes[1])))
+        cols = np.arange(self.Sx) if columns is None else np.asarray(columns, np.int64)
         ft = f.transpose(3, 1, 0, 2)  # (3, ny, Sx, Sz): a contiguous buffer for the solver's own field()
         F = self._F
-        F[:, :j0] = 0.0
-        F[:, j1:] = 0.0
+        # planes the previous solve filled and this one does not: back to zero
+        p0, p1 = self._planes
+        if p0 < j0:
+            F[:, p0:min(p1, j0)] = 0.0
+        if p1 > j1:
+            F[:, max(p0, j1):p1] = 0.0
+        self._planes = (j0, j1)
         wk = self.workers
-        if columns is None:
-            F[:, j0:j1] = scipy.fft.rfftn(np.asarray(ft[:, j0:j1], self.real), axes=(2, 3), workers=wk)
-        else:
-            cols = np.asarray(columns, np.int64)
-            G = np.zeros((3, j1 - j0, self.Sx, self.kz.size), self.complex)
-            G[:, :, cols] = scipy.fft.rfft(np.asarray(ft[:, j0:j1, cols], self.real), axis=3, workers=wk)
-            F[:, j0:j1] = scipy.fft.fft(G, axis=2, workers=wk, overwrite_x=True)
+        # along z (contiguous) only the given columns, then along x (contiguous in the (Kz, Sx) layout) in place
+        R = scipy.fft.rfft(np.asarray(ft[:, j0:j1][:, :, cols], self.real), axis=3, workers=wk)
+        Fj = F[:, j0:j1]
+        if cols.size < self.Sx:
+            Fj[...] = 0.0
+        Fj[..., cols] = R.transpose(0, 1, 3, 2)
+        Fj[...] = scipy.fft.fft(Fj, axis=3, workers=wk, overwrite_x=True)
         ny, M = self.ny, F.shape[2] * F.shape[3]
         out = self._out
         _modes(F.reshape(3, ny, M), self._a, self._b, self._q, self._cx, self._cz, self.eta, self._Lp, self._Up,
@@ -316,12 +339,10 @@ class SlitStokes:
         out[2, :, 0, 0] = self._mean @ (-F[2, :, 0, 0] / self.eta)
         out[1, :, 0, 0] = 0.0
         out[:, :, self._nyquist] = 0.0
-        spec = out[:, j0:j1].astype(self.complex, copy=False)
-        if columns is None:
-            self._U[:, j0:j1] = scipy.fft.irfftn(spec, s=(self.Sx, self.Sz), axes=(2, 3), workers=wk)
-        else:
-            H = scipy.fft.ifft(spec, axis=2, workers=wk)
-            self._U[:, j0:j1, cols] = scipy.fft.irfft(H[:, :, cols], n=self.Sz, axis=3, workers=wk)
+        # back along x (all of it, contiguous), then along z only the given columns
+        H = scipy.fft.ifft(out[:, j0:j1], axis=3, workers=wk)
+        spec = np.ascontiguousarray(H[..., cols].transpose(0, 1, 3, 2)).astype(self.complex, copy=False)
+        self._U[:, j0:j1, cols] = scipy.fft.irfft(spec, n=self.Sz, axis=3, workers=wk)
         return self._U.transpose(2, 1, 3, 0)
 
     def poiseuille(self, u_centre: float) -> np.ndarray:
