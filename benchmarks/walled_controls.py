@@ -143,6 +143,8 @@ CASES = {
     "slit_r45_C12_A1_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "A": 1.0, "periods": 46},
     "slit_r45_C12_tilt_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "tilt": 5.0, "periods": 46},
 }
+#: the committed long studies (finished rows and resumable run states; studies/README.md)
+STUDIES = Path(__file__).resolve().parent.parent / "studies"
 #: the base of the slit cases (``slit_*``): the engine only (the lattice base's tau and collision are lattice keys)
 SLIT_BASE = {"engine": "slit"}
 
@@ -262,22 +264,30 @@ def run_case(name: str, folder: Path | None = None) -> dict:
             "centre_t": tc.tolist(), "centre": c.tolist(), "shape": shape}
 
 
-def write_table(results: Path, path: Path) -> None:
-    """The study's table from every ``walled_*.json`` in ``results``: per case the longest run (a case continued
-    with more periods appears in two files), in the kept form of :func:`softprop.experiments.walled.table_row`."""
+def write_table(results: list[Path], path: Path) -> None:
+    """The study's table from every ``walled_*.json`` in the folders ``results`` and the rows already in the table at
+    ``path`` (the lattice runs' result files are not kept in the repository; the table is): per case the longest
+    run (a case continued with more periods appears in two files), in the kept form of
+    :func:`softprop.experiments.walled.table_row`."""
     from softprop.experiments.walled import table_row
     from softprop.io.atomic import write_text
 
     best: dict[str, tuple[str, dict]] = {}
-    for f in sorted(results.glob("walled_*.json")):
-        for name, row in json.loads(f.read_text()).items():
-            n = len(row.get("dx_over_d0", []))
-            if name not in best or n > len(best[name][1].get("dx_over_d0", [])):
-                best[name] = (f.name, row)
-    rows = {name: {**table_row(row), "file": fname} for name, (fname, row) in sorted(best.items())}
+    if path.exists():
+        for name, row in json.loads(path.read_text())["rows"].items():
+            if name in CASES:
+                best[name] = (row.get("file", path.name), row)
+    for folder in results:
+        for f in sorted(folder.glob("walled_*.json")):
+            for name, row in json.loads(f.read_text()).items():
+                n = len(row.get("dx_over_d0", []))
+                if name not in best or n > len(best[name][1].get("dx_over_d0", [])):
+                    best[name] = (f.name, table_row(row))
+    rows = {name: {**row, "file": fname} for name, (fname, row) in sorted(best.items())}
     doc = {"source": "benchmarks/walled_controls.py (python -m benchmarks.walled_controls --keep --case NAME); "
                      "the cases' parameters are its CASES over its BASE (SLIT_BASE for the slit_* cases); runs of "
-                     "2026-12-16/18 on a 2-core CPU (docs/lbm.md, docs/slit.md)", "base": BASE, "rows": rows}
+                     "2026-12-16/19 on a 2-core CPU (docs/lbm.md, docs/slit.md, studies/)", "base": BASE,
+           "bases": {"lbm": BASE, "slit": SLIT_BASE}, "rows": rows}
     write_text(path, json.dumps(doc, indent=1) + "\n")
     print(f"{path}: {len(rows)} runs")
 
@@ -289,13 +299,14 @@ def main() -> None:
     ap.add_argument("--keep", action="store_true", help="keep each case's run files (and checkpoints: a killed "
                     "case resumes) in <out's folder>/walled_runs/<case>")
     ap.add_argument("--table", metavar="PATH", help="write the study's table (softprop/data/walled_study.json, "
-                    "read by `softprop reproduce`'s walled entry) from every walled_*.json beside --out (no runs)")
+                    "read by `softprop reproduce`'s walled entry) from the rows already in it and every "
+                    "walled_*.json beside --out and in studies/ (no runs)")
     ap.add_argument("--report", action="store_true", help="print the velocity within each section of the rows "
                     "in --out (no runs)")
     args = ap.parse_args()
     out = Path(args.out)
     if args.table:
-        write_table(out.parent, Path(args.table))
+        write_table([out.parent, STUDIES], Path(args.table))
         return
     rows = json.loads(out.read_text()) if out.exists() else {}
     if args.report:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from benchmarks.walled_controls import BASE, CASES, params_of
+from benchmarks.walled_controls import BASE, CASES, SLIT_BASE, params_of
 from softprop.analysis.observables import stroke_fraction
 from softprop.cli import app
 from softprop.experiments import walled
@@ -14,7 +14,7 @@ from softprop.experiments import walled
 
 def test_packaged_rows_are_cases_of_the_benchmark_with_their_parameters():
     data = walled.load()
-    assert data["base"] == BASE
+    assert data["base"] == BASE and data["bases"] == {"lbm": BASE, "slit": SLIT_BASE}
     for case, row in data["rows"].items():
         assert case in CASES, case
         assert row["params"] == params_of(case), case
@@ -24,12 +24,40 @@ def test_packaged_rows_are_cases_of_the_benchmark_with_their_parameters():
 
 
 def test_fig5_covers_the_issue_range_at_chi_038():
-    res = walled.assemble({}, [])
+    res = walled.assemble({}, [])["engines"]["lbm"]
     c1 = [s["C1"] for s in res["fig5"]["0.375"]]
     assert len(c1) >= 9 and min(c1) <= 0.0101 and max(c1) >= 0.299  # the issue: >= 8 C1 in 0.01-0.3
     assert len(res["fig5"]["0.500"]) >= 3
     # the resolution series of the reference point: three radii, the factor the docs quote (~3)
     assert [s["r0"] for s in res["resolution"]] == [3.375, 4.5, 6.75]
+    assert all(s["engine"] == "lbm" for pts in res["fig5"].values() for s in pts)
+
+
+def test_slit_rows_form_their_own_engine_block():
+    """The slit runs of the table are judged apart from the lattice ones (never one engine's point in the other's
+    figure), and a slit case giving the preset's own r0 explicitly still counts as a Fig. 5 point."""
+    res = walled.assemble({}, [])
+    slit = res["engines"]["slit"]
+    pts = [s for v in slit["fig5"].values() for s in v]
+    assert pts and all(s["engine"] == "slit" and s["case"].startswith("slit_") for s in pts)
+    assert {round(s["C1"], 6) for s in pts} >= {0.03, 0.06}
+    assert [c["A1"]["case"] for c in slit["controls"]] == ["slit_r45_C03_A1"]
+    claims = [c["claim"] for c in walled.checks(res)]
+    assert any(c.startswith("[slit] Fig. 5") for c in claims) and any(c.startswith("[lattice] Fig. 5") for c in claims)
+
+
+def test_extrapolation_recovers_a_second_order_limit():
+    pts = [{"r0": r, "mean": 0.02 - 0.05 / r**2} for r in (3.375, 4.5, 6.75, 9.0)]
+    ex = walled.extrapolate(pts)
+    assert ex["value"] == pytest.approx(0.02, abs=1e-12) and ex["method"] == "fit 1/r0^2"
+    # two points: the finest, with the difference as its uncertainty
+    two = walled.extrapolate(pts[-2:])
+    assert two["value"] == pts[-1]["mean"] and two["error"] == pytest.approx(abs(pts[-1]["mean"] - pts[-2]["mean"]))
+    assert walled.extrapolate(pts[:1]) is None
+    # a non-monotonic series gets an uncertainty at least its scatter about the fit
+    bumpy = [{"r0": r, "mean": m} for r, m in ((3.375, 0.0074), (4.5, 0.0137), (6.75, 0.0045))]
+    ex = walled.extrapolate(bumpy)
+    assert ex["error"] > abs(ex["value"] - 0.0045) - 1e-12
 
 
 def _row(dx, C1=0.03, chi=0.375, A=4.0, T1_over_tR=87.0, **params):
@@ -82,7 +110,7 @@ def test_the_claims_are_decided_by_the_data_either_way(tmp_path):
     for g, b in zip(good, bad):
         assert g["claim"] == b["claim"]
         assert (g["agrees"], b["agrees"]) == (True, False), (g, b)
-    res = walled.assemble({}, [], path=_table(tmp_path, paper))
+    res = walled.assemble({}, [], path=_table(tmp_path, paper))["engines"]["lbm"]
     mm = res["sickle"]["progress_mm"]
     assert mm["healthy"] > mm["sickle"] > 0  # the planner's conversion of q to mm after 250 s
 
@@ -100,12 +128,12 @@ def test_reproduce_only_walled_reports_the_claims(tmp_path):
 def test_an_unsettled_run_is_ordered_only_where_every_period_is_beyond_the_other(tmp_path):
     soft = _row([0.05] + [0.02] * 11, C1=0.06, tau=1.0)  # settled
     rows = {"soft": soft, "far": _row([0.05] + [0.01 + 0.008 * k for k in range(11)], C1=0.03, T1_over_tR=174.0)}
-    claim = "Fig. S1 at one T1"
+    claim = "[lattice] Fig. S1 at one T1"
 
     def verdict(rows):
         res = walled.assemble({}, [], path=_table(tmp_path, {k: {**v, "case": k} for k, v in rows.items()}))
         (c,) = [c for c in walled.checks(res) if c["claim"].startswith(claim)]
-        return c["agrees"], res["figS1_one_T1"][0]["stiff"]["settled"]
+        return c["agrees"], res["engines"]["lbm"]["figS1_one_T1"][0]["stiff"]["settled"]
 
     assert verdict(rows) == (False, False)  # the stiff cell wanders, but above the soft one in every period
     rows["far"] = _row([0.05] + [0.03 * (-1) ** k for k in range(11)], C1=0.03, T1_over_tR=174.0)

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from softprop.analysis.observables import stroke_fraction
+from softprop.config import RBC_LBM_GROUP_PRESETS
 from softprop.experiments.common import check, legend_outside, run_figure, save
 
 CAPTION = ("The walled RBC at the paper's T1 = 87 t_R (half resolution r0 = 4.5, 642 nodes, A = 4, 10-24 periods "
@@ -87,10 +88,19 @@ def settled(row: dict) -> dict:
 
 def _summary(case: str, row: dict) -> dict:
     g, lat = row["groups"], row["lattice"]
-    return {"case": case, "C1": g["C1"], "chi": g["chi"], "T1_over_tR": g["T1_over_tR"], "Re": g["Re"],
-            "A": lat["A"], "r0": lat["r0"], "tau": lat["tau"], "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
+    return {"case": case, "engine": engine_of(row), "C1": g["C1"], "chi": g["chi"], "T1_over_tR": g["T1_over_tR"],
+            "Re": g.get("Re"), "A": lat["A"], "r0": lat["r0"], "tau": lat.get("tau"), "kernel": lat.get("kernel"),
+            "subdivisions": lat.get("subdivisions"), "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
             "u1": lat["u1"], "T1": lat["T1"], "dx_over_d0": row["dx_over_d0"], "wall_s": row.get("wall_s"),
             **settled(row)}
+
+
+_UNSET = object()
+
+
+def engine_of(row: dict) -> str:
+    """The hydrodynamic engine of a table row (rows written before the slit engine existed are lattice rows)."""
+    return row["lattice"].get("engine") or row["params"].get("engine") or "lbm"
 
 
 def _pick(rows: list[dict]) -> dict:
@@ -106,33 +116,68 @@ def points(params: dict) -> list:
     return []  # the study's runs are hours of CPU: their table is packaged (module docstring)
 
 
-def assemble(params: dict, results: list, path=None) -> dict:
-    data = load(path)
-    runs = {c: _summary(c, r) for c, r in data["rows"].items() if "error" not in r}
-    half = {c: s for c, s in runs.items() if data["rows"][c]["params"].get("preset") == "half"}
-    base = data.get("base", {})
-    # what each case sets beyond the batch's base parameters (by value: a case may override a base key)
-    keys = {c: {k for k, v in data["rows"][c]["params"].items() if k not in base or base[k] != v} for c in half}
+def extrapolate(series: list[dict]) -> dict | None:
+    """The continuum value of a resolution series (settled steps at three or more r0, or two): a fit
+    step = s_inf + b / r0^2 (second order, the order of both engines' grids) through every point, with the
+    uncertainty the larger of the fit's standard error and the finest point's distance from s_inf; with two points
+    the finest value, its uncertainty the difference of the two. None below two points."""
+    pts = sorted(series, key=lambda s: s["r0"])
+    if len(pts) < 2:
+        return None
+    r0 = np.array([s["r0"] for s in pts])
+    y = np.array([s["mean"] for s in pts])
+    if len(pts) == 2:
+        return {"value": float(y[-1]), "error": float(abs(y[-1] - y[-2])), "r0": r0.tolist(), "method": "finest"}
+    X = np.vstack([np.ones_like(r0), r0**-2.0]).T
+    coef, *_ = np.linalg.lstsq(X, y, rcond=None)
+    resid = y - X @ coef
+    dof = len(pts) - 2
+    cov = np.linalg.inv(X.T @ X) * (float(resid @ resid) / dof if dof else 0.0)
+    err = max(math.sqrt(cov[0, 0]), abs(y[-1] - coef[0]))
+    return {"value": float(coef[0]), "error": float(err), "r0": r0.tolist(), "method": "fit 1/r0^2"}
+
+
+def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> dict:
+    """Fig. 5, the resolution series, Fig. S1 (both ways), the A = 1 controls and the sickle example from the runs
+    ``runs`` (case -> summary) of one engine; ``params`` the cases' parameters, ``base`` the engine's base
+    parameters, ``numerics`` the keys a Fig. 5 point may set besides :data:`FIG5_KEYS` (the engine's numerics)."""
+    half = {c: s for c, s in runs.items() if params[c].get("preset") == "half"}
+    preset = RBC_LBM_GROUP_PRESETS["half"]
+    # what each case sets beyond its base parameters and the preset (by value: a case may override a base key,
+    # or give the preset's own value, e.g. r0 = 4.5, explicitly)
+    keys = {c: {k for k, v in params[c].items() if base.get(k, _UNSET) != v and preset.get(k, _UNSET) != v}
+            for c in half}
+    f5_keys = FIG5_KEYS | numerics
     fig5: dict[str, list] = {}
     for c, s in half.items():
-        if keys[c] <= FIG5_KEYS and s["A"] == 4.0:
+        if keys[c] <= f5_keys and s["A"] == 4.0:
             fig5.setdefault(f"{s['chi']:.3f}", []).append(s)
     for chi, pts in fig5.items():
         by_c1: dict[float, list] = {}
         for s in pts:
             by_c1.setdefault(round(s["C1"], 6), []).append(s)
         fig5[chi] = [_pick(v) for _, v in sorted(by_c1.items())]
-    # the resolution series at the reference point: the error bar of the Fig. 5 steps
-    res_series = [s for c, s in half.items() if keys[c] <= FIG5_KEYS | {"r0"} and _near(s["C1"], REF_C1)
-                  and s["A"] == 4.0 and abs(s["chi"] - REF_CHI) < 0.015 and s["settled"]]
-    by_r0: dict[float, list] = {}
-    for s in res_series:
-        by_r0.setdefault(s["r0"], []).append(s)
-    resolution = [_pick(v) for _, v in sorted(by_r0.items())]
+    # the resolution series (642 nodes, the preset's kernel, the grid spacing r0 changed) at each C1 of the
+    # reference chi; the one at the reference C1 sets the error bars of the Fig. 5 steps
+    series: dict[str, list] = {}
+    for c, s in half.items():
+        if keys[c] <= f5_keys | {"r0"} and s["A"] == 4.0 and abs(s["chi"] - REF_CHI) < 0.015:
+            series.setdefault(f"{s['C1']:.4g}", []).append(s)
+    resolution_by_c1 = {}
+    for c1, pts in sorted(series.items(), key=lambda kv: float(kv[0])):
+        by_r0: dict[float, list] = {}
+        for s in pts:
+            by_r0.setdefault(s["r0"], []).append(s)
+        picked = [_pick(v) for _, v in sorted(by_r0.items())]
+        if len(picked) > 1:
+            resolution_by_c1[c1] = {"runs": picked,
+                                    "continuum": extrapolate([s for s in picked if s["settled"]])}
+    ref = resolution_by_c1.get(f"{REF_C1:.4g}", {"runs": []})["runs"]
+    resolution = [s for s in ref if s["settled"]]
     # Fig. S1 at one T1: the 2x stiffer cell (C1 / 2) at the soft cell's T1 (twice its own T1/t_R), same u1
     one_t1 = []
     for c, s in half.items():
-        if keys[c] <= FIG5_KEYS | {"T1_over_tR"} and s["A"] == 4.0:
+        if keys[c] <= f5_keys | {"T1_over_tR"} and s["A"] == 4.0:
             soft = [p for p in fig5.get(f"{s['chi']:.3f}", []) if _near(p["C1"], 2 * s["C1"])
                     and _near(s["T1_over_tR"], 2 * p["T1_over_tR"])]
             if soft:
@@ -146,16 +191,35 @@ def assemble(params: dict, results: list, path=None) -> dict:
                 own_t1.append({"soft": soft[0], "stiff": s})
     controls = []
     for c, s in half.items():
-        if s["A"] == 1.0 and keys[c] <= FIG5_KEYS | {"A"}:
-            ref = [p for p in fig5.get(f"{s['chi']:.3f}", []) if _near(p["C1"], s["C1"])]
-            if ref:
-                controls.append({"A1": s, "A4": ref[0]})
-    return {"figure": "walled", "caption": CAPTION, "source": data.get("source", ""), "runs": runs, "fig5": fig5,
-            "resolution": resolution, "figS1_one_T1": one_t1, "figS1_own_T1": own_t1, "controls": controls,
-            "sickle": _sickle(half, keys), "table": _table(runs)}
+        if s["A"] == 1.0 and keys[c] <= f5_keys | {"A"}:
+            ref_pts = [p for p in fig5.get(f"{s['chi']:.3f}", []) if _near(p["C1"], s["C1"])]
+            if ref_pts:
+                controls.append({"A1": s, "A4": ref_pts[0]})
+    return {"fig5": fig5, "resolution": resolution, "resolution_by_C1": resolution_by_c1, "figS1_one_T1": one_t1,
+            "figS1_own_T1": own_t1, "controls": controls, "sickle": _sickle(half, keys, f5_keys, engine)}
 
 
-def _sickle(half: dict, keys: dict) -> dict | None:
+#: the engines of the table, in the order the report lists them, with their labels
+ENGINE_LABELS = {"lbm": "lattice", "slit": "slit"}
+
+
+def assemble(params: dict, results: list, path=None) -> dict:
+    data = load(path)
+    ok = {c: r for c, r in data["rows"].items() if "error" not in r}
+    runs = {c: _summary(c, r) for c, r in ok.items()}
+    bases = data.get("bases", {"lbm": data.get("base", {})})
+    engines = {}
+    for eng in ENGINE_LABELS:
+        mine = {c: s for c, s in runs.items() if s["engine"] == eng}
+        if mine:
+            # the slit engine's numerics: its scheme and step (its base is the engine alone)
+            numerics = {"integrator", "dt_over_tR"} if eng == "slit" else set()
+            engines[eng] = _block(mine, {c: ok[c]["params"] for c in mine}, bases.get(eng, {}), numerics, eng)
+    return {"figure": "walled", "caption": CAPTION, "source": data.get("source", ""), "runs": runs,
+            "engines": engines, "table": _table(runs)}
+
+
+def _sickle(half: dict, keys: dict, f5_keys: set, engine: str = "lbm") -> dict | None:
     """The paper's example (softprop.sorting.PAPER_EXAMPLE) from the runs at each cell's (C1, T1/t_R), if any."""
     from softprop.sorting import PAPER_EXAMPLE, PAPER_EXAMPLE_PROGRESS_MM, Study, plan, regimes
 
@@ -163,7 +227,7 @@ def _sickle(half: dict, keys: dict) -> dict | None:
     regs, _ = regimes(study)
     found = []
     for reg in regs:
-        cand = [s for c, s in half.items() if keys[c] <= FIG5_KEYS | {"T1_over_tR"} and s["A"] == reg.A
+        cand = [s for c, s in half.items() if keys[c] <= f5_keys | {"T1_over_tR"} and s["A"] == reg.A
                 and _near(s["C1"], reg.C1) and _near(s["T1_over_tR"], reg.T1_over_tR)
                 and abs(s["chi"] - reg.chi) < 0.01]
         if not cand:
@@ -172,22 +236,24 @@ def _sickle(half: dict, keys: dict) -> dict | None:
     results = [{"params": {"u1": s["u1"], "T1": s["T1"], "A": s["A"]}, "d0": s["d0"], "dx_over_d0": s["mean"],
                 "dx": [d * s["d0"] for d in s["dx_over_d0"]], "chi": s["chi"], "T1_over_tR": s["T1_over_tR"],
                 "wall_s": s["wall_s"]} for s in found]
-    p = plan(study, results=results, method="lbm", preset="half")
-    p = dataclasses.replace(p, source="walled study (half-resolution lattice, each cell at its own T1/t_R; the "
+    p = plan(study, results=results, method=engine, preset="half")
+    p = dataclasses.replace(p, source=f"walled study ({ENGINE_LABELS[engine]} engine, each cell at its own T1/t_R; the "
                                       f"mean of its last {SETTLE} periods)")
     return {"runs": found, "progress_mm": {c["name"]: c["progress_m"] * 1e3 for c in p.cells},
             "paper_progress_mm": PAPER_EXAMPLE_PROGRESS_MM, "plan": p.as_dict()}
 
 
 def _table(runs: dict) -> str:
-    head = (f"{'case':24s} {'C1':>6s} {'chi':>5s} {'A':>3s} {'T1/tR':>5s} {'r0':>5s} {'tau':>6s} {'per':>3s} "
-            f"{'step/d0 (last)':>15s} {'std':>8s} {'trend':>8s} {'q %':>7s}  settled")
+    head = (f"{'case':24s} {'engine':7s} {'C1':>6s} {'chi':>5s} {'A':>3s} {'T1/tR':>5s} {'r0':>5s} {'kernel':>8s} "
+            f"{'nodes':>5s} {'per':>3s} {'step/d0 (last)':>15s} {'std':>8s} {'trend':>8s} {'q %':>7s}  settled")
     lines = [head]
-    for c, s in sorted(runs.items(), key=lambda kv: (kv[1]["chi"], kv[1]["A"], kv[1]["C1"], kv[0])):
-        lines.append(f"{c:24s} {s['C1']:6.3f} {s['chi']:5.3f} {s['A']:3g} {s['T1_over_tR']:5.0f} {s['r0']:5.3g} "
-                     f"{s['tau']:6.4g} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {s['trend']:+8.5f} "
-                     f"{100 * s['q']:+7.3f}  "
-                     f"{'yes' if s['settled'] else 'no'}")
+    for c, s in sorted(runs.items(), key=lambda kv: (kv[1]["engine"], kv[1]["chi"], kv[1]["A"], kv[1]["C1"],
+                                                    kv[1]["r0"], kv[0])):
+        nodes = 10 * 4 ** s["subdivisions"] + 2 if s.get("subdivisions") is not None else 642
+        lines.append(f"{c:24s} {ENGINE_LABELS.get(s['engine'], s['engine']):7s} {s['C1']:6.3f} {s['chi']:5.3f} "
+                     f"{s['A']:3g} {s['T1_over_tR']:5.0f} {s['r0']:5.3g} {s.get('kernel') or 'peskin4':>8s} "
+                     f"{nodes:5d} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {s['trend']:+8.5f} "
+                     f"{100 * s['q']:+7.3f}  {'yes' if s['settled'] else 'no'}")
     return "\n".join(lines)
 
 
@@ -218,7 +284,19 @@ def _ahead(a: dict, b: dict) -> bool | None:
     return None
 
 
+#: largest relative uncertainty of a converged continuum step (the converged-walled-study issue's 5%)
+CONVERGED = 0.05
+
+
 def checks(res: dict) -> list:
+    """The paper's walled claims, tested on each engine's runs (labelled by engine), and the resolution series."""
+    out = []
+    for eng, blk in res["engines"].items():
+        out += _engine_checks(blk, ENGINE_LABELS[eng])
+    return out
+
+
+def _engine_checks(res: dict, label: str) -> list:
     out = []
     f5 = res["fig5"]
     pts = [s for chi in sorted(f5) for s in f5[chi]]
@@ -226,85 +304,122 @@ def checks(res: dict) -> list:
     obs = "; ".join(f"chi {chi}: " + ", ".join(f"{s['C1']:.3g}: {s['mean']:+.4f}{'' if s['settled'] else '?'}"
                                                for s in f5[chi]) for chi in sorted(f5))
     # the sign is tested where the step settles (the soft side wanders in sign: no sign to test there)
-    out.append(check("Fig. 5: Delta x < 0 at small C1 (the negative branch; '?': the run does not settle)",
-                     obs or "no runs", any(s["mean"] < 0 for s in settled_pts) if settled_pts else None))
+    out.append(check(f"[{label}] Fig. 5: Delta x < 0 at small C1 (the negative branch; '?': the run does not "
+                     "settle)", obs or "no runs", any(s["mean"] < 0 for s in settled_pts) if settled_pts else None))
     pairs = []
     chis = sorted(f5)
     for a in f5[chis[0]] if len(chis) > 1 else []:
         for b in f5[chis[-1]]:
             if _near(a["C1"], b["C1"]) and a["settled"] and b["settled"]:
                 pairs.append((a, b))
-    out.append(check("Fig. 5: |Delta x| larger at chi = 0.38 than at chi = 0.5 (at equal C1)",
+    out.append(check(f"[{label}] Fig. 5: |Delta x| larger at chi = 0.38 than at chi = 0.5 (at equal C1)",
                      "; ".join(f"C1 {a['C1']:.3g}: {abs(a['mean']):.4f} vs {abs(b['mean']):.4f} "
                                f"(q {100 * a['q']:.3f}% vs {100 * b['q']:.3f}%)" for a, b in pairs) or "no pairs",
                      all(_larger({**a, "mean": abs(a["mean"])}, {**b, "mean": abs(b["mean"])}) for a, b in pairs)
                      if pairs else None))
-    for label, key in (("at one T1 (the paper's set-up; the stiff cell at twice its T1/t_R)", "figS1_one_T1"),
-                       ("at each cell's own T1/t_R (per period)", "figS1_own_T1")):
+    for what, key in (("at one T1 (the paper's set-up; the stiff cell at twice its T1/t_R)", "figS1_one_T1"),
+                      ("at each cell's own T1/t_R (per period)", "figS1_own_T1")):
         prs = res[key]
         dec = [v for v in (_ahead(p["soft"], p["stiff"]) for p in prs) if v is not None]
         obs = "; ".join(f"chi {p['soft']['chi']:.3g}, C1 {p['soft']['C1']:.3g} vs {p['stiff']['C1']:.3g}: "
                         f"{_step(p['soft'])} vs {_step(p['stiff'])} (q {100 * p['soft']['q']:.3f}% vs "
                         f"{100 * p['stiff']['q']:.3f}%)" for p in prs) or "no pairs"
-        out.append(check(f"Fig. S1 {label}: soft RBCs progress further than 2x stiffer ones", obs,
+        out.append(check(f"[{label}] Fig. S1 {what}: soft RBCs progress further than 2x stiffer ones", obs,
                          all(dec) if dec else None))
     sk = res.get("sickle")
+    claim = f"[{label}] sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)"
     if sk is None:
-        out.append(check("sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)",
-                         "no walled runs at the example's groups", None))
+        out.append(check(claim, "no walled runs at the example's groups", None))
     else:
         h, s = sk["runs"]
         mm = sk["progress_mm"]
-        out.append(check("sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)",
-                         f"{mm['healthy']:.2f} mm vs {mm['sickle']:.2f} mm after 250 s (steps {_step(h)} and "
-                         f"{_step(s)} d0 per period)",
-                         _ahead(h, s)))
+        out.append(check(claim, f"{mm['healthy']:.2f} mm vs {mm['sickle']:.2f} mm after 250 s (steps {_step(h)} and "
+                                f"{_step(s)} d0 per period)", _ahead(h, s)))
     for c in res["controls"]:
         a1, a4 = c["A1"], c["A4"]
-        out.append(check(f"A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
+        out.append(check(f"[{label}] A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
                          "Delta x(A=4)", f"{_step(a1)} vs {_step(a4)}",
                          abs(a1["mean"]) + 2 * a1["sem"] < 0.1 * abs(a4["mean"])))
+    for c1, ser in res["resolution_by_C1"].items():
+        cont = ser["continuum"]
+        obs = ", ".join(f"r0 {s['r0']:g}: {_step(s)}" for s in ser["runs"])
+        if cont is not None:
+            obs += (f"; continuum {cont['value']:+.4f} +- {cont['error']:.4f} ({cont['method']}, "
+                    f"{100 * cont['error'] / abs(cont['value']):.0f}%)")
+        out.append(check(f"[{label}] resolution at C1 = {c1}: the settled step converged within "
+                         f"{100 * CONVERGED:.0f}% (the numerics, not a claim of the paper)", obs,
+                         cont["error"] <= CONVERGED * abs(cont["value"]) if cont is not None else None))
     return out
+
+
+#: marker per engine in the figure (filled: settled; open: not settled, bar = the range of its periods)
+MARKERS = {"lbm": {"0.375": ("tab:red", "o"), "0.500": ("tab:blue", "s")},
+           "slit": {"0.375": ("darkred", "^"), "0.500": ("navy", "v")}}
 
 
 def plot(res: dict, out_dir) -> list[Path]:
     from softprop.experiments.common import subplots
 
-    fig, ax = subplots(1, 2, figsize=(10, 3.8))
-    res_pts = res["resolution"]
-    # the resolution spread at the reference point, as a relative error bar of every chi = 0.375 point
-    if len(res_pts) > 1:
-        ref = [s for s in res_pts if abs(s["r0"] - 4.5) < 1e-9]
-        ref = ref[0]["mean"] if ref else res_pts[0]["mean"]
-        lo, hi = min(s["mean"] for s in res_pts) / ref, max(s["mean"] for s in res_pts) / ref
-    else:
-        lo = hi = 1.0
-    for chi, style in (("0.375", ("tab:red", "o")), ("0.500", ("tab:blue", "s"))):
-        pts = res["fig5"].get(chi, [])
-        for panel in (0, 1):
-            for ok in (True, False):
-                sel = [s for s in pts if s["settled"] == ok]
-                if not sel:
-                    continue
-                # the second panel in q: Delta x/d0 times each run's d0/(u1 T1)
-                scale = np.array([1.0 if panel == 0 else stroke_fraction(s["d0"], s["u1"], s["T1"]) for s in sel])
-                y = np.array([s["mean"] for s in sel]) * scale
-                if ok:
-                    err = np.array([s["std"] for s in sel]) * scale
-                    if chi == "0.375" and hi > lo:
-                        err = np.vstack([np.maximum(err, y * (1 - lo)), np.maximum(err, y * (hi - 1))])
-                else:
-                    err = np.vstack([(y - np.array([s["min"] for s in sel]) * scale).clip(0),
-                                     (np.array([s["max"] for s in sel]) * scale - y).clip(0)])
-                ax[panel].errorbar([s["C1"] for s in sel], y, yerr=err, fmt=style[1], color=style[0],
-                                   mfc=style[0] if ok else "none", capsize=3,
-                                   label=f"chi = {float(chi):.3g}" + ("" if ok else ", not settled (range)"))
-    for a, lab in zip(ax, (r"settled $\Delta x / d_0$ per period", r"$q = \Delta x / (u_1 T_1)$")):
+    fig, ax = subplots(1, 3, figsize=(14, 3.9))
+    for eng, blk in res["engines"].items():
+        res_pts = blk["resolution"]
+        # the lattice's resolution spread at the reference point, as a relative error bar of its chi = 0.375 points
+        if len(res_pts) > 1:
+            ref = [s for s in res_pts if abs(s["r0"] - 4.5) < 1e-9]
+            ref = ref[0]["mean"] if ref else res_pts[0]["mean"]
+            lo, hi = min(s["mean"] for s in res_pts) / ref, max(s["mean"] for s in res_pts) / ref
+        else:
+            lo = hi = 1.0
+        for chi, style in MARKERS[eng].items():
+            pts = blk["fig5"].get(chi, [])
+            for panel in (0, 1):
+                for ok in (True, False):
+                    sel = [s for s in pts if s["settled"] == ok]
+                    if not sel:
+                        continue
+                    # the second panel in q: Delta x/d0 times each run's d0/(u1 T1)
+                    scale = np.array([1.0 if panel == 0 else stroke_fraction(s["d0"], s["u1"], s["T1"])
+                                      for s in sel])
+                    y = np.array([s["mean"] for s in sel]) * scale
+                    if ok:
+                        err = np.array([s["std"] for s in sel]) * scale
+                        if chi == "0.375" and hi > lo:
+                            err = np.vstack([np.maximum(err, y * (1 - lo)), np.maximum(err, y * (hi - 1))])
+                    else:
+                        err = np.vstack([(y - np.array([s["min"] for s in sel]) * scale).clip(0),
+                                         (np.array([s["max"] for s in sel]) * scale - y).clip(0)])
+                    r0s = sorted({s["r0"] for s in sel})
+                    ax[panel].errorbar([s["C1"] for s in sel], y, yerr=err, fmt=style[1], color=style[0],
+                                       mfc=style[0] if ok else "none", capsize=3,
+                                       label=f"{ENGINE_LABELS[eng]}, chi = {float(chi):.3g}, r0 = "
+                                             + "/".join(f"{r:g}" for r in r0s)
+                                             + ("" if ok else ", not settled (range)"))
+        # the resolution series: step against 1/r0^2 (second order: a straight line), with the continuum value
+        for i, (c1, ser) in enumerate(blk["resolution_by_C1"].items()):
+            color = f"C{i}"
+            h = np.array([s["r0"] ** -2.0 for s in ser["runs"]])
+            y = np.array([s["mean"] for s in ser["runs"]])
+            lo_b = y - np.array([s["min"] for s in ser["runs"]])
+            hi_b = np.array([s["max"] for s in ser["runs"]]) - y
+            ax[2].errorbar(h, y, yerr=np.vstack([lo_b.clip(0), hi_b.clip(0)]), fmt=MARKERS[eng]["0.375"][1] + "-",
+                           color=color, mfc=color if eng == "slit" else "none", capsize=3,
+                           label=f"{ENGINE_LABELS[eng]}, C1 = {c1}")
+            cont = ser["continuum"]
+            if cont is not None:
+                ax[2].errorbar([0.0], [cont["value"]], yerr=[cont["error"]], fmt="*", color=color, ms=10,
+                               capsize=3)
+    for a, lab in zip(ax[:2], (r"$\Delta x / d_0$ per period (mean of the settled periods)",
+                               r"$q = \Delta x / (u_1 T_1)$")):
         a.axhline(0, color="gray", lw=0.5)
         a.set_xscale("log")
         a.set_xlabel(r"$C_1$")
         a.set_ylabel(lab)
-    ax[0].set_title(f"walled, T1 = 87 t_R, r0 = 4.5; bars: spread, resolution x{lo:.2f}-{hi:.2f} (chi 0.375)",
-                    fontsize=8)
-    legend_outside(ax[1])
+    ax[0].set_title("walled RBC, T1 = 87 t_R, A = 4; bars: spread of the averaged periods\n(lattice at "
+                    "chi 0.375: widened to its resolution spread)", fontsize=8)
+    ax[2].axhline(0, color="gray", lw=0.5)
+    ax[2].set_xlabel(r"$1 / r_0^2$ (grid spacing$^2$ / cell radius$^2$)")
+    ax[2].set_ylabel(r"$\Delta x / d_0$ per period")
+    ax[2].set_title("resolution (chi 0.375, 642 nodes); star: continuum estimate", fontsize=8)
+    legend_outside(ax[2])
+    ax[1].legend(fontsize=6)
     return save(fig, out_dir, "walled")
