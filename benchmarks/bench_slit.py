@@ -35,35 +35,29 @@ def best_of(fn, repeat: int) -> float:
 
 def breakdown(cfg, repeat: int) -> dict:
     from softprop.hydro.integrators import INTEGRATORS, RKC2
-    from softprop.hydro.slit import _modes
     from softprop.lbm.run import build_slit_engine
 
     eng, wf = build_slit_engine(cfg)
     sysm, solver, ib = eng.system, eng.system.solver, eng.system.ib
     x = eng.initial_positions()
     F = np.zeros_like(x)
-    field = sysm._field
+    field = solver.field()
     sup = ib.support(x, field.shape)
     j0, j1 = int(sup.start[1].min()), int(sup.start[1].max()) + sup.weights.shape[1]
     ib.spread(sysm.particle.forces(x, F), x, field, support=sup)
-    buf = field.transpose(3, 1, 0, 2)
-    Fh = solver._F
-    ny, M = solver.ny, Fh.shape[2] * Fh.shape[3]
+    width = sup.weights.shape[1]
+    cols = np.unique((sup.start[0][None, :] + np.arange(width)[:, None]) % solver.Sx)
+    u = solver.solve_view(field, (j0, j1), cols)
+    ny = solver.ny
     parts = {
         "membrane_forces": best_of(lambda: sysm.particle.forces(x, F), repeat),
         "supports": best_of(lambda: ib.support(x, field.shape), repeat),
         "clear_spread": best_of(lambda: (ib.clear(None, field, support=sup), ib.spread(F, x, field, support=sup)),
                                 repeat),
-        "forward_fft": best_of(lambda: scipy.fft.rfftn(np.asarray(buf[:, j0:j1], solver.real), axes=(2, 3),
-                                                       workers=solver.workers), repeat),
-        "mode_solves": best_of(lambda: _modes(Fh.reshape(3, ny, M), solver._a, solver._b, solver._q, solver._cx,
-                                              solver._cz, solver.eta,
-                                              solver._Lp, solver._Up, solver._Lv, solver._Uv,
-                                              solver._out.reshape(3, ny, M)), repeat),
-        "inverse_fft": best_of(lambda: scipy.fft.irfftn(solver._out[:, j0:j1].astype(solver.complex, copy=False),
-                                                        s=(solver.Sx, solver.Sz), axes=(2, 3),
-                                                        workers=solver.workers), repeat),
-        "interpolate": best_of(lambda: ib.interpolate(solver._U.transpose(2, 1, 3, 0), x, support=sup), repeat),
+        "forward_fft": best_of(lambda: solver.forward(field, j0, j1, cols), repeat),
+        "mode_solves": best_of(solver.mode_solve, repeat),
+        "inverse_fft": best_of(lambda: solver.inverse(j0, j1, cols), repeat),
+        "interpolate": best_of(lambda: ib.interpolate(u, x, support=sup), repeat),
         "background": best_of(lambda: sysm.background(sup, 1.0), repeat),
     }
     total = best_of(lambda: sysm.velocity(x, cfg.u1), repeat)

@@ -313,6 +313,15 @@ class SlitStokes:
             raise ValueError(f"force field {f.shape} does not match the solver's {self.shape}")
         j0, j1 = (0, self.ny) if planes is None else (max(0, int(planes[0])), min(self.ny, int(planes[1])))
         cols = np.arange(self.Sx) if columns is None else np.asarray(columns, np.int64)
+        self.forward(f, j0, j1, cols)
+        self.mode_solve()
+        self.inverse(j0, j1, cols)
+        return self._U.transpose(2, 1, 3, 0)
+
+    def forward(self, f: np.ndarray, j0: int, j1: int, cols: np.ndarray) -> None:
+        """Stage 1 of :meth:`solve_view`: the force density ``f`` (Sx, ny, Sz, 3), zero outside the planes
+        j0 <= j < j1 and the x columns ``cols``, into the spectral buffer (3, ny, Kz, Sx): along z (contiguous)
+        only those columns, then along x (contiguous in this layout) in place."""
         ft = f.transpose(3, 1, 0, 2)  # (3, ny, Sx, Sz): a contiguous buffer for the solver's own field()
         F = self._F
         # planes the previous solve filled and this one does not: back to zero
@@ -322,16 +331,18 @@ class SlitStokes:
         if p1 > j1:
             F[:, max(p0, j1):p1] = 0.0
         self._planes = (j0, j1)
-        wk = self.workers
-        # along z (contiguous) only the given columns, then along x (contiguous in the (Kz, Sx) layout) in place
-        R = scipy.fft.rfft(np.asarray(ft[:, j0:j1][:, :, cols], self.real), axis=3, workers=wk)
+        R = scipy.fft.rfft(np.asarray(ft[:, j0:j1][:, :, cols], self.real), axis=3, workers=self.workers)
         Fj = F[:, j0:j1]
         if cols.size < self.Sx:
             Fj[...] = 0.0
         Fj[..., cols] = R.transpose(0, 1, 3, 2)
-        Fj[...] = scipy.fft.fft(Fj, axis=3, workers=wk, overwrite_x=True)
+        Fj[...] = scipy.fft.fft(Fj, axis=3, workers=self.workers, overwrite_x=True)
+
+    def mode_solve(self) -> None:
+        """Stage 2 of :meth:`solve_view`: every Fourier mode's velocity from the spectral force buffer (the k != 0
+        modes by :func:`_modes`, the plane mean by the nodes' Laplacian, the Nyquist modes zero)."""
+        F, out = self._F, self._out
         ny, M = self.ny, F.shape[2] * F.shape[3]
-        out = self._out
         _modes(F.reshape(3, ny, M), self._a, self._b, self._q, self._cx, self._cz, self.eta, self._Lp, self._Up,
                self._Lv, self._Uv, out.reshape(3, ny, M))
         # the k = 0 mode: no pressure gradient, no u_y; the Nyquist modes: zero
@@ -339,11 +350,13 @@ class SlitStokes:
         out[2, :, 0, 0] = self._mean @ (-F[2, :, 0, 0] / self.eta)
         out[1, :, 0, 0] = 0.0
         out[:, :, self._nyquist] = 0.0
-        # back along x (all of it, contiguous), then along z only the given columns
-        H = scipy.fft.ifft(out[:, j0:j1], axis=3, workers=wk)
+
+    def inverse(self, j0: int, j1: int, cols: np.ndarray) -> None:
+        """Stage 3 of :meth:`solve_view`: the velocity on the planes j0 <= j < j1 and the x columns ``cols`` into
+        the velocity buffer: back along x (all of it, contiguous), then along z only those columns."""
+        H = scipy.fft.ifft(self._out[:, j0:j1], axis=3, workers=self.workers)
         spec = np.ascontiguousarray(H[..., cols].transpose(0, 1, 3, 2)).astype(self.complex, copy=False)
-        self._U[:, j0:j1, cols] = scipy.fft.irfft(spec, n=self.Sz, axis=3, workers=wk)
-        return self._U.transpose(2, 1, 3, 0)
+        self._U[:, j0:j1, cols] = scipy.fft.irfft(spec, n=self.Sz, axis=3, workers=self.workers)
 
     def poiseuille(self, u_centre: float) -> np.ndarray:
         """The plane Poiseuille profile (ny,) of centre-line velocity u_centre at the nodes (walls at +-ny/2):
