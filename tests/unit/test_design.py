@@ -65,7 +65,12 @@ def test_more_levels_do_not_beat_two_levels_in_the_theory():
     r2 = res["per_K"][2]["theory"]["rate_m_per_s"]
     for K in (3, 4):
         rK = res["per_K"][K]["theory"]
-        assert rK is None or rK["rate_m_per_s"] <= r2 * (1 + 1e-3)
+        assert rK is not None, f"the {K}-level search found no feasible waveform"  # else nothing was compared
+        # the K-level optimum reaches the two-level rate (measured: equal to 1e-11) and does not beat it
+        assert r2 * (1 - 1e-4) <= rK["rate_m_per_s"] <= r2 * (1 + 1e-6)
+        # ... because its backward levels collapse onto one: two distinct levels (measured: equal to 1e-5)
+        levels = res["per_K"][K]["candidate"]["levels"]
+        assert levels[0] == 1.0 and np.ptp(levels[1:]) < 1e-3 * abs(levels[1])
     assert len(res["best"].levels) == 2
 
 
@@ -145,15 +150,18 @@ def test_job_key_changes_with_the_question_not_with_refine():
     assert not math.isnan(a.u_max)
 
 
-def test_lattice_verification_points_keep_each_cells_regime():
-    """method = lbm: the walled run of each cell at its C (of u_s) and T1/t_R, the shape on whole steps."""
+@pytest.mark.parametrize("method", ["lbm", "slit"])
+def test_walled_verification_points_keep_each_cells_regime(method):
+    """A walled method (each engine of the walled run): the run of each cell at its C (of u_s) and T1/t_R, on
+    that engine, the shape on whole steps."""
     from softprop.lbm.run import resolve
 
-    job = DesignJob.from_inputs({"design": {**BASE, "method": "lbm"}})
+    job = DesignJob.from_inputs({"design": {**BASE, "method": method}})
     models = synthetic_models(job, quadratic)
     cand = Candidate(4e-3, 10e-3, (1.0, -0.3, 0.5, -0.2), (1.0, 2.0, 1.0, 4.5))
     for n, m in models.items():
         cfg = resolve(sim_values(job, models, cand, n))
+        assert cfg.engine == method
         C = 2 * abs(cfg.u1) * cfg.r0 * cfg.t_R / (0.5 * cfg.ny) ** 2
         assert C == pytest.approx(m.C_per_u * 4e-3, rel=1e-9)
         assert cfg.T1 / cfg.t_R == pytest.approx(10e-3 / m.t_R_s, rel=2 / cfg.T1)
