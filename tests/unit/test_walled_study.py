@@ -138,3 +138,15 @@ def test_an_unsettled_run_is_ordered_only_where_every_period_is_beyond_the_other
     assert verdict(rows) == (False, False)  # the stiff cell wanders, but above the soft one in every period
     rows["far"] = _row([0.05] + [0.03 * (-1) ** k for k in range(11)], C1=0.03, T1_over_tR=174.0)
     assert verdict(rows) == (None, False)  # the ranges overlap: undecided
+
+
+def test_a_drifting_step_is_not_settled_and_its_trend_counts_in_the_error():
+    """One sign and a small spread are not enough: a step still falling across the averaged periods (the slit
+    run at C1 = 0.03, r0 = 4.5, falls from +0.017 to +0.008 d0 over periods 5-12) is not settled, and the
+    uncertainty of a mean counts the trend."""
+    falling = _row([0.002] + [0.02 - 0.0012 * k for k in range(11)])
+    s = walled.settled(falling)
+    assert s["std"] <= walled.SPREAD * abs(s["mean"]) and not s["settled"]
+    assert s["error"] >= abs(s["trend"]) > s["sem"]
+    flat = walled.settled(_row([0.002] + [0.01 + 1e-4 * (-1) ** k for k in range(11)]))
+    assert flat["settled"] and flat["error"] == pytest.approx(flat["sem"], rel=0.2)

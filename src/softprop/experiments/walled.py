@@ -9,10 +9,10 @@ step of each run and tests the claims on it. It runs nothing.
 
 The settled step of a run is the mean of its last :data:`SETTLE` periods (the earlier ones carry the start-up from
 the rest shape), with their standard deviation and trend (the later half's mean minus the earlier half's); a run
-is *settled* when it has at least :data:`MIN_PERIODS` periods and those steps keep one sign with a spread below
-:data:`SPREAD` of their mean. A run that does not settle (the soft side, C1 >= 0.09, where a slow shape mode makes
-the step wander in sign) is compared with another only where every averaged period of one lies beyond every
-averaged period of the other.
+is *settled* when it has at least :data:`MIN_PERIODS` periods and those steps keep one sign with a spread and a
+trend below :data:`SPREAD` of their mean; its uncertainty counts the trend with the standard error. A run that
+does not settle (the soft side, C1 >= 0.09, where a slow shape mode makes the step wander in sign) is compared
+with another only where every averaged period of one lies beyond every averaged period of the other.
 """
 from __future__ import annotations
 
@@ -76,14 +76,17 @@ def settled(row: dict) -> dict:
     last = dx[-SETTLE:] if len(dx) >= MIN_PERIODS else dx[len(dx) // 2:]
     mean = float(last.mean())
     std = float(last.std(ddof=1)) if len(last) > 1 else math.inf
-    ok = (len(dx) >= MIN_PERIODS and (np.all(last > 0) or np.all(last < 0)) and std <= SPREAD * abs(mean))
     lat = row["lattice"]
     half = len(last) // 2
     # a step still rising or falling within the averaged periods: the later half's mean minus the earlier half's
     trend = float(last[half:].mean() - last[:half].mean()) if half else math.nan
-    return {"mean": mean, "std": std, "sem": std / math.sqrt(len(last)), "trend": trend, "min": float(last.min()),
-            "max": float(last.max()), "periods": len(dx), "averaged": len(last), "settled": bool(ok),
-            "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
+    ok = (len(dx) >= MIN_PERIODS and (np.all(last > 0) or np.all(last < 0)) and std <= SPREAD * abs(mean)
+          and abs(trend) <= SPREAD * abs(mean))
+    sem = std / math.sqrt(len(last))
+    # the periods are correlated (a slow mode drifts them): the uncertainty of the mean counts the trend in full
+    return {"mean": mean, "std": std, "sem": sem, "trend": trend, "error": math.hypot(sem, trend),
+            "min": float(last.min()), "max": float(last.max()), "periods": len(dx), "averaged": len(last),
+            "settled": bool(ok), "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
 
 
 def _summary(case: str, row: dict) -> dict:
@@ -267,8 +270,9 @@ def _step(s: dict) -> str:
 
 
 def _larger(a: dict, b: dict) -> bool:
-    """``a``'s settled step exceeds ``b``'s by more than twice their combined standard error."""
-    return a["mean"] - b["mean"] > 2.0 * math.hypot(a["sem"], b["sem"])
+    """``a``'s settled step exceeds ``b``'s by more than twice their combined uncertainty (standard error and
+    trend, :func:`settled`)."""
+    return a["mean"] - b["mean"] > 2.0 * math.hypot(a["error"], b["error"])
 
 
 def _ahead(a: dict, b: dict) -> bool | None:
@@ -339,7 +343,7 @@ def _engine_checks(res: dict, label: str) -> list:
         a1, a4 = c["A1"], c["A4"]
         out.append(check(f"[{label}] A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
                          "Delta x(A=4)", f"{_step(a1)} vs {_step(a4)}",
-                         abs(a1["mean"]) + 2 * a1["sem"] < 0.1 * abs(a4["mean"])))
+                         abs(a1["mean"]) + 2 * a1["error"] < 0.1 * abs(a4["mean"])))
     for c1, ser in res["resolution_by_C1"].items():
         cont = ser["continuum"]
         obs = ", ".join(f"r0 {s['r0']:g}: {_step(s)}" for s in ser["runs"])
