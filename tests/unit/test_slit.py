@@ -230,3 +230,31 @@ def test_auto_with_a_step_given_takes_a_scheme_stable_at_it():
     eng, _ = build_slit_engine(resolve_rbc_lbm({**TINY, "dt_over_tR": 0.5}))
     slow, _ = build_slit_engine(resolve_rbc_lbm({**TINY, "dt_over_tR": 0.01}))
     assert eng.scheme.name == "rkc2" and slow.scheme.name == "heun"
+
+
+def test_the_engine_is_mirror_equivariant():
+    """x -> -x about the cell's centre with the flow reversed gives the mirrored node velocities (to round-off):
+    the mesh maps onto itself under the mirror (as a relabelling of its nodes, which keeps the triangles'
+    orientation), the kernel, staggered averages and wall closure are symmetric. So a net step of the A = 1 control
+    (a flow with the same symmetry) is the periodic state's, not the engine's (docs/slit.md)."""
+    from scipy.spatial import cKDTree
+
+    from softprop.lbm.run import build_slit_engine
+
+    eng, _ = build_slit_engine(resolve_rbc_lbm({**TINY, "integrator": "heun"}))
+    sysm = eng.system
+    x0 = eng.initial_positions()
+    xc = x0[0].mean()
+    m0 = x0.copy()
+    m0[0] = 2 * xc - m0[0]
+    dist, perm = cKDTree(x0.T).query(m0.T)
+    assert dist.max() < 1e-9 and np.array_equal(np.sort(perm), np.arange(x0.shape[1]))
+    X = x0 + 0.05 * np.random.default_rng(0).standard_normal(x0.shape)  # a shape without the symmetry
+    Y = np.empty_like(X)
+    Y[:, perm] = X * np.array([[-1.0], [1.0], [1.0]]) + np.array([[2 * xc], [0.0], [0.0]])
+    v = sysm.velocity(np.ascontiguousarray(X), 1.0).copy()
+    w = sysm.velocity(np.ascontiguousarray(Y), -1.0)[:, perm]
+    assert np.abs(w - v * np.array([[-1.0], [1.0], [1.0]])).max() < 1e-12 * np.abs(v).max()
+    # the same shape with the flow reversed alone (no mirror) moves otherwise: the check can fail
+    u = sysm.velocity(np.ascontiguousarray(X), -1.0)
+    assert np.abs(u[:, perm] - v * np.array([[-1.0], [1.0], [1.0]])).max() > 1e-3 * np.abs(v).max()
