@@ -13,9 +13,11 @@ from pathlib import Path
 from typing import Any
 
 from softprop.errors import ParameterError, did_you_mean
+from softprop.experiments import FIGURES
 from softprop.io.atomic import safe_mkdir, write_text
 
-ORDER = ("fig1", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle", "walled")
+#: the figures in the report's order (the experiments' registry)
+ORDER = FIGURES
 
 
 def module(name: str):

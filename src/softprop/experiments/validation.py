@@ -103,7 +103,7 @@ def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 u
             return f
 
         x, iters, fmax = fire(total, x, ftol)
-        vol = p.terms[2].volume(x) / p.terms[2].V0 - 1
+        vol = p.volume_change(x)
         rows.append({"force_pN": F, "D_A_um": u.to_si(float(x[1].max() - x[1].min()), "length").to("um").magnitude,
                      "D_T_um": u.to_si(float(x[2].max() - x[2].min()), "length").to("um").magnitude,
                      "iterations": iters, "volume_change": vol})
@@ -155,7 +155,7 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     v = system.velocity(sst.x, u).mean(axis=1)[0]
     stokes = {"v_over_u": float(v / u), "dy_over_d0": float((sst.x[1].max() - sst.x[1].min()) / p.d0)}
     return {"C": C, "chi": p.d0 / (2 * w), "u": u, "lbm": lbm, "stokes": stokes,
-            "volume_change_lbm": float(p.terms[2].volume(st.x) / p.terms[2].V0 - 1)}
+            "volume_change_lbm": float(p.volume_change(st.x))}
 
 
 def drive_switch_profile(ny: int = 47, u1: float = 1.6e-3, A: float = 4.0, T1: int = 20000, kind: str = "force",
