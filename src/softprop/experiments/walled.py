@@ -275,12 +275,21 @@ def _larger(a: dict, b: dict) -> bool:
     return a["mean"] - b["mean"] > 2.0 * math.hypot(a["error"], b["error"])
 
 
+def _all(verdicts: list) -> bool | None:
+    """A claim over several pairs: no where any pair says no, yes where every decided pair says yes (at least
+    one), else undecided."""
+    if any(v is False for v in verdicts):
+        return False
+    return True if any(v is True for v in verdicts) else None
+
+
 def _ahead(a: dict, b: dict) -> bool | None:
-    """Does ``a`` step further than ``b``? Between settled runs: by more than twice the combined standard error;
-    otherwise only where the averaged periods' ranges do not overlap (every period of one beyond every period of
-    the other), else undecided (None)."""
+    """Does ``a`` step further than ``b``? Between settled runs: yes or no where one exceeds the other by more than
+    twice the combined uncertainty; otherwise only where the averaged periods' ranges do not overlap (every period
+    of one beyond every period of the other); else undecided (None)."""
     if a["settled"] and b["settled"]:
-        return _larger(a, b)
+        # a difference within twice the combined uncertainty decides nothing
+        return True if _larger(a, b) else False if _larger(b, a) else None
     if a["min"] > b["max"]:
         return True
     if a["max"] < b["min"]:
@@ -319,17 +328,15 @@ def _engine_checks(res: dict, label: str) -> list:
     out.append(check(f"[{label}] Fig. 5: |Delta x| larger at chi = 0.38 than at chi = 0.5 (at equal C1)",
                      "; ".join(f"C1 {a['C1']:.3g}: {abs(a['mean']):.4f} vs {abs(b['mean']):.4f} "
                                f"(q {100 * a['q']:.3f}% vs {100 * b['q']:.3f}%)" for a, b in pairs) or "no pairs",
-                     all(_larger({**a, "mean": abs(a["mean"])}, {**b, "mean": abs(b["mean"])}) for a, b in pairs)
-                     if pairs else None))
+                     _all([_ahead({**a, "mean": abs(a["mean"])}, {**b, "mean": abs(b["mean"])}) for a, b in pairs])))
     for what, key in (("at one T1 (the paper's set-up; the stiff cell at twice its T1/t_R)", "figS1_one_T1"),
                       ("at each cell's own T1/t_R (per period)", "figS1_own_T1")):
         prs = res[key]
-        dec = [v for v in (_ahead(p["soft"], p["stiff"]) for p in prs) if v is not None]
         obs = "; ".join(f"chi {p['soft']['chi']:.3g}, C1 {p['soft']['C1']:.3g} vs {p['stiff']['C1']:.3g}: "
                         f"{_step(p['soft'])} vs {_step(p['stiff'])} (q {100 * p['soft']['q']:.3f}% vs "
                         f"{100 * p['stiff']['q']:.3f}%)" for p in prs) or "no pairs"
         out.append(check(f"[{label}] Fig. S1 {what}: soft RBCs progress further than 2x stiffer ones", obs,
-                         all(dec) if dec else None))
+                         _all([_ahead(p["soft"], p["stiff"]) for p in prs])))
     sk = res.get("sickle")
     claim = f"[{label}] sickle example: healthy cells progress further than sickle cells (paper: 3.6 vs 1.3 mm)"
     if sk is None:
