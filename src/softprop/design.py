@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from softprop.errors import ParameterError, did_you_mean
+from softprop.extras import require
 from softprop.quasistatic import GCurve, default_samples, fit_lag, g_curve, lagged_step
 from softprop.sorting import PAPER_T1_OVER_TR, CellType, Study, regimes, stokes_values
 from softprop.units import si_value
@@ -588,6 +589,7 @@ class Verification:
 
     def __init__(self, job: DesignJob, models: dict, out: Path, cache_dir, client=None, workers=None, log=None,
                  storage: str | None = None):
+        require("design")  # one line naming softprop[design] if optuna is not installed
         import optuna
 
         optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -684,6 +686,7 @@ def design(job: DesignJob, out: Path, cache_dir=None, client=None, workers=None,
     several machines share the study)."""
     import time
 
+    require("design")  # before the curves and the search, not after them
     t0 = time.perf_counter()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from softprop.errors import ParameterError
+from softprop.extras import available, require
 from softprop.hashing import digest
 
 #: bump when a change in the code changes the results of existing points (invalidates every cache entry)
@@ -230,10 +231,8 @@ class SweepResult:
 
 def _client(client, workers: int):
     """(client, owned): a distributed.Client for an address, an existing client, or a new local cluster."""
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError as e:  # pragma: no cover - dask is a declared dependency
-        raise ParameterError("scheduler", "needs dask.distributed (pip install 'dask[distributed]')") from e
+    require("sweep")  # one line naming softprop[sweep] if dask.distributed is not installed
+    from distributed import Client, LocalCluster
     if client is None:
         import logging
 
@@ -312,10 +311,12 @@ def run_points(points: Iterable[Point], cache_dir: str | os.PathLike | None = No
     workers = default_workers() if workers is None else int(workers)
     if workers < 1:
         raise ParameterError("workers", f"must be >= 1, got {workers}")
-    if todo and client is None and (workers == 1 or len(todo) == 1):
+    # without the sweep extra (dask) a local sweep runs its points in this process, one by one
+    if todo and client is None and (workers == 1 or len(todo) == 1 or not available("sweep")):
         for p in todo:
             finish(p, execute(p, work_root))
     elif todo:
+        require("sweep")
         from distributed import as_completed
 
         cl, owned = _client(client, min(workers, len(todo)))

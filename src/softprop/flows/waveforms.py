@@ -339,6 +339,8 @@ class Tabulated(Waveform):
     allow_net_flow : bool
         Accept a trace whose mean (trapezoidal, exact for the linear interpolant) is not zero.
 
+    Notes
+    -----
     Each interval between samples is one section (``amplitude`` None, or its value where both ends agree), so
     integrators never step across a kink of the trace.
     """

@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from softprop.errors import ParameterError, SimulationError
+from softprop.extras import require
 
 
 def codegen_cache_dir() -> Path:
@@ -329,6 +330,7 @@ def kernel_sources(shape, tau: float = 1.0, collision: str = "bgk", streaming: s
     ``target='gpu'`` the CUDA translation unit cupy compiles (pystencils' headers and ``extern "C"`` kernel, as in
     its ``CupyJit``), for ``'cpu'`` the portable C function; both from the same lbmpy description
     (:func:`_update_rules`) the compiled kernels come from. Needs neither cupy nor a GPU (tests, inspection)."""
+    require("lbm")
     import pystencils as ps
 
     if target not in TARGETS:
@@ -393,6 +395,7 @@ class Channel:
     """
 
     def __init__(self, cfg: ChannelConfig):
+        require("lbm")  # one line naming softprop[lbm] if lbmpy/pystencils are not installed
         import pystencils as ps
         from lbmpy.boundaries import NoSlip
 
