@@ -135,6 +135,11 @@ CASES = {
        for tag, r0 in (("3", 3.375), ("45", 4.5), ("675", 6.75), ("9", 9.0))
        for c_tag, c1 in (("015", 0.015), ("03", 0.03), ("06", 0.06))},
     "slit_r45_C03_m2562": {"preset": "half", "C1": 0.03, "integrator": "heun", "subdivisions": 4, "periods": 12},
+    # the mesh at the paper's r0 = 9 (642 nodes: edge ~1.35 dx; 2562: ~0.67 dx, the edge/dx of 642 nodes at
+    # r0 = 4.5) and the grid past it (r0 = 13.5, 642 nodes)
+    "slit_r9_C03_m2562": {"preset": "half", "r0": 9.0, "C1": 0.03, "integrator": "rkc2", "subdivisions": 4,
+                          "periods": 12},
+    "slit_r135_C03": {"preset": "half", "r0": 13.5, "C1": 0.03, "integrator": "rkc2", "periods": 12},
     "slit_r45_C03_roma3": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "roma3", "periods": 12},
     "slit_r45_C03_hat2": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "hat2", "periods": 12},
     "slit_r45_C03_A1": {"preset": "half", "C1": 0.03, "integrator": "heun", "A": 1.0, "periods": 12},
