@@ -300,6 +300,30 @@ def write_table(results: list[Path], path: Path) -> None:
     print(f"{path}: {len(rows)} runs")
 
 
+def resolution_tables(path=None) -> str:
+    """Markdown: per engine and C1 of the study table at ``path`` (the packaged one by default), the mean step of
+    the last periods at each r0 (642 nodes, peskin4, chi 0.375, A = 4, T1 = 87 t_R) with its uncertainty, the
+    periods run and whether it settled, and the continuum estimate of the settled ones
+    (:func:`softprop.experiments.walled.extrapolate`)."""
+    from softprop.experiments.walled import ENGINE_LABELS, assemble
+
+    res = assemble({}, [], path=path)
+    out = []
+    for eng, blk in res["engines"].items():
+        for c1, ser in blk["resolution_by_C1"].items():
+            out.append(f"**{ENGINE_LABELS[eng]}, C1 = {c1}**\n")
+            out.append("| r0 | grid | case | periods | step / d0 (mean of the last) | +- (sem, trend) | range | settled |")
+            out.append("| --- | --- | --- | --- | --- | --- | --- | --- |")
+            for s in ser["runs"]:
+                out.append(f"| {s['r0']:g} | {' x '.join(str(n) for n in s['grid'])} | `{s['case']}` | {s['periods']} | {s['mean']:+.4f} | {s['error']:.4f} "
+                           f"| {s['min']:+.4f} .. {s['max']:+.4f} | {'yes' if s['settled'] else 'no'} |")
+            cont = ser["continuum"]
+            out.append("\ncontinuum (settled runs): " + (
+                f"{cont['value']:+.4f} +- {cont['error']:.4f} d0 ({cont['method']}, r0 = "
+                + ", ".join(f"{r:g}" for r in cont["r0"]) + ")" if cont else "fewer than two settled runs") + "\n")
+    return "\n".join(out)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--case", action="append", choices=sorted(CASES), help="cases to run (default: all)")
@@ -311,8 +335,14 @@ def main() -> None:
                     "walled_*.json beside --out and in studies/ (no runs)")
     ap.add_argument("--report", action="store_true", help="print the velocity within each section of the rows "
                     "in --out (no runs)")
+    ap.add_argument("--resolution", metavar="TABLE", nargs="?", const="",
+                    help="print the resolution tables (step per period against r0, per engine and C1, with the "
+                    "continuum estimate) of the study table TABLE (default: the packaged one) as markdown (no runs)")
     args = ap.parse_args()
     out = Path(args.out)
+    if args.resolution is not None:
+        print(resolution_tables(args.resolution or None))
+        return
     if args.table:
         write_table([out.parent, STUDIES], Path(args.table))
         return

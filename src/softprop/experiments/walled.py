@@ -94,6 +94,7 @@ def _summary(case: str, row: dict) -> dict:
     return {"case": case, "engine": engine_of(row), "C1": g["C1"], "chi": g["chi"], "T1_over_tR": g["T1_over_tR"],
             "Re": g.get("Re"), "A": lat["A"], "r0": lat["r0"], "tau": lat.get("tau"), "kernel": lat.get("kernel"),
             "subdivisions": lat.get("subdivisions"), "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
+            "grid": [lat.get("Sx"), lat.get("ny"), lat.get("Sz")],
             "u1": lat["u1"], "T1": lat["T1"], "dx_over_d0": row["dx_over_d0"], "wall_s": row.get("wall_s"),
             **settled(row)}
 
