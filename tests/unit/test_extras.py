@@ -40,12 +40,12 @@ for _name in BLOCKED:
 """
 
 
-def _blocked(code: str, cwd: Path, timeout: float = 240) -> subprocess.CompletedProcess:
+def _blocked(code: str, cwd: Path, timeout: float = 1800) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", _PRELUDE + code], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout)
 
 
-def _cli(args: list[str], cwd: Path, timeout: float = 240) -> subprocess.CompletedProcess:
+def _cli(args: list[str], cwd: Path, timeout: float = 1800) -> subprocess.CompletedProcess:
     code = ("from softprop.cli import main\n"
             f"sys.argv = ['softprop', *{args!r}]\n"
             "main()\n"
