@@ -64,6 +64,7 @@ nav:
       - Waveform design: design.md
       - Sweeps and clusters: cluster.md
       - Reliability: reliability.md
+      - Output files and results: output.md
   - Models and engines:
       - Membranes: membranes.md
       - Minimal-model theory: theory_minimal_model.md

@@ -15,7 +15,8 @@ import h5py
 import numpy as np
 
 #: keys of a summary that measure the machine, not the run
-TIMING_KEYS = {"wall_s", "mlups"}
+#: keys of a summary about its making, not its result: the wall time, and the provenance (when, by which command)
+TIMING_KEYS = {"wall_s", "mlups", "provenance"}
 
 
 def cli(args: list[str], **kw) -> subprocess.CompletedProcess:

@@ -117,3 +117,24 @@ def _to_toml(d: dict) -> str:
     for k, v in d.items():
         table(k, v)
     return "\n".join(lines) + "\n"
+
+
+def test_tutorial_runs_from_one_run_to_a_sort_plan(tmp_path):
+    """examples/tutorial.py as a user runs it (a script, its own process): one run, its files, a sorting plan."""
+    import subprocess
+    import sys
+    import time
+
+    script = Path(__file__).parents[2] / "examples" / "tutorial.py"
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, str(script), str(tmp_path / "out")], capture_output=True, text=True,
+                       timeout=600)
+    wall = time.perf_counter() - t0
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("Result(minimal, stokesian: 2 periods,")
+    assert any(ln.startswith("healthy vs sickle: separation") for ln in lines), p.stdout
+    for name in ("summary.json", "trajectory.h5", "xc.png", "xc_tutorial.png"):
+        assert (tmp_path / "out" / "minimal" / name).stat().st_size > 0, name
+    print(f"tutorial: {wall:.1f} s")

@@ -64,7 +64,9 @@ def test_result_object_and_the_files_of_every_engine(model, tmp_path):
 def test_trajectory_is_h5md(tmp_path):
     r = run("ring", TINY["ring"], out_dir=tmp_path)
     with h5py.File(tmp_path / "trajectory.h5") as f:
-        assert list(f["h5md"].attrs["version"]) == [1, 1] and f["h5md/creator"].attrs["name"] == "softprop"
+        name = f["h5md/creator"].attrs["name"]  # a fixed-length string (H5MD 1.1): numpy bytes
+        assert list(f["h5md"].attrs["version"]) == [1, 1] and (name.decode() if isinstance(name, bytes) else name) \
+            == "softprop"
         pos = f["particles/particle/position"]
         S = pos["time"].shape[0]
         assert pos["value"].shape == (S, 10, 3) and pos["step"].shape == (S,) and S >= 2
@@ -107,5 +109,12 @@ def test_one_loop_for_both_engines_finds_the_same_minima_rule():
     r = run("minimal", TINY["minimal"])
     T = r["period"]
     assert r["minima_t"] == pytest.approx([T], rel=1e-9)  # the minimum after the first period (the second is beyond)
-    lb = run("rbc", TINY["rbc"])
-    assert all(0 < t <= lb["period"] for t in lb["minima_t"])
+    # the lattice cell over two periods: one minimum, at the switch back to forward flow at t = T -- just after it,
+    # the fluid having inertia (measured: t = 316.6 of T = 300, T1 = 60) -- and none in the steady sections
+    lb = run("rbc", dict(TINY["rbc"], periods=2))
+    T, T1 = lb["period"], lb["params"]["T1"]
+    assert len(lb["minima_t"]) == 1 and T < lb["minima_t"][0] < T + T1, lb["minima_t"]
+    # at the bottom of x_c(t): at or below every centre sample of that forward section, by less than 1e-3 d0
+    tr = lb.trajectory()
+    around = tr["centre"][(tr["time"] > T) & (tr["time"] < T + T1), 0]
+    assert around.min() - 1e-3 * lb["d0"] < tr["minima_x"][0] <= around.min()

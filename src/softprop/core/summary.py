@@ -4,6 +4,12 @@ Every summary has the keys of :data:`KEYS` (``None`` where a quantity does not a
 ``mlups`` for a Stokesian run or ``volume_change`` for a particle without a volume term), so a script reading
 summaries of different models reads them the same way. :data:`SCHEMA_VERSION` is bumped when a key is added,
 removed or changes meaning.
+
+Two keys describe the others: ``units`` (:func:`units_block`: the unit system and, per key, its unit as an
+H5MD unit string, the same strings as the trajectory's) and ``provenance`` (:func:`provenance`: the softprop
+version, when the summary was made, and the command line of a ``softprop`` process). A reader of schema 2
+reads a schema-3 summary unchanged (keys were only added); :func:`units_block` also gives the units of a
+schema-2 summary, which has no such block.
 """
 from __future__ import annotations
 
@@ -15,14 +21,90 @@ import numpy as np
 from softprop.analysis.observables import capillary_number, net_steps_minima, net_steps_stroboscopic
 from softprop.core.state import RunState
 
-#: version of the summary schema (2: one key set for all models; 1 was the per-engine summaries before it)
-SCHEMA_VERSION = 2
+#: version of the summary schema (3: ``units`` and ``provenance`` added; 2: one key set for all models; 1 was the
+#: per-engine summaries before it)
+SCHEMA_VERSION = 3
 
 #: the top-level keys of every summary
 KEYS = ("schema_version", "model", "engine", "method", "params", "d0", "r0", "t_R", "C1", "C2", "chi",
         "T1_over_tR", "period", "dx", "dx_minima", "dx_over_d0", "dx_over_d0_mean", "dx_minima_over_d0",
         "minima_t", "v_over_u", "v_mean_over_u", "dy", "dy_over_d0", "volume_change", "steps", "rejected_steps",
-        "rhs_evaluations", "fast_forward", "mlups", "lattice", "wall_s")
+        "rhs_evaluations", "fast_forward", "mlups", "lattice", "wall_s", "units", "provenance")
+
+#: the unit systems of a summary: the symbols of its unit strings (H5MD units-module grammar: space-separated
+#: symbols with signed integer powers, ``L T-1``; ``1`` dimensionless), as in :mod:`softprop.io.hdf5`
+UNIT_SYSTEMS = {
+    "softprop-simulation": {"L": "the run's length unit (its lengths are given in it: r0, w, ...)",
+                            "T": "the run's time unit (T1, dt, ... are given in it)",
+                            "ETA": "the run's viscosity unit (forces are ETA L+2 T-1)"},
+    "softprop-lattice": {"dx": "the lattice spacing", "dt": "the lattice time step",
+                         "rho": "the fluid's reference density (forces are rho dx+4 dt-2)"},
+}
+_SYMBOLS = {"softprop-simulation": ("L", "T"), "softprop-lattice": ("dx", "dt")}
+
+#: per summary key: ``length``, ``time``, ``1`` (dimensionless or a count), a literal unit, None (not a quantity),
+#: or a dict for a key whose value is a dict
+_KEY_DIMENSIONS = {
+    "schema_version": None, "model": None, "engine": None, "method": None, "params": None,
+    "d0": "length", "r0": "length", "t_R": "time", "C1": "1", "C2": "1", "chi": "1", "T1_over_tR": "1",
+    "period": "time", "dx": "length", "dx_minima": "length", "dx_over_d0": "1", "dx_over_d0_mean": "1",
+    "dx_minima_over_d0": "1", "minima_t": "time", "v_over_u": "1", "v_mean_over_u": "1", "dy": "length",
+    "dy_over_d0": "1", "volume_change": "1", "steps": "1", "rejected_steps": "1", "rhs_evaluations": "1",
+    "fast_forward": {"tol": "1", "skipped_time_fraction": "1", "skipped_steps": "1", "skipped_step_fraction": "1"},
+    # million lattice-node updates per second of wall-clock time; the wall-clock time in seconds (SI)
+    "mlups": "10+6 s-1", "wall_s": "s",
+    "lattice": {"groups": "1", "mach": "1", "t_R_steps": "time", "nodes": "1", "node_updates": "1", "dt": "time",
+                "dt_over_tR": "1", "integrator": None, "stages": "1"},
+    "units": None, "provenance": None,
+}
+
+
+def unit_system(summary: dict) -> str:
+    """The unit system of a summary: ``softprop-lattice`` for a walled run (one with a ``lattice`` block), else
+    ``softprop-simulation``."""
+    return "softprop-lattice" if summary.get("lattice") is not None else "softprop-simulation"
+
+
+def units_block(summary: dict) -> dict:
+    """The ``units`` of a summary: ``{"system", "symbols", "keys"}``, ``keys`` giving each key's unit (a dict
+    for a key whose value is a dict; None for what is not a quantity: names, ``params``, ...). The parameters'
+    units are the config's (``softprop run MODEL --help``). Works on a summary of an older schema too."""
+    system = unit_system(summary)
+    length, time_ = _SYMBOLS[system]
+
+    def unit(dim):
+        if isinstance(dim, dict):
+            return {k: unit(v) for k, v in dim.items()}
+        return {"length": length, "time": time_}.get(dim, dim)
+
+    return {"system": system, "symbols": dict(UNIT_SYSTEMS[system]),
+            "keys": {k: unit(d) for k, d in _KEY_DIMENSIONS.items()}}
+
+
+def command_line() -> list[str] | None:
+    """The command line of this process when it is the ``softprop`` command (``softprop ...`` or ``python -m
+    softprop ...``), else None (a Python script, a notebook, a sweep's worker)."""
+    import sys
+
+    main = sys.modules.get("__main__")
+    spec = getattr(main, "__spec__", None)
+    argv0 = sys.argv[0] if sys.argv else ""
+    if (spec is not None and spec.name in ("softprop", "softprop.__main__")) or \
+            argv0.replace("\\", "/").rsplit("/", 1)[-1] in ("softprop", "softprop.exe"):
+        return ["softprop", *sys.argv[1:]]
+    return None
+
+
+def provenance(command: list[str] | None = None) -> dict:
+    """``{"softprop_version", "created", "command"}``: the version, the time the summary was made (UTC, ISO 8601)
+    and the command line (``command``, else :func:`command_line`)."""
+    from datetime import datetime, timezone
+
+    from softprop import __version__
+
+    return {"softprop_version": __version__,
+            "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "command": list(command) if command is not None else command_line()}
 
 
 @dataclass(frozen=True)
@@ -54,7 +136,8 @@ class Regime:
 
 
 def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunState, periods: int,
-              volume_change: float | None = None, mlups: float | None = None, lattice: dict | None = None) -> dict:
+              volume_change: float | None = None, mlups: float | None = None, lattice: dict | None = None,
+              command: list[str] | None = None) -> dict:
     """The summary dict of a finished run (keys :data:`KEYS`).
 
     Parameters
@@ -76,6 +159,8 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
         Lattice updates per second of wall time (lattice runs).
     lattice : dict, optional
         Lattice runs: the dimensionless groups, Mach number and node updates (:func:`softprop.lattice.plan`).
+    command : list of str, optional
+        The command line for ``provenance`` (default: this process's, if it is the ``softprop`` command).
     """
     r = regime
     d0 = r.d0
@@ -85,7 +170,7 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
     secs = arr["sections"]
     last = secs[secs[:, 0] == secs[-1, 0]] if len(secs) else secs  # the last period's sections
     T_total = periods * r.period
-    return {
+    out = {
         "schema_version": SCHEMA_VERSION,
         "model": model,
         "engine": engine.name,
@@ -124,3 +209,6 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
         "lattice": lattice,
         "wall_s": state.wall_s,
     }
+    out["units"] = units_block(out)
+    out["provenance"] = provenance(command)
+    return out

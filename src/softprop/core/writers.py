@@ -79,22 +79,37 @@ class SummaryWriter:
 
 
 class TrajectoryWriter:
-    """Centre samples, snapshots, minima and sections in the H5MD layout (:mod:`softprop.io.hdf5`)."""
+    """Centre samples, snapshots, the particle's forces and faces, minima and sections in the H5MD layout
+    (:mod:`softprop.io.hdf5`); the author from ``$SOFTPROP_AUTHOR`` (else the login name) unless given."""
 
-    def __init__(self, path, params: dict, units: dict | None = None, trigger=AtEnd()):
+    def __init__(self, path, params: dict, units: dict | None = None, trigger=AtEnd(), author: str | None = None):
         self.path = Path(path)
         self.params = params
         self.units = units or {}
         self.trigger = trigger
+        self.author = author
 
     def write(self, state, engine, summary=None) -> None:
         from softprop.io.hdf5 import write_trajectory
 
-        write_trajectory(self.path, state, self.params, summary, units=self.units, boundary=engine.boundary)
+        write_trajectory(self.path, state, self.params, summary, units=self.units, boundary=engine.boundary,
+                         edges=box_edges(self.params, engine), particle=engine.particle, author_name=self.author)
+
+
+def box_edges(params: dict, engine):
+    """The edge lengths of a periodic box (H5MD ``box/edges``): the lattice's ``Sx, ny, Sz`` of a walled run (its
+    grid spacing 1), or an engine's ``box_edges``; None for a box that is not periodic."""
+    if "periodic" not in tuple(getattr(engine, "boundary", ())):
+        return None
+    edges = getattr(engine, "box_edges", None)
+    if edges is None and all(k in params for k in ("Sx", "ny", "Sz")):
+        edges = (params["Sx"], params["ny"], params["Sz"])
+    return None if edges is None else tuple(float(e) for e in edges)
 
 
 class MembraneWriter:
-    """The final shape (VTU) and the snapshot series (.pvd of VTUs) for ParaView; membranes only."""
+    """The final shape (VTU) and the snapshot series (.pvd of VTUs) for ParaView; membranes only. Every VTU has
+    the nodes' ``displacement`` about the centre of mass from the shape at t = 0 (the first snapshot)."""
 
     def __init__(self, folder, trigger=AtEnd()):
         self.folder = Path(folder)
@@ -107,7 +122,8 @@ class MembraneWriter:
         if getattr(particle, "faces", None) is None:
             return
         arr = state.to_arrays()
-        write_membrane_vtu(self.folder / FINAL_SHAPE, particle, state.x)
+        reference = arr["snap_x"][0] if len(arr["snap_x"]) else state.x
+        write_membrane_vtu(self.folder / FINAL_SHAPE, particle, state.x, reference=reference)
         write_membrane_series(self.folder / MEMBRANE, particle, arr["snap_t"], arr["snap_x"])
 
 
