@@ -20,8 +20,6 @@ row (runs)                    point (builds)                   what
 from __future__ import annotations
 
 import functools
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
@@ -168,16 +166,16 @@ def rbc_lbm_row(values: dict, work_dir: str | None = None) -> dict:
     values : dict
         Flat parameters as for ``softprop run rbc`` (``preset`` plus overrides).
     work_dir : str, optional
-        Where the run checkpoints after every period; a killed sweep resumes the point from there.
+        Where the run checkpoints after every period (and writes its files); a killed sweep resumes the point
+        from there. Without it the run writes no files (only a blow-up's last good state, as ``softprop run``
+        without ``--out``): the row is made from the run's state in memory.
     """
-    from softprop.io.hdf5 import read_trajectory
-    from softprop.lbm.run import resolve, simulate_rbc
+    from softprop.core.result import Result
+    from softprop.lbm.run import execute_rbc, resolve
 
     cfg = resolve(values)
-    with tempfile.TemporaryDirectory() as tmp:
-        out = Path(work_dir) if work_dir else Path(tmp)
-        s = simulate_rbc(cfg, out_dir=out)
-        tr = read_trajectory(out / "trajectory.h5")
+    state, s = execute_rbc(cfg, out_dir=work_dir or None)
+    tr = Result(s, state).trajectory()
     T = cfg.period
     T1 = cfg.T1
     snaps, st = tr["snapshots"], tr["snapshot_time"]

@@ -14,25 +14,28 @@ CFG = dict(periods=3, dt=1e-4)
 
 
 def run_to(out, periods_done):
-    """A minimal-model run into ``out`` that stops (as if killed) after ``periods_done`` periods."""
-    import softprop.simulate as sim
+    """A minimal-model run into ``out`` that stops (as if killed) after ``periods_done`` periods: a writer added
+    after the checkpoint writer of :func:`softprop.core.writers.standard_writers` (what ``execute`` attaches for an
+    output folder) raises once that period is checkpointed."""
+    from softprop.core import writers as W
 
     class Stop(Exception):
         pass
 
-    real = sim.ckpt_io.save
+    class StopAt:
+        trigger = W.Periodic(1)
 
-    def save(path, arrays, **kw):
-        real(path, arrays, **kw)
-        if int(arrays["period"]) == periods_done:
-            raise Stop
+        def write(self, state, engine, summary=None):
+            if state.period == periods_done:
+                raise Stop
 
-    sim.ckpt_io.save = save
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        real = W.standard_writers
+        mp.setattr(W, "standard_writers", lambda *a, **kw: [*real(*a, **kw), StopAt()])
         with pytest.raises(Stop):
             simulate(RunConfig.from_flat("minimal", CFG), out_dir=out)
-    finally:
-        sim.ckpt_io.save = real
+    with np.load(out / W.CHECKPOINT) as d:
+        assert int(d["period"]) == periods_done  # stopped where asked, that period's checkpoint written
 
 
 def truncate(p):

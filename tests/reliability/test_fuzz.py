@@ -3,7 +3,7 @@ line naming a parameter (exit 3 for a numerical stop) - never a traceback."""
 import math
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -59,9 +59,47 @@ def test_lattice_config_any_value_for_any_key(data):
     k = data.draw(st.sampled_from([*RbcLbmConfig.model_fields, "preset", "nope"]))
     v = data.draw(st.one_of(values, texts))
     try:
-        resolve({"preset": "quick", k: v})
+        cfg = resolve({"preset": "quick", k: v})
     except ParameterError as e:
         assert e.name and "\n" not in str(e)
+        event("refused")
+        return
+    event("accepted")
+    # what was accepted is a run: every value finite and of its field's type, its lattice values (Mach, steps,
+    # groups) finite, and its own parameters resolve to the same run (what a checkpoint or a sweep key holds)
+    assert_accepted_lattice_config(cfg)
+
+
+@pytest.mark.parametrize("values", [
+    {"tau": 2.0}, {"Sx": "32"}, {"u1": 1e-3}, {"T1": 2000.0}, {"A": "2"}, {"collision": "trt", "tau": 0.8},
+    {"C1": 0.05}, {"Re": 0.1}, {"T1_over_tR": 20}, {"chi": 0.5}, {"preset": "half"}, {"precision": "single"},
+    {"engine": "slit"}, {"engine": "slit", "integrator": "rkc2", "dt_over_tR": 0.5}, {"fast_forward": 1e-4},
+    {"waveform": "piecewise", "levels": "1,-0.5,0.5,-0.25", "durations": "1,2,1,2"}, {"y0": 1.0, "tilt": 5}])
+def test_accepted_lattice_values_are_a_run(values):
+    """The accepted branch of the fuzz test on inputs known to be valid (the fuzzer's draws are mostly refused)."""
+    from softprop.lbm.run import resolve
+
+    cfg = resolve({"preset": "quick", **values})
+    assert_accepted_lattice_config(cfg)
+    for k, v in values.items():  # and the run is the one asked for
+        if k in cfg.as_dict() and k not in ("levels", "durations"):
+            assert str(getattr(cfg, k)) == str(type(getattr(cfg, k))(v)), (k, getattr(cfg, k), v)
+
+
+def assert_accepted_lattice_config(cfg):
+    from softprop.lattice import plan
+    from softprop.lbm.run import MACH_MAX, RbcLbmConfig, resolve
+
+    params = cfg.as_dict()
+    for name, x in params.items():
+        kind = RbcLbmConfig.model_fields[name].annotation
+        if kind in (int, float, str, bool):
+            assert type(x) is kind, (name, x, kind)
+        assert not (isinstance(x, float) and not math.isfinite(x)), (name, x)
+    p = plan(cfg)
+    assert all(math.isfinite(g) for g in p["groups"].values()), p["groups"]
+    assert 0 <= p["mach"] <= MACH_MAX and p["t_R_steps"] > 0 and p["node_updates"] > 0, p
+    assert resolve(params) == cfg
 
 
 def _assert_clean(r):

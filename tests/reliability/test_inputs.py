@@ -1,4 +1,5 @@
 """No traceback, whatever the input: one line naming the parameter, exit 2 (the cases of the reliability issue)."""
+import json
 import os
 import sys
 
@@ -166,15 +167,28 @@ def test_blowup_in_an_unwritable_cwd_still_exits_3(tmp_path, monkeypatch):
     assert "Traceback" not in p.stderr and "last good state written" in p.stderr
 
 
-def test_int_and_float_spellings_are_one_configuration():
+def test_int_and_float_spellings_are_one_configuration(tmp_path):
+    """The same values spelled as int, float or string are one run, on the paths that key runs: the checkpoint of
+    an output folder (a run resumes from the other spelling's) and the sweep points' cache keys."""
+    from softprop.api import run
     from softprop.config import RunConfig
-    from softprop.simulate import params_hash
-    from softprop.sweep import Point
+    from softprop.points import model_point, rbc_lbm_point, rbc_stokes_point
 
-    a = RunConfig.from_flat("minimal", {"u1": 40, "T1": "0.6", "periods": 10.0})
-    b = RunConfig.from_flat("minimal", {"u1": 40.0, "T1": 0.6, "periods": 10})
-    assert a == b and a.flat() == b.flat() and params_hash(a) == params_hash(b)
-    assert Point("m:f", {}, resolved=a.flat()).key == Point("m:f", {}, resolved=b.flat()).key
+    one = {"u1": 40, "T1": "0.6", "periods": 1.0}
+    other = {"u1": 40.0, "T1": 0.6, "periods": 1}
+    assert RunConfig.from_flat("minimal", one) == RunConfig.from_flat("minimal", other)
+    # an output folder: the other spelling finds this run's finished checkpoint (another configuration would be
+    # refused) and computes nothing: the same summary, its wall time included
+    first, again = (json.loads(run("minimal", v, out_dir=tmp_path / "run").to_json()) for v in (one, other))
+    assert first["provenance"]["created"] <= again.pop("provenance")["created"]
+    first.pop("provenance")
+    assert again == first
+    # the sweep points
+    assert model_point("minimal", one, "quick", "g").key == model_point("minimal", other, "quick", "g").key
+    assert (rbc_stokes_point({"subdivisions": 1, **one}, "g", "l").key
+            == rbc_stokes_point({"subdivisions": 1.0, **other}, "g", "l").key)
+    assert (rbc_lbm_point({"preset": "quick", "T1": 300, "u1": 4e-3}, "g", "l").key
+            == rbc_lbm_point({"preset": "quick", "T1": 300.0, "u1": "0.004"}, "g", "l").key)
 
 
 def test_strict_types_in_direct_construction():

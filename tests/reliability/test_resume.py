@@ -47,32 +47,45 @@ def test_killed_runs_resume_bit_for_bit(tmp_path, args, kills):
     assert_same_outputs(tmp_path / "ref", tmp_path / "killed")
 
 
-def test_minima_after_resume_are_the_uninterrupted_ones(tmp_path):
+class Stop(Exception):
+    """Raised by the writer :func:`stop_after_checkpoint` adds (a run stopped as if killed)."""
+
+
+def stop_after_checkpoint(monkeypatch, period: int) -> None:
+    """Every run's writers (:func:`softprop.core.writers.standard_writers`, what ``execute`` attaches for an
+    output folder) get one more, after the checkpoint writer, that raises :class:`Stop` once ``period`` periods
+    are done and checkpointed."""
+    from softprop.core import writers as W
+
+    real = W.standard_writers
+
+    class StopAt:
+        trigger = W.Periodic(1)
+
+        def write(self, state, engine, summary=None):
+            if state.period == period:
+                raise Stop
+
+    monkeypatch.setattr(W, "standard_writers", lambda *a, **kw: [*real(*a, **kw), StopAt()])
+
+
+def ckpt_period(out) -> int:
+    with np.load(out / "checkpoint.npz") as d:
+        return int(d["period"])
+
+
+def test_minima_after_resume_are_the_uninterrupted_ones(tmp_path, monkeypatch):
     """The reported case: minimal model, 6 periods, stopped after period 4 and rerun."""
     from softprop.config import RunConfig
     from softprop.simulate import simulate
 
     full = simulate(RunConfig.from_flat("minimal", dict(periods=6)))
     out = tmp_path / "run"
-
-    class Stop(Exception):
-        pass
-
-    import softprop.simulate as sim
-
-    real_save = sim.ckpt_io.save
-
-    def save_then_stop(path, arrays, **kw):
-        real_save(path, arrays, **kw)
-        if int(arrays["period"]) == 4:
-            raise Stop
-
-    sim.ckpt_io.save = save_then_stop
-    try:
-        with pytest.raises(Stop):
-            simulate(RunConfig.from_flat("minimal", dict(periods=6)), out_dir=out)
-    finally:
-        sim.ckpt_io.save = real_save
+    stop_after_checkpoint(monkeypatch, 4)
+    with pytest.raises(Stop):
+        simulate(RunConfig.from_flat("minimal", dict(periods=6)), out_dir=out)
+    monkeypatch.undo()
+    assert ckpt_period(out) == 4  # stopped where asked, with period 4's checkpoint written
     resumed = simulate(RunConfig.from_flat("minimal", dict(periods=6)), out_dir=out)
     assert resumed["dx_minima"] == full["dx_minima"]
     assert resumed["minima_t"] == full["minima_t"]

@@ -98,7 +98,9 @@ def test_fig1_experiment_tiny(tmp_path):
 def test_fig5_experiment_tiny_with_cache(tmp_path):
     from softprop.experiments import fig5
 
-    params = {**{k: v for k, v in TINY.items() if k not in ("preset", "u1", "A")}, "C1": [0.1], "cache_dir": tmp_path}
+    # two periods: the last-period step and the mean over the periods are different numbers
+    params = {**{k: v for k, v in TINY.items() if k not in ("preset", "u1", "A")}, "periods": 2, "C1": [0.1],
+              "cache_dir": tmp_path}
     r = fig5.run(dict(params))
     assert set(r["series"]) == {"0.38", "0.5"}
     chis = [r["series"][k][0]["chi"] for k in ("0.38", "0.5")]
@@ -107,12 +109,21 @@ def test_fig5_experiment_tiny_with_cache(tmp_path):
     assert len(list(tmp_path.glob("*.json"))) == 2
     again = fig5.run(dict(params))  # from the cache: identical
     assert again["series"] == r["series"]
-    # both step definitions, each as Delta x/d0 and as the fraction of the forward stroke u1 T1
-    for p in (r["series"][k][0] for k in ("0.38", "0.5")):
-        stroke = p["u1"] * p["params"]["T1"]
+    # both step definitions, each as Delta x/d0 and as the fraction of the forward stroke u1 T1, the stroke from
+    # this test's inputs: T1 = 300 steps, and u1 from C1 = 2 r0 t_R u1 / w^2 = 0.1 in each channel (2w = 16 at
+    # chi = 0.38, 2 r0 / 0.5 = 12 at chi = 0.5): at fixed C1 the narrower channel has the shorter stroke
+    strokes = {}
+    for label, ny in (("0.38", TINY["ny"]), ("0.5", 12)):
+        p = r["series"][label][0]
+        assert len(p["dx"]) == 2 and p["dx"][0] != p["dx"][1]
+        u1 = 0.1 * (ny / 2) ** 2 / (2 * TINY["r0"] * p["t_R"])
+        strokes[label] = stroke = u1 * TINY["T1"]
+        assert p["u1"] == pytest.approx(u1, rel=1e-12)
         assert p["q"] == pytest.approx(p["dx"][-1] / stroke, rel=1e-12)
-        assert p["q_mean"] == pytest.approx(np.mean(p["dx"]) / stroke, rel=1e-12)
-        assert p["q"] == pytest.approx(p["dx_over_d0"] * p["d0"] / stroke, rel=1e-9)
+        assert p["q_mean"] == pytest.approx((p["dx"][0] + p["dx"][1]) / 2 / stroke, rel=1e-12)
+        assert p["dx_over_d0"] == pytest.approx(p["dx"][-1] / p["d0"], rel=1e-12)
+        assert p["dx_over_d0_mean"] == pytest.approx((p["dx"][0] + p["dx"][1]) / 2 / p["d0"], rel=1e-12)
+    assert strokes["0.5"] == pytest.approx(strokes["0.38"] * (12 / 16) ** 2, rel=1e-12)
     (chi_check,) = fig5.checks(r)  # one C1 value: only the chi claim is judged
     assert all(name in chi_check["observed"] for _, name in fig5.MEASURES)
     fig5.plot(r, tmp_path)
@@ -138,7 +149,13 @@ def test_suspension_forces_and_figS1_tiny(tmp_path):
     # the per-period progress the claim is judged on adds up to the net displacement; one T1, two regimes
     assert np.allclose(np.sum(r["progress_over_d0"], axis=0), r["net_over_d0"], rtol=1e-12, atol=1e-15)
     assert r["T1_over_tR"][1] == pytest.approx(2 * r["T1_over_tR"][0]) == pytest.approx(r["T1_over_tR"][3])
-    assert figS1.checks(r)[0]["agrees"] in (True, False)
+    # the verdict is the claim on the last period's progress of the soft (1, 3) and stiff (2, 4) cells ...
+    last = r["progress_over_d0"][-1]
+    assert figS1.checks(r)[0]["agrees"] is (min(last[0], last[2]) > max(last[1], last[3]))
+    # ... decided both ways on known data: soft ahead of stiff agrees, one stiff cell ahead of a soft one does not
+    assert figS1.checks(dict(r, progress_over_d0=[[0.3, 0.1, 0.2, -0.1]]))[0]["agrees"] is True
+    assert figS1.checks(dict(r, progress_over_d0=[[0.3, 0.25, 0.2, -0.1]]))[0]["agrees"] is False
+    assert figS1.checks(dict(r, progress_over_d0=[[0.3, 0.1, 0.2, -0.1], [0.1, 0.3, 0.2, -0.1]]))[0]["agrees"] is False
     figS1.plot(r, tmp_path)
 
 

@@ -41,19 +41,26 @@ def test_capsule_taylor_deformation_quick():
     """Bead capsule (162 nodes, a = 0.2 b) in simple shear against the boundary-integral band.
 
     The table's Ca uses the literature's modulus E_s = 3 G_s; the paper's law has G_s = kappa_S
-    (docs/membranes.md). Measured: D = 0.064-0.075 (ref 0.08), 0.26 (0.25), 0.503 (0.50)."""
+    (docs/membranes.md). Measured (mean of the end and 10% earlier): D = 0.0693 (0.064-0.075; ref 0.08, -13%),
+    0.2563 (0.25, +2.5%), 0.5027 (0.50, +0.5%); inclination 38.6, 30.9, 20.8 degrees. The table is a band of about
+    +-10%; the coarse mesh is stiffer at small Ca (642 nodes: D = 0.085 there, the slow test)."""
     ref = load_reference("capsule_shear_taylor_deformation.csv")
-    Ds = []
-    for Ca in (0.0125, 0.05, 0.2):
+    # the tolerance per Ca: the measured deviation with a margin
+    tolerance = {0.0125: 0.16, 0.05: 0.05, 0.2: 0.03}
+    Ds, angles = [], []
+    for Ca, rel in tolerance.items():
         r = capsule_shear(Ca, subdivisions=2, strain=12)
         Dref = float(ref["D_approx"][np.isclose(ref["Ca"], Ca)][0])
         D = 0.5 * (r["D"] + r["D_earlier"])  # the coarse mesh tank-treads with a small D oscillation
         Ds.append(D)
-        assert D == pytest.approx(Dref, rel=0.25)
-        assert 15 < r["angle_deg"] < 45  # inclined towards the flow, less as Ca grows
+        angles.append(r["angle_deg"])
+        assert D == pytest.approx(Dref, rel=rel), Ca
+        assert 15 < r["angle_deg"] < 45, Ca  # inclined towards the flow (45 degrees in the limit Ca -> 0) ...
+    assert angles[0] > angles[1] > angles[2], angles  # ... and less as Ca grows (the capsule aligns with the flow)
     assert Ds[0] < Ds[1] < Ds[2]
-    # the small-Ca theory 25/4 Ca holds at the smallest Ca
-    assert Ds[0] == pytest.approx(25 / 4 * 0.0125, rel=0.25)
+    # the small-Ca theory 25/4 Ca holds at the smallest Ca (to the coarse mesh's -11%), not at the larger ones
+    assert Ds[0] == pytest.approx(25 / 4 * 0.0125, rel=0.15)
+    assert Ds[2] < 0.5 * 25 / 4 * 0.2
 
 
 @pytest.mark.slow

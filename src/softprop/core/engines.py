@@ -2,8 +2,10 @@
 
 :class:`StokesianEngine` integrates the bead equation dx/dt = u(x, t) + H F (paper eq. 4) with a scheme of
 the integrator registry (fixed step or adaptive); :class:`LatticeEngine` advances the lattice-Boltzmann fluid
-and the immersed membrane by one time step. Both keep what a resume needs in :class:`~softprop.core.state.RunState`
-(``save``/``begin``) and, for the lattice, in ``checkpoint_arrays`` (the fluid).
+and the immersed membrane by one time step; :class:`SlitEngine` is the Stokesian engine over the walled slit's
+steady Stokes right-hand side. Each keeps what a resume needs in :class:`~softprop.core.state.RunState`
+(``save``/``begin``) and, for the lattice, in ``checkpoint_arrays`` (the fluid); the run's counters are the loop's
+(``step`` and ``end_section`` return their share).
 """
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import math
 
 import numpy as np
 
-from softprop.core.loop import StepFailure
+from softprop.core.loop import SectionEnd, Step, StepFailure
 from softprop.errors import ParameterError, SimulationError
 from softprop.hydro.integrators import INTEGRATORS
 from softprop.hydro.stokesian import StokesianSystem, step_stats
@@ -36,6 +38,11 @@ class StokesianEngine:
         Adaptive schemes: local error tolerance per step, in units of d0.
     fast_forward : float
         > 0 needs a piecewise-constant waveform.
+    blowup_factor : float
+        A step whose beads spread beyond this many d0 from their centre stops the run.
+
+    The right-hand side counts its own evaluations (``system.n_eval``); each step and section end reports those
+    made since the previous report.
     """
 
     name = "stokesian"
@@ -65,25 +72,30 @@ class StokesianEngine:
         self._k1 = None
         self._h = 0.0
         self._h_try = 0.0
-        self._state = None
+        self._reported = system.n_eval
 
     @classmethod
     def from_options(cls, system: StokesianSystem, opts) -> "StokesianEngine":
-        """The engine for :class:`~softprop.core.state.DriverOptions` ``opts``."""
-        return cls(system, opts.integrator, opts.dt, opts.rtol, opts.fast_forward, opts.blowup_factor)
+        """The engine for :class:`~softprop.core.state.DriverOptions` ``opts`` (its Stokesian settings and the
+        loop's ``fast_forward``, which this engine checks against the waveform)."""
+        so = opts.stokesian
+        return cls(system, so.integrator, so.dt, so.rtol, opts.fast_forward, so.blowup_factor)
 
     def initial_positions(self) -> np.ndarray:
         return self.particle.instance()
 
     def begin(self, state) -> None:
-        # rejected steps are counted into the run's state as they happen (a failed run reports them too)
-        self._state = state
         self._h_adapt = state.h_adapt if math.isfinite(state.h_adapt) else None
-        self.system.n_eval = state.n_eval
+        self._reported = self.system.n_eval  # evaluations before the run (a rate estimate) are not the run's
 
     def save(self, state) -> None:
         state.h_adapt = math.nan if self._h_adapt is None else self._h_adapt
-        state.n_eval = self.system.n_eval
+
+    def _evaluations(self) -> int:
+        """The right-hand-side evaluations since the previous report."""
+        n = self.system.n_eval
+        done, self._reported = n - self._reported, n
+        return done
 
     def begin_section(self, sec, ts: float, te: float) -> None:
         amp = sec.amplitude
@@ -108,6 +120,7 @@ class StokesianEngine:
         scheme = self.scheme
         d0 = self.particle.d0
         k1 = self._k1
+        rejected = 0
         while True:
             h_try = min(self._h, te - t)
             x_new, err, k1, k_last = scheme.step(self._f, t, x, h_try, k1)
@@ -117,9 +130,10 @@ class StokesianEngine:
             if not math.isfinite(en) or en > 1.0:
                 fac = 0.2 if not math.isfinite(en) else max(0.2, 0.9 * en ** (-0.2))
                 self._h = h_try * fac
-                self._state.rejected += 1
+                rejected += 1
                 if self._h < 1e-14 * max(1.0, self._period):
-                    raise StepFailure("adaptive step size underflow")
+                    raise StepFailure("adaptive step size underflow", rejected=rejected,
+                                      evaluations=self._evaluations())
                 continue
             fac = 5.0 if en == 0 else min(5.0, max(0.2, 0.9 * en ** (-0.2)))
             self._h = h_try * fac
@@ -128,10 +142,11 @@ class StokesianEngine:
             break
         xc_now, vcx, _, _, spread = step_stats(x, k1, x_new)
         if not spread <= self.blowup_factor * d0:
-            raise StepFailure(f"non-finite or exploding bead positions at t = {t + h_try:.6g}")
+            raise StepFailure(f"non-finite or exploding bead positions at t = {t + h_try:.6g}", rejected=rejected,
+                              evaluations=self._evaluations())
         self._k1 = k_last
         self._h_try = h_try
-        return h_try, x_new, xc_now, vcx
+        return Step(h_try, x_new, xc_now, vcx, rejected, self._evaluations())
 
     def velocities(self, x: np.ndarray) -> np.ndarray:
         if self._k1 is None:
@@ -146,10 +161,10 @@ class StokesianEngine:
         self._k1 = None
         return te, np.ascontiguousarray(x + disp[:, None]), (te - t) / self._h_try
 
-    def end_section(self, te: float, x: np.ndarray) -> float:
+    def end_section(self, te: float, x: np.ndarray) -> SectionEnd:
         wf = self.system.waveform
         amp = wf(te - 1e-12 * wf.period) if self._amp is None else self._amp
-        return float(self.system.velocity(x, amp)[0].mean())
+        return SectionEnd(float(self.system.velocity(x, amp)[0].mean()), self._evaluations())
 
 
 class LatticeEngine:
@@ -290,7 +305,7 @@ class LatticeEngine:
         umax = float(np.abs(U).max())
         if not umax <= 0.5:
             raise StepFailure(f"a membrane node moved {umax:.3g} dx (> 0.5) in step {n}", last_good=True)
-        return 1.0, np.ascontiguousarray(x + U), float(x[0].mean()), float(U[0].mean())
+        return Step(1.0, np.ascontiguousarray(x + U), float(x[0].mean()), float(U[0].mean()))
 
     def velocities(self, x: np.ndarray) -> np.ndarray:
         return self._U
@@ -322,8 +337,8 @@ class LatticeEngine:
         x_new[0] += shift
         return t + m, np.ascontiguousarray(x_new), float(m)
 
-    def end_section(self, te: float, x: np.ndarray) -> float:
-        return float(self._U[0].mean())
+    def end_section(self, te: float, x: np.ndarray) -> SectionEnd:
+        return SectionEnd(float(self._U[0].mean()))
 
 
 class SlitEngine(StokesianEngine):
@@ -393,11 +408,12 @@ class SlitEngine(StokesianEngine):
         if self._first:
             self._first = False
             self._stable_for_shape(t, x, te)
-        h, x_new, xc, vcx = super().step(t, x, te)
+        s = super().step(t, x, te)
         # a node that reaches the walls (|y| >= w) has left the fluid: the kernel then reads no flow there
-        if not float(np.abs(x_new[1]).max()) < self.system.solver.w:
-            raise StepFailure(f"a membrane node reached the wall at t = {t + h:.6g}")
-        return h, x_new, xc, vcx
+        if not float(np.abs(s.x[1]).max()) < self.system.solver.w:
+            raise StepFailure(f"a membrane node reached the wall at t = {t + s.h:.6g}", rejected=s.rejected,
+                              evaluations=s.evaluations)
+        return s
 
     def deformation(self, x: np.ndarray, v: np.ndarray, t_skip: float) -> float:
         # as the lattice engine: only the membrane's normal velocity changes its shape, over the whole skip

@@ -1,7 +1,8 @@
 """The state of a run and the book-keeping every engine shares.
 
 :class:`RunState` is everything a run accumulates and everything needed to resume it (checkpointed at every
-period end); :class:`DriverOptions` the numerical options of the loop; :func:`record_samples`,
+period end); :class:`LoopOptions` the settings of the loop, :class:`StokesianOptions` those only the Stokesian
+engines read and :class:`DriverOptions` the two together; :func:`record_samples`,
 :func:`close_section`, :func:`close_period` and :func:`steady_jump` the pieces of the section loop
 (:mod:`softprop.core.loop`) that are pure functions of the state.
 """
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -88,19 +89,44 @@ class RunState:
 SECTION_COLUMNS = ("period", "index", "t0", "t1", "amplitude", "v_end", "v_mean", "dy_end")
 
 
-@dataclass(frozen=True)
-class DriverOptions:
-    """Numerical options of :func:`run` (validated by softprop.config)."""
+@dataclass(frozen=True, kw_only=True)
+class LoopOptions:
+    """The settings of the loop (:func:`softprop.core.loop.run`), the same for every engine (validated by
+    softprop.config)."""
 
-    integrator: str = "euler"
-    dt: float = 1e-3
-    rtol: float = 1e-7
+    #: the phase fast-forward's tolerance on the skipped displacement, in d0 (0: off)
     fast_forward: float = 0.0
     samples_per_period: int = 400
     snapshot_every: int = 10
     max_steps: int = 100_000_000
-    blowup_factor: float = 1e3
+    #: steps between the membrane checks (inverted faces, volume); the last checked state is the last good one
     check_every: int = 50
+
+
+@dataclass(frozen=True, kw_only=True)
+class StokesianOptions:
+    """The settings only the Stokesian engines read (:class:`softprop.core.engines.StokesianEngine`)."""
+
+    integrator: str = "euler"
+    dt: float = 1e-3
+    rtol: float = 1e-7
+    #: a step whose beads spread beyond this many d0 from their centre stops the run
+    blowup_factor: float = 1e3
+
+
+@dataclass(frozen=True, kw_only=True)
+class DriverOptions(StokesianOptions, LoopOptions):
+    """The options of a Stokesian run in one: the loop's (:attr:`loop`) and the engine's (:attr:`stokesian`).
+
+    The loop reads only the :class:`LoopOptions` fields; engines of other kinds take a :class:`LoopOptions`."""
+
+    @property
+    def loop(self) -> LoopOptions:
+        return LoopOptions(**{f.name: getattr(self, f.name) for f in fields(LoopOptions)})
+
+    @property
+    def stokesian(self) -> StokesianOptions:
+        return StokesianOptions(**{f.name: getattr(self, f.name) for f in fields(StokesianOptions)})
 
 
 def record_samples(state, opts, T, t0, x0, t1, x1):
