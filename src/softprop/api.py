@@ -1,16 +1,22 @@
 """The Python entry point for one run of any model: ``softprop.api.run(model, params) -> Result``.
 
->>> from softprop.api import run
->>> r = run("minimal", {"periods": 2})          # doctest: +SKIP
->>> r.dx_over_d0, r.trajectory()["centre"].shape  # doctest: +SKIP
+>>> from softprop.api import load, run
+>>> r = run("minimal", {"periods": 2}, out_dir="mm")   # doctest: +SKIP
+>>> r                                                   # a one-line repr   # doctest: +SKIP
+>>> r.dx_over_d0, r.trajectory()["position"].shape      # (S, N, 3), with "position_time"  # doctest: +SKIP
+>>> r.plot("xc.png")                                    # doctest: +SKIP
+>>> load("mm").summary["units"]["keys"]["d0"]           # a finished run, read back: 'L'  # doctest: +SKIP
 
 The same parameters as ``softprop run MODEL --set KEY=VALUE`` (flat keys, validated by the model's config);
-the same summary keys for every model (:data:`softprop.core.summary.KEYS`).
+the same summary keys for every model (:data:`softprop.core.summary.KEYS`). :func:`load` (=
+:meth:`Result.load <softprop.core.result.Result.load>`) reads a finished run's folder; examples/tutorial.py
+goes from one run to a sorting plan.
 """
 from __future__ import annotations
 
 from pathlib import Path
 
+from softprop.config import WALLED_ENGINES, WALLED_MODELS, RunConfig, walled_keys
 from softprop.core.result import Result
 from softprop.errors import ParameterError
 
@@ -21,7 +27,7 @@ MODELS = ("minimal", "ring", "capsule", "rbc_stokes", "rbc")
 
 #: engines of a model that another model's config runs: ``softprop run rbc --set engine=stokes`` is the RBC
 #: membrane in unbounded Stokesian flow, i.e. ``softprop run rbc_stokes`` (its keys, its defaults)
-ENGINE_ALIASES = {"rbc": {"stokes": "rbc_stokes"}}
+ENGINE_ALIASES = {"rbc": {"stokes": "rbc_stokes"}, "capsule": {"stokes": "capsule"}}
 
 
 def resolve(model: str, params: dict | None = None):
@@ -34,14 +40,21 @@ def resolve(model: str, params: dict | None = None):
     if alias is not None:
         params.pop("engine")
         return resolve(alias, params)
+    if model in WALLED_MODELS:
+        if params.get("engine") is not None:  # the model at its groups on a walled engine
+            from softprop.walled_models import resolve_walled
+
+            return resolve_walled(model, params)
+        for k in walled_keys():
+            if k in params:
+                raise ParameterError(k, f"belongs to the walled engines (engine={' or engine='.join(WALLED_ENGINES)}"
+                                        f"); this run has engine=stokes (remove {k}, or set engine)")
     if model == "rbc":
         from softprop.lbm.run import resolve as resolve_rbc
 
         if params.pop("model", "rbc") != "rbc":
             raise ParameterError("model", "is 'rbc' for this run")
         return resolve_rbc(params)
-    from softprop.config import RunConfig
-
     return RunConfig.from_flat(model, params)
 
 
@@ -76,3 +89,9 @@ def run(model: str, params: dict | None = None, out_dir=None, progress=None, res
 
         state, summary = execute_config(cfg, out_dir=out_dir, progress=progress, restart=restart, extend=extend)
     return Result(summary=summary, state=state, out_dir=Path(out_dir) if out_dir is not None else None)
+
+
+def load(out_dir) -> Result:
+    """The :class:`~softprop.core.result.Result` of a finished run from its output folder (``softprop run MODEL
+    --out DIR`` or :func:`run` with ``out_dir``): :meth:`Result.load <softprop.core.result.Result.load>`."""
+    return Result.load(out_dir)

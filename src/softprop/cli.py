@@ -9,6 +9,8 @@ completed periods are (docs/reliability.md lists the exit codes).
 """
 from __future__ import annotations
 
+import errno
+import functools
 import sys
 import warnings
 from pathlib import Path
@@ -16,7 +18,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from typer.core import TyperCommand
+from typer.core import TyperCommand, TyperGroup
 
 from softprop.errors import Interrupted, OutputError, ParameterError, SimulationError, did_you_mean
 from softprop.experiments import FIGURES
@@ -43,13 +45,104 @@ class _Command(TyperCommand):
                     formatter.write_dl(rows)
 
 
+class _Group(TyperGroup):
+    """The ``softprop`` group: click's own usage errors (a missing argument, an unknown option, a value of the
+    wrong type: ``--A foo``) as one line ``softprop: error: ...`` on stderr with click's exit status (2), instead
+    of click's four-line usage block (typer prints a boxed multi-line panel where rich markup is on)."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except typer.Abort:  # end of input at a prompt
+            typer.echo("softprop: aborted", err=True)
+            sys.exit(1)
+        except typer.TyperException as e:  # click's ClickException: UsageError, BadParameter, NoSuchOption, ...
+            if type(e).__name__ == "NoArgsIsHelpError":  # `softprop` alone: the help, as click shows it
+                e.show()
+            else:
+                typer.echo(usage_error_line(e), err=True)
+            sys.exit(getattr(e, "exit_code", 2))
+        except OSError as e:
+            if e.errno != errno.EPIPE:  # `softprop config ring | head -3`: the reader left, nothing to say
+                raise
+            sys.exit(1)
+        sys.exit(rv if isinstance(rv, int) else 0)
+
+
+def usage_error_line(e) -> str:
+    """One line for one of click's usage errors: its message (whitespace and newlines collapsed) and where the
+    help is."""
+    try:
+        msg = e.format_message()
+    except Exception:  # pragma: no cover - a ClickException always formats
+        msg = str(e)
+    msg = " ".join(str(msg).split()) or type(e).__name__
+    ctx = getattr(e, "ctx", None)
+    hint = f" (see '{ctx.command_path} -h')" if ctx is not None and getattr(ctx, "command_path", None) else ""
+    return f"softprop: error: {msg}{hint}"
+
+
 # rich_markup_mode=None: help text is printed as written (rich markup would eat "[ms]" and "[design]"), in
 # click's plain layout (no Python types beside the flags); -h is --help on every command
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
+app = typer.Typer(cls=_Group, add_completion=False, pretty_exceptions_enable=False, no_args_is_help=True,
                   rich_markup_mode=None, context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100},
                   help="Soft particles in zero-mean oscillating channel flows: Stokesian bead and membrane models and "
                        "the walled lattice-Boltzmann channel.")
-command = lambda *a, **kw: app.command(*a, cls=_Command, **kw)  # noqa: E731
+
+#: errno values of an OSError that mean the path given was not usable (bad input, exit 2); any other OSError
+#: (ENOSPC, EIO, EDQUOT, EACCES, EROFS, ...) is a failed write or read of the machine (exit 4)
+PATH_ERRNOS = frozenset(getattr(errno, n) for n in ("ENAMETOOLONG", "ENOENT", "ENOTDIR", "ELOOP", "EISDIR")
+                        if hasattr(errno, n))
+
+
+def os_error_line(e: OSError) -> tuple[str, int]:
+    """(message, exit status) of an OSError that reached a command (no check of softprop's caught it first)."""
+    where = e.filename if e.filename is not None else "a file"
+    reason = e.strerror or str(e) or type(e).__name__
+    if e.errno in PATH_ERRNOS:
+        return f"{where}: {reason}", 2
+    return f"could not write or read {where}: {reason}", 4
+
+
+def handled(fn=None, *, resumable: bool = False):
+    """The one error handler of every command: what softprop raises becomes one line on stderr and the exit
+    status of docs/reliability.md — ParameterError 2, SimulationError 3, OutputError (and any other OSError that
+    reaches a command) 4, SIGINT 130, SIGTERM 143. ``resumable`` commands (``run``) say where the completed
+    periods of their ``out`` folder are when interrupted."""
+    if fn is None:
+        return lambda f: handled(f, resumable=resumable)
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except ParameterError as e:
+            _fail(str(e), 2)
+        except SimulationError as e:
+            _fail(str(e), 3)
+        except OutputError as e:
+            _fail(str(e), 4)
+        except OSError as e:
+            if e.errno == errno.EPIPE:
+                raise
+            _fail(*os_error_line(e))
+        except (KeyboardInterrupt, Interrupted) as e:
+            if resumable:
+                _interrupted(e, kwargs.get("out"))
+            name, code = (e.signame, e.exit_code) if isinstance(e, Interrupted) else ("SIGINT", 130)
+            typer.echo(f"softprop: interrupted ({name})", err=True)
+            raise typer.Exit(code)
+
+    return wrapper
+
+
+def command(*a, resumable: bool = False, **kw):
+    """``@app.command`` with the plain help layout and the one error handler (:func:`handled`)."""
+    def register(fn):
+        return app.command(*a, cls=_Command, **kw)(handled(fn, resumable=resumable))
+    return register
 
 
 def _version(value: bool) -> None:
@@ -69,10 +162,20 @@ def _main(version: Annotated[bool, typer.Option("--version", callback=_version, 
     pass
 
 
+def _folder(text) -> Path:
+    """The parser of every folder option: a path that names something (typer would turn ``--out ""`` into
+    ``Path("")``, which is the current folder, and write there)."""
+    if isinstance(text, Path):
+        return text
+    if not str(text).strip():
+        raise typer.BadParameter("must name a folder, got an empty path (use . for the current folder)")
+    return Path(text)
+
+
 SetOpt = Annotated[Optional[list[str]], typer.Option("--set", metavar="KEY=VALUE",
                                                      help="parameter override (repeatable)")]
 ConfigOpt = Annotated[Optional[Path], typer.Option("--config", metavar="FILE", help="TOML file of parameters")]
-OutOpt = Annotated[Optional[Path], typer.Option("--out", metavar="DIR",
+OutOpt = Annotated[Optional[Path], typer.Option("--out", metavar="DIR", parser=_folder,
                                                 help="output directory (trajectory, summary, plot)")]
 JsonOpt = Annotated[bool, typer.Option("--json", help="print one JSON object on stdout")]
 RestartOpt = Annotated[bool, typer.Option("--restart", help="discard the checkpoint in --out (also one of "
@@ -80,6 +183,8 @@ RestartOpt = Annotated[bool, typer.Option("--restart", help="discard the checkpo
 ExtendOpt = Annotated[bool, typer.Option("--extend", help="continue the checkpoint in --out of the same parameters "
                                          "with fewer periods (or a killed longer run) to --set periods=N: "
                                          "exactly the uninterrupted N-period run")]
+#: one default across the commands that have presets (figure, reproduce, sort, design): the quick one
+QUICK_DEFAULT = True
 
 
 #: ``schema_version`` of each command's ``--json`` object, bumped when a key is added, removed or changes meaning
@@ -96,14 +201,44 @@ def _echo_json(obj: dict, command: str) -> None:
     typer.echo(to_json(obj))
 
 
-def check_out_dir(path: Path, name: str = "--out") -> Path:
-    """Create ``path`` if needed and check that files can be written in it, before any computing."""
+def _stat(path: Path, name: str, what: str):
+    """``os.stat(path)``, None where nothing is there; a path the OS refuses (too long, below a file, a loop of
+    links, a NUL character) is a one-line ParameterError naming the option."""
     import os
+
+    try:
+        return os.stat(path)
+    except FileNotFoundError:
+        return None
+    except ValueError:
+        raise ParameterError(name, f"must be a path without NUL characters, got {str(path)[:80]!r}") from None
+    except OSError as e:
+        shown = str(path) if len(str(path)) <= 200 else str(path)[:100] + "..." + str(path)[-60:]
+        raise ParameterError(name, f"cannot be {what}: {shown} ({e.strerror or e})") from None
+
+
+def check_out_dir(path: Path, name: str = "--out", create: bool = True) -> Path:
+    """Check, before any computing, that ``path`` is (or can become) a folder softprop can write in; with
+    ``create``, create it (callers create it last, after every other check: a refused command leaves no empty
+    folder behind). Without ``create``, a folder that is not there yet is only checked to be creatable (its
+    nearest existing parent is a writable folder)."""
+    import os
+    import stat
 
     from softprop.io.atomic import create_exclusive, temp_name
 
-    if path.exists() and not path.is_dir():
+    st = _stat(path, name, "a folder")
+    if st is not None and not stat.S_ISDIR(st.st_mode):
         raise ParameterError(name, f"must be a directory, got the file {path}")
+    if st is None and not create:
+        parent = Path(os.path.abspath(path)).parent
+        while _stat(parent, name, "a folder") is None and parent != parent.parent:
+            parent = parent.parent
+        if not parent.is_dir():
+            raise ParameterError(name, f"cannot be created: {parent} is a file, not a folder")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ParameterError(name, f"cannot be created: {parent} is not writable")
+        return path
     try:
         path.mkdir(parents=True, exist_ok=True)
         probe = temp_name(path / "probe")
@@ -111,6 +246,16 @@ def check_out_dir(path: Path, name: str = "--out") -> Path:
         probe.unlink()
     except OSError as e:
         raise ParameterError(name, f"cannot write in {path} ({e.strerror or e})") from None
+    return path
+
+
+def check_in_dir(path: Path, name: str) -> Path:
+    """An existing folder to read from (``sort --sweep``), or a one-line ParameterError."""
+    import stat
+
+    st = _stat(path, name, "a folder")
+    if st is None or not stat.S_ISDIR(st.st_mode):
+        raise ParameterError(name.lstrip("-"), f"must be a directory of cached points, got {path}")
     return path
 
 
@@ -127,10 +272,17 @@ def check_scheduler(address: str) -> str:
     except ValueError:
         port = None
         parts = None
-    if parts is None or not parts.hostname or port is None:
+    if parts is None or not parts.hostname or port is None or not 1 <= port <= 65535:
         raise ParameterError("scheduler", f"must be an address like tcp://HOST:PORT (a host and a port in "
                                           f"[1, 65535]), got {address!r}")
     return address
+
+
+def check_workers(workers: int | None) -> int | None:
+    """``--workers N``: a number of local worker processes in [1, 4096] (None: the usable cores)."""
+    if workers is not None and not 1 <= workers <= 4096:
+        raise ParameterError("workers", f"must be in [1, 4096] (local worker processes), got {workers}")
+    return workers
 
 
 def check_model(model: str | None, models) -> str:
@@ -144,7 +296,8 @@ def check_model(model: str | None, models) -> str:
 
 
 def _fail(msg: str, code: int) -> None:
-    typer.echo(f"softprop: error: {msg}", err=True)
+    """``softprop: error: MSG`` on one line (a newline in a value or path is shown as a space), exit ``code``."""
+    typer.echo("softprop: error: " + " ".join(str(msg).splitlines()), err=True)
     raise typer.Exit(code)
 
 
@@ -170,7 +323,15 @@ def _gather(config: Optional[Path], sets: Optional[list[str]], model: str | None
     return values
 
 
-@command(context_settings={"help_option_names": []})
+def _stderr_is_terminal() -> bool:
+    """Whether a progress display on stderr reaches a person (also with --json: stdout is the result)."""
+    try:
+        return sys.stderr.isatty()
+    except (AttributeError, ValueError):  # a replaced or closed stderr
+        return False
+
+
+@command(context_settings={"help_option_names": []}, resumable=True)
 def run(ctx: typer.Context,
         model: Annotated[Optional[str], typer.Argument(metavar="MODEL",
             help="particle model: minimal | ring | capsule | rbc (walled channel: engine=lbm, the lattice, or "
@@ -181,7 +342,7 @@ def run(ctx: typer.Context,
         help_: Annotated[bool, typer.Option("--help", "-h", help="show this message (and MODEL's parameters "
                                             "with units, defaults and ranges) and exit")] = False):
     """Simulate MODEL in the oscillating Poiseuille flow and report the net step per period."""
-    from softprop.api import MODELS, run as run_api
+    from softprop.api import MODELS, resolve, run as run_api
     from softprop.io.summary import to_json
 
     if help_:
@@ -191,26 +352,19 @@ def run(ctx: typer.Context,
 
             typer.echo("\n" + help_table(model))
         raise typer.Exit(0)
+    check_model(model, MODELS)
+    values = _gather(config, set_, model)
+    if out is not None:
+        check_out_dir(out, create=False)
+        resolve(model, values)  # a configuration refused before the folder is made
+        check_out_dir(out)
+    # the bar is on stderr: with --json too (stdout holds only the result)
+    prog = LazyProgress(model if model != "rbc" else f"rbc ({values.get('engine', 'lbm')})",
+                        enabled=_stderr_is_terminal())
     try:
-        check_model(model, MODELS)
-        values = _gather(config, set_, model)
-        if out is not None:
-            check_out_dir(out)
-        prog = LazyProgress(model if model != "rbc" else f"rbc ({values.get('engine', 'lbm')})",
-                            enabled=(not json_) and sys.stderr.isatty())
-        try:
-            summary = run_api(model, values, out_dir=out, progress=prog, restart=restart,
-                             extend=extend).summary
-        finally:
-            prog.close()
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
-    except OutputError as e:
-        _fail(str(e), 4)
-    except (KeyboardInterrupt, Interrupted) as e:
-        _interrupted(e, out)
+        summary = run_api(model, values, out_dir=out, progress=prog, restart=restart, extend=extend).summary
+    finally:
+        prog.close()
     if json_:
         typer.echo(to_json(summary))
     else:
@@ -234,11 +388,8 @@ def config_(model: Annotated[str, typer.Argument(metavar="MODEL", help="minimal 
     from softprop.api import MODELS
     from softprop.config import template_toml
 
-    try:
-        check_model(model, MODELS)
-        typer.echo(template_toml(model), nl=False)
-    except ParameterError as e:
-        _fail(str(e), 2)
+    check_model(model, MODELS)
+    typer.echo(template_toml(model), nl=False)
 
 
 def _print_summary(s: dict) -> None:
@@ -263,19 +414,16 @@ def theory(model: Annotated[str, typer.Argument(metavar="MODEL", help="minimal")
     from softprop.config import RunConfig
     from softprop.theory.minimal import all_forms, params_for_flow
 
-    try:
-        if model != "minimal":
-            raise ParameterError("MODEL", f"theory exists for: minimal, got {model!r}"
-                                 + did_you_mean(model, ["minimal"]))
-        values = _gather(config, set_, "minimal")
-        # every key is validated as for `softprop run minimal` (dt, mobility, u2 against u1 and A, ...); the
-        # closed forms use the physical ones
-        cfg = RunConfig.from_flat("minimal", values)
-        # the closed forms of the waveform given (a piecewise two-level one is its rectangular pulse), or a
-        # refusal naming `waveform`: never the value of another waveform
-        res = all_forms(params_for_flow(cfg.flat(), cfg.flow))
-    except ParameterError as e:
-        _fail(str(e), 2)
+    if model != "minimal":
+        raise ParameterError("MODEL", f"theory exists for: minimal, got {model!r}" + did_you_mean(model, ["minimal"]))
+    values = _gather(config, set_, "minimal")
+    # every key is validated as for `softprop run minimal` (dt, mobility, u2 against u1 and A, ...); the
+    # closed forms use the physical ones
+    cfg = RunConfig.from_flat("minimal", values, check_steps=False)  # nothing is integrated: any dt
+    # the closed forms of the waveform given (a piecewise two-level one is its rectangular pulse), or a
+    # refusal naming `waveform`: never the value of another waveform; a value that is not finite is refused
+    # naming the parameter that produced it (never printed as nan with exit 0)
+    res = all_forms(params_for_flow(cfg.flat(), cfg.flow))
     if json_:
         _echo_json(res, "theory")
     else:
@@ -287,51 +435,40 @@ def theory(model: Annotated[str, typer.Argument(metavar="MODEL", help="minimal")
 
 @command()
 def figure(name: Annotated[str, typer.Argument(metavar="NAME", help=" | ".join(FIGURES))],
-           quick: Annotated[bool, typer.Option("--quick/--full", help="quick preset (default) or the paper's mesh")] = True,
-           out: Annotated[Path, typer.Option("--out", metavar="DIR", help="output directory")] = Path("softprop-figures")):
+           quick: Annotated[bool, typer.Option("--quick/--full", help="quick preset (default) or the paper's mesh")] = QUICK_DEFAULT,
+           out: Annotated[Path, typer.Option("--out", metavar="DIR", parser=_folder, help="output directory")] = Path("softprop-figures")):
     """Run a paper figure's sweep, write its PNG/PDF and data (JSON)."""
     from softprop import experiments
     from softprop.io.atomic import write_text
     from softprop.io.summary import to_json
 
-    try:
-        mod = experiments.get(name)
-        check_out_dir(out)  # before the sweep, not after it
-        res = mod.run({"quick": quick})
-        for c in res.get("checks", []):
-            typer.echo(f"  [{ {True: '+', False: 'x', None: '?'}[c['agrees']] }] {c['claim']}: {c['observed']}")
-        write_text(out / f"{name}.json", to_json(res))
-        paths = mod.plot(res, out)
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
+    mod = experiments.get(name)
+    check_out_dir(out)  # before the sweep, not after it
+    res = mod.run({"quick": quick})
+    for c in res.get("checks", []):
+        typer.echo(f"  [{ {True: '+', False: 'x', None: '?'}[c['agrees']] }] {c['claim']}: {c['observed']}")
+    write_text(out / f"{name}.json", to_json(res))
+    paths = mod.plot(res, out)
     typer.echo(f"{name}: {res.get('caption', '')}")
     typer.echo("wrote " + ", ".join(str(p) for p in [out / f"{name}.json", *paths]))
 
 
 @command()
-def demo(out: Annotated[Path, typer.Option("--out", metavar="DIR", help="output directory")] = Path("softprop-demo"),
+def demo(out: Annotated[Path, typer.Option("--out", metavar="DIR", parser=_folder, help="output directory")] = Path("softprop-demo"),
          quick: Annotated[bool, typer.Option("--quick", help="adaptive integrator, fewer periods")] = False):
     """The main job (for now): the minimal model and the ring at the paper's parameters, with theory."""
     from softprop.experiments import demo as demo_mod
 
-    try:
-        check_out_dir(out)
-        prog = sys.stderr.isatty()
-        res = demo_mod.run({"quick": quick, "progress": prog}, out_dir=out)
-        demo_mod.plot(res, out)
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
+    check_out_dir(out)
+    res = demo_mod.run({"quick": quick, "progress": _stderr_is_terminal()}, out_dir=out)
+    demo_mod.plot(res, out)
     typer.echo(demo_mod.report(res))
     typer.echo(f"wrote {out}/demo.json, {out}/demo.png and per-model trajectories")
 
 
 @command()
 def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick presets (2 cores, < 30 min) or the "
-                                                  "paper's parameters (GPU for the RBC parts)")] = True,
+                                                  "paper's parameters (GPU for the RBC parts)")] = QUICK_DEFAULT,
               only: Annotated[Optional[str], typer.Option("--only", metavar="NAMES", help="comma-separated subset "
                                                           "of " + ",".join(FIGURES))] = None,
               scheduler: Annotated[Optional[str], typer.Option("--scheduler", metavar="ADDRESS",
@@ -339,33 +476,32 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
                                                                     "(default: a local cluster)")] = None,
               workers: Annotated[Optional[int], typer.Option("--workers", metavar="N", help="local worker processes "
                                                              "(default: the usable cores)")] = None,
-              out: Annotated[Path, typer.Option("--out", metavar="DIR", help="output directory")] = Path("softprop-reproduce"),
-              cache: Annotated[Optional[Path], typer.Option("--cache", metavar="DIR",
+              out: Annotated[Path, typer.Option("--out", metavar="DIR", parser=_folder, help="output directory")] = Path("softprop-reproduce"),
+              cache: Annotated[Optional[Path], typer.Option("--cache", metavar="DIR", parser=_folder,
                                                             help="point cache (default OUT/cache)")] = None,
               config: ConfigOpt = None):
     """Reproduce the paper: every figure's sweep (cached, on Dask), PNG/PDF figures, data and a report."""
     from softprop.reproduce import parse_only, read_config, reproduce as run_all
 
-    try:
-        overrides = {}
-        names = parse_only(only)
-        if config is not None:
-            from softprop.config import read_toml
+    overrides = {}
+    names = parse_only(only)
+    if config is not None:
+        from softprop.config import read_toml
 
-            file_quick, file_only, overrides = read_config(read_toml(config))
-            quick = quick if file_quick is None else file_quick
-            names = names or file_only
-        if workers is not None and workers < 1:
-            raise ParameterError("workers", f"must be >= 1, got {workers}")
-        if scheduler is not None:
-            check_scheduler(scheduler)
-        check_out_dir(out)
-        if cache is not None:
-            check_out_dir(cache, "--cache")
-        rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
-                      progress=sys.stderr.isatty(), overrides=overrides)
-    except ParameterError as e:
-        _fail(str(e), 2)
+        file_quick, file_only, overrides = read_config(read_toml(config))
+        quick = quick if file_quick is None else file_quick
+        names = names or file_only
+    check_workers(workers)
+    if scheduler is not None:
+        check_scheduler(scheduler)
+    check_out_dir(out, create=False)
+    if cache is not None:
+        check_out_dir(cache, "--cache", create=False)
+    check_out_dir(out)  # created once every input is checked
+    if cache is not None:
+        check_out_dir(cache, "--cache")
+    rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
+                  progress=_stderr_is_terminal(), overrides=overrides)
     for n, e in rep["figures"].items():
         marks = "".join({True: "+", False: "x", None: "?"}[c["agrees"]] for c in e.get("checks", []))
         fail = f", {len(e['failed_points'])} failed point(s)" if e.get("failed_points") else ""
@@ -385,13 +521,8 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
     from softprop.lattice import plan
     from softprop.lbm.run import measure_mlups
 
-    try:
-        cfg = resolve("rbc", _gather(config, set_, "rbc"))
-        p = plan(cfg, measure_mlups(cfg) if measure else None)
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
+    cfg = resolve("rbc", _gather(config, set_, "rbc"))
+    p = plan(cfg, measure_mlups(cfg) if measure else None)
     if json_:
         _echo_json(p, "lattice")
         return
@@ -419,16 +550,17 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", metavar="SP
          viscosity: Annotated[Optional[str], typer.Option("--viscosity", metavar="VISCOSITY", help="default 1mPa*s")] = None,
          distance: Annotated[Optional[str], typer.Option("--distance", metavar="LENGTH", help="separation to reach, default "
                                                          "100um")] = None,
-         sweep_dir: Annotated[Optional[Path], typer.Option("--sweep", metavar="DIR", help="interpolate from cached RBC points "
+         sweep_dir: Annotated[Optional[Path], typer.Option("--sweep", metavar="DIR", parser=_folder, help="interpolate from cached RBC points "
                                                            "in this directory (e.g. a reproduce cache)")] = None,
          method: Annotated[Optional[str], typer.Option("--method", metavar="METHOD", help="stokes (default: RBC membrane, unbounded "
                                                        "flow, at each cell's T1/t_R), lbm (walled lattice "
                                                        "channel, preset T1) or slit (the same walls on the steady "
                                                        "slit Stokes engine)")] = None,
-         quick: Annotated[bool, typer.Option("--quick/--full", help="mesh/lattice preset of the simulations")] = True,
+         quick: Annotated[bool, typer.Option("--quick/--full", help="mesh/lattice preset of the simulations")] = QUICK_DEFAULT,
          sim: Annotated[Optional[list[str]], typer.Option("--sim", metavar="KEY=VALUE", help="KEY=VALUE override of the simulation's "
                                                           "parameters (softprop run rbc_stokes / rbc keys)")] = None,
-         cache: Annotated[Path, typer.Option("--cache", metavar="DIR", help="point cache of the simulations")] = Path("softprop-cache"),
+         cache: Annotated[Path, typer.Option("--cache", metavar="DIR", parser=_folder, help="point cache of the simulations "
+                                             "(made only when something is simulated)")] = Path("softprop-cache"),
          workers: Annotated[Optional[int], typer.Option("--workers", metavar="N", help="local worker processes")] = None,
          table: Annotated[Optional[str], typer.Option("--table", metavar="FILE", help="a CSV pump trace ('t [ms], u [mm/s]' or "
                                                       "'t/T1, u/u1') instead of the rectangular pulse")] = None,
@@ -437,27 +569,24 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", metavar="SP
     from softprop.config import parse_set, read_toml
     from softprop.sorting import SortJob, format_table, plan, tables_from_records
 
-    try:
-        cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
-               "viscosity": viscosity, "distance": distance, "table": table}
-        job = SortJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
-                                  method, sweep_dir, base_dir=config.parent if config is not None else None)
-        study, method, sweep_dir, sim_over = job.study, job.method, job.sweep_dir, job.sim_overrides
-        tables = None
-        if sweep_dir is not None:
-            if not sweep_dir.is_dir():
-                raise ParameterError("sweep", f"must be a directory of cached points, got {sweep_dir}")
-            from softprop.sweep import PointCache
+    cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
+           "viscosity": viscosity, "distance": distance, "table": table}
+    check_workers(workers)
+    job = SortJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
+                              method, sweep_dir, base_dir=config.parent if config is not None else None)
+    study, method, sweep_dir, sim_over = job.study, job.method, job.sweep_dir, job.sim_overrides
+    tables = None
+    if sweep_dir is not None:
+        check_in_dir(sweep_dir, "--sweep")
+        from softprop.sweep import PointCache
 
-            tables = tables_from_records(PointCache(sweep_dir).records(), method)
-            if not tables:
-                raise ParameterError("sweep", f"no finished RBC points of method {method} in {sweep_dir}")
-        p = plan(study, tables=tables, method=method, preset="quick" if quick else "full", overrides=sim_over,
-                 cache_dir=cache, workers=workers)
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
+        tables = tables_from_records(PointCache(sweep_dir).records(), method)
+        if not tables:
+            raise ParameterError("sweep", f"no finished RBC points of method {method} in {sweep_dir}")
+    else:
+        check_out_dir(cache, "--cache", create=False)  # the sweep makes it when the first point runs
+    p = plan(study, tables=tables, method=method, preset="quick" if quick else "full", overrides=sim_over,
+             cache_dir=cache, workers=workers)
     if json_:
         _echo_json(p.as_dict(), "sort")
     else:
@@ -466,14 +595,15 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", metavar="SP
 
 @command()
 def design(config: ConfigOpt = None,
-           out: Annotated[Path, typer.Option("--out", metavar="DIR", help="output folder (design.json, best_waveform.toml, "
+           out: Annotated[Path, typer.Option("--out", metavar="DIR", parser=_folder, help="output folder (design.json, best_waveform.toml, "
                                              "sort.toml, plots, the optuna study design.db)")] = Path("softprop-design"),
-           quick: Annotated[bool, typer.Option("--quick/--full", help="coarse settings (<= 5 min on 2 cores): fewer "
-                                               "g(C) samples, shorter steady runs, 2 periods, no refine trials")] = False,
+           quick: Annotated[bool, typer.Option("--quick/--full", help="coarse settings (default; <= 5 min on 2 cores): "
+                                               "fewer g(C) samples, shorter steady runs, 2 periods, no refine trials; "
+                                               "--full: the finer settings (~8 min)")] = QUICK_DEFAULT,
            set_: SetOpt = None,
            sim: Annotated[Optional[list[str]], typer.Option("--sim", metavar="KEY=VALUE", help="KEY=VALUE override of the RBC "
                                                             "simulations (softprop run rbc_stokes keys)")] = None,
-           cache: Annotated[Optional[Path], typer.Option("--cache", metavar="DIR", help="point cache (default: OUT/cache)")] = None,
+           cache: Annotated[Optional[Path], typer.Option("--cache", metavar="DIR", parser=_folder, help="point cache (default: OUT/cache)")] = None,
            workers: Annotated[Optional[int], typer.Option("--workers", metavar="N", help="local worker processes")] = None,
            scheduler: Annotated[Optional[str], typer.Option("--scheduler", metavar="ADDRESS", help="Dask scheduler address "
                                                             "tcp://HOST:PORT")] = None,
@@ -483,25 +613,24 @@ def design(config: ConfigOpt = None,
     """Design the zero-mean waveform that separates two cell types fastest under the given limits (SI inputs:
     a [design] table, or --set KEY=VALUE), verified by simulation and compared with the paper's waveform."""
     from softprop.config import parse_set, read_toml
-    from softprop.design import DesignJob, design as run_design, format_report
+    from softprop.design import DesignJob, check_storage, design as run_design, format_report
 
-    try:
-        cli = {}
-        for k, v in parse_set(set_ or []).items():
-            cli[k] = _design_value(k, v)
-        job = DesignJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
-                                    quick=quick)
-        check_out_dir(out)
-        client = check_scheduler(scheduler) if scheduler else None
-        log = None if json_ else (lambda m: typer.echo(m, err=True))
-        if storage is not None and "://" not in storage:
-            raise ParameterError("storage", f"must be a database URL such as sqlite:///design.db or "
-                                            f"postgresql://HOST/DB, got {storage!r}")
-        res = run_design(job, out, cache_dir=cache, client=client, workers=workers, log=log, storage=storage)
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
+    cli = {}
+    for k, v in parse_set(set_ or []).items():
+        cli[k] = _design_value(k, v)
+    check_workers(workers)
+    job = DesignJob.from_inputs(read_toml(config) if config is not None else {}, cli, parse_set(sim or []),
+                                quick=quick)
+    client = check_scheduler(scheduler) if scheduler is not None else None
+    check_out_dir(out, create=False)
+    if cache is not None:
+        check_out_dir(cache, "--cache", create=False)
+    if storage is not None:
+        storage = check_storage(storage)  # opened now: a bad URL or driver is refused before any computing
+    check_out_dir(out)
+    # progress lines on stderr: also with --json where stderr is a terminal (stdout holds only the result)
+    log = (lambda m: typer.echo(m, err=True)) if (not json_ or _stderr_is_terminal()) else None
+    res = run_design(job, out, cache_dir=cache, client=client, workers=workers, log=log, storage=storage)
     if json_:
         _echo_json(res, "design")
     else:
@@ -523,20 +652,17 @@ def quasistatic(model: Annotated[str, typer.Argument(metavar="MODEL", help="mini
                 T1_tR: Annotated[Optional[list[float]], typer.Option("--T1-tR", metavar="NUMBER", help="T1/t_R of the direct runs "
                                                                      "(repeatable; default 10 30 100)")] = None,
                 set_: SetOpt = None, config: ConfigOpt = None,
-                cache: Annotated[Path, typer.Option("--cache", metavar="DIR", help="point cache")] = Path("softprop-cache"),
+                cache: Annotated[Path, typer.Option("--cache", metavar="DIR", parser=_folder, help="point cache")] = Path("softprop-cache"),
                 workers: Annotated[Optional[int], typer.Option("--workers", metavar="N", help="local worker processes")] = None,
                 json_: JsonOpt = False):
     """The quasi-static waveform theory against direct runs: g(C) from steady runs, the predicted step per
     period, and the direct step at several T1/t_R (the transient error)."""
     from softprop.quasistatic import theory_check
 
-    try:
-        values = _gather(config, set_, model if model in ("minimal", "capsule", "rbc_stokes") else None)
-        res = theory_check(model, values, tuple(T1_tR or (10.0, 30.0, 100.0)), cache_dir=cache, workers=workers)
-    except ParameterError as e:
-        _fail(str(e), 2)
-    except SimulationError as e:
-        _fail(str(e), 3)
+    values = _gather(config, set_, model if model in ("minimal", "capsule", "rbc_stokes") else None)
+    check_workers(workers)
+    check_out_dir(cache, "--cache", create=False)  # the sweep makes it when the first point runs
+    res = theory_check(model, values, tuple(T1_tR or (10.0, 30.0, 100.0)), cache_dir=cache, workers=workers)
     if json_:
         _echo_json(res, "quasistatic")
         return
@@ -566,13 +692,19 @@ def _on_sigterm(signum, frame):
 
 
 def main():  # pragma: no cover - console entry point
+    import os
     import signal
 
+    from softprop import passive_threads
+
     # the command-line program (not the library) prints warnings as one line each; catch_warnings restores the
-    # interpreter's warning display when the program returns (main() called from Python leaves no trace)
+    # interpreter's warning display when the program returns (main() called from Python leaves no trace). A run
+    # starts here: the passive thread defaults are set for it (and the sweep's worker processes it starts),
+    # unless the user set them, and taken back when main() returns
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        applied = passive_threads()
         try:
             app()
         except Interrupted as e:  # outside `run` (which says where its periods are)
@@ -583,6 +715,8 @@ def main():  # pragma: no cover - console entry point
             sys.exit(130)
         finally:
             signal.signal(signal.SIGTERM, previous)
+            for k in applied:
+                os.environ.pop(k, None)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -20,12 +20,15 @@ from typing import Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from softprop.errors import ParameterError, did_you_mean
-from softprop.lattice import CS, GROUP_SETS, GROUPS, MACH_MAX, MAX_STEPS, apply_groups
+from softprop.lattice import CS, GROUP_SETS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups
 
 
 #: the samples of a run are kept in memory: at most this many per period, and MAX_SAMPLES in all
 MAX_SAMPLES_PER_PERIOD = 100_000
 MAX_SAMPLES = 20_000_000
+#: a fixed-step scheme's dt must give every section of the waveform at least this many steps (a dt beyond a
+#: section ran it in one truncated step: `run minimal --set periods=1 --set dt=5` reported v/u~ = -240)
+MIN_STEPS_PER_SECTION = 10
 
 
 class SoftpropWarning(UserWarning):
@@ -499,7 +502,9 @@ class RunConfig(BaseModel):
         return keys
 
     @classmethod
-    def from_flat(cls, model: str, values: dict[str, Any] | None = None) -> "RunConfig":
+    def from_flat(cls, model: str, values: dict[str, Any] | None = None, check_steps: bool = True) -> "RunConfig":
+        """The resolved config of ``model`` with the flat ``values`` applied; ``check_steps=False`` skips the
+        time-step check (:func:`check_dt`) for callers that do not integrate (``softprop theory``)."""
         if model not in PARTICLE_CONFIGS:
             raise ParameterError("MODEL", f"must be one of {', '.join(PARTICLE_CONFIGS)}, got {model!r}"
                                  + did_you_mean(model, PARTICLE_CONFIGS))
@@ -535,6 +540,8 @@ class RunConfig(BaseModel):
         if n > MAX_SAMPLES:
             raise ParameterError("samples_per_period", f"times periods must be at most {MAX_SAMPLES:.3g} (the "
                                  f"samples are kept in memory), got {n:.3g}")
+        if check_steps:
+            check_dt(built["numerics"], built["flow"], given=set(values or {}))
         return cls(model=model, **built)
 
     def flat(self) -> dict[str, Any]:
@@ -565,21 +572,56 @@ class RunConfig(BaseModel):
         return msgs
 
 
+#: the waveform keys that set the sections' lengths (named when a section is too short for the default dt)
+_SECTION_KEYS = ("A", "T1", "durations", "table_t", "u2")
+
+
+def check_dt(numerics: "NumericsConfig", flow: "FlowConfig", given=()) -> None:
+    """A fixed-step scheme's ``dt`` resolves the waveform: every section takes at least
+    :data:`MIN_STEPS_PER_SECTION` steps (no step crosses a switch, so a larger dt ran a section in one or two
+    truncated steps and reported nonsense). Adaptive schemes choose their own steps (dt is their first trial).
+
+    The refusal names ``dt`` with its valid range, unless the user gave a waveform key that made a section short
+    and left dt at its default (``given``: the keys the user set): then that key (``A = 1e-300`` makes T2 tiny).
+    """
+    from softprop.hydro.integrators import INTEGRATORS
+
+    scheme = INTEGRATORS.get(numerics.integrator)
+    if scheme is None or scheme.adaptive:
+        return
+    secs = flow.make_waveform().sections()
+    i, shortest = min(enumerate(s.t1 - s.t0 for s in secs), key=lambda x: x[1])
+    limit = shortest / MIN_STEPS_PER_SECTION
+    if numerics.dt > limit:
+        which = f"section {i + 1} of {len(secs)}" if len(secs) > 1 else "the period"
+        cause = [k for k in _SECTION_KEYS if k in given]
+        if cause and "dt" not in given:
+            raise ParameterError(cause[0], f"gives a section of the waveform ({which}) of {shortest:.4g}, fewer "
+                                           f"than {MIN_STEPS_PER_SECTION} steps of dt = {numerics.dt:.4g} "
+                                           f"(integrator={numerics.integrator}); every section must last at least "
+                                           f"{MIN_STEPS_PER_SECTION * numerics.dt:.4g} (or set a smaller dt, or "
+                                           "integrator=dopri5)")
+        raise ParameterError("dt", f"must be in (0, {limit:.4g}] for integrator={numerics.integrator}: the "
+                                   f"shortest section of the waveform ({which}, {shortest:.4g} long) needs at "
+                                   f"least {MIN_STEPS_PER_SECTION} steps; got {numerics.dt:.4g} (or use "
+                                   "integrator=dopri5, which chooses its steps)")
+
+
 def read_toml(path) -> dict[str, Any]:
-    """Read a TOML file as nested dicts (one-line errors for a missing, unreadable or malformed file)."""
+    """Read a TOML file as nested dicts (one-line errors for a missing, unreadable, oversized, non-UTF-8,
+    malformed or too deeply nested file: :func:`softprop.errors.read_input_text`)."""
+    from softprop.errors import read_input_text
+
+    text = read_input_text(path, "--config", "TOML file")
     try:
-        with open(path, "rb") as fh:
-            return tomllib.load(fh)
-    except FileNotFoundError:
-        raise ParameterError("--config", f"file not found: {path}") from None
-    except IsADirectoryError:
-        raise ParameterError("--config", f"must be a TOML file, got the directory {path}") from None
-    except OSError as e:
-        raise ParameterError("--config", f"cannot read {path} ({e.strerror})") from None
-    except UnicodeDecodeError:
-        raise ParameterError("--config", f"{path} is not UTF-8 text") from None
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise ParameterError("--config", f"not valid TOML ({e})") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise ParameterError("--config", f"{path}: arrays or inline tables nested too deeply (a run config is "
+                                         "flat: tables of keys)") from None
+    except ValueError as e:  # e.g. an integer of more than 4300 digits
+        raise ParameterError("--config", f"not valid TOML ({' '.join(str(e).split())[:160]})") from None
 
 
 def table_keys(model: str) -> dict[str, set[str]]:
@@ -589,6 +631,8 @@ def table_keys(model: str) -> dict[str, set[str]]:
     tables = {name: set(c.model_fields) for name, c in _CONCERNS.items()}
     tables["flow"].add("table")  # a CSV trace, read into table_t / table_u (expand_table)
     tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
+    if model in WALLED_MODELS:  # the lattice of engine = lbm | slit (the top-level key engine picks it)
+        tables["walled"] = set(walled_keys())
     return tables
 
 
@@ -654,12 +698,14 @@ def _type_name(typ) -> str:
     return name + (" or none" if optional else "")
 
 
-def describe(model: str) -> list[dict[str, Any]]:
+def describe(model: str, walled: bool = False) -> list[dict[str, Any]]:
     """Every parameter of ``model``'s run config: table, key, type, resolved default, unit, range, doc.
 
     The defaults are the model's (``MODEL_DEFAULTS`` applied; for ``rbc`` the paper preset), read from the
     schema (the fields' metadata), so this list, ``softprop run MODEL --help`` and ``softprop config MODEL``
-    cannot drift from what the code accepts.
+    cannot drift from what the code accepts. ``walled`` adds the table ``walled`` of a model of
+    :data:`WALLED_MODELS`: the keys of its walled engines (``engine = lbm | slit``; not in the template, whose
+    run is the Stokesian one).
     """
     if model == "rbc":
         cfg = resolve_rbc_lbm({})
@@ -674,6 +720,17 @@ def describe(model: str) -> list[dict[str, Any]]:
             m = field_meta(info)
             rows.append({"table": table, "key": name, "type": _type_name(info.annotation),
                          "default": getattr(part, name), "unit": m.get("unit", "-"),
+                         "range": _range_text(m) if m else "true or false", "doc": info.description or ""})
+    if walled and model in WALLED_MODELS:
+        rows.append({"table": "walled", "key": "engine", "type": "str", "default": "stokes", "unit": "-",
+                     "range": "one of stokes, " + ", ".join(WALLED_ENGINES),
+                     "doc": "hydrodynamic engine: stokes (unbounded Stokesian beads) or a walled one, the model at "
+                            "its groups on a lattice (the keys below; docs/lbm.md 'the walled capsule')"})
+        defaults = {**WalledSection().model_dump(), **CAPSULE_WALLED_DEFAULTS}
+        for name, info in walled_keys().items():
+            m = field_meta(info)
+            rows.append({"table": "walled", "key": name, "type": _type_name(info.annotation),
+                         "default": defaults.get(name, info.default), "unit": m.get("unit", "-"),
                          "range": _range_text(m) if m else "true or false", "doc": info.description or ""})
     return rows
 
@@ -710,7 +767,7 @@ def template_toml(model: str) -> str:
 
 def help_table(model: str) -> str:
     """The parameters of ``model`` as plain text lines (``softprop run MODEL --help``)."""
-    rows = describe(model)
+    rows = describe(model, walled=True)
     width = max(len(r["key"]) for r in rows)
     out = [f"Parameters of model {model!r} (--set KEY=VALUE, or a TOML from `softprop config {model}`):"]
     table = None
@@ -743,14 +800,22 @@ WALLED_ENGINES = tuple(ENGINE_KEYS)
 DEFAULT_ENGINE = WALLED_ENGINES[0]
 #: the default step of the slit engine's rkc2 scheme (t_R): accuracy-limited, docs/slit.md's accuracy table
 RKC_DT_OVER_TR = 0.25
+#: the largest wall shear strain 2 |u|max dt / w of one slit step (the step's accuracy limit from the flow; the
+#: default step is the smaller of it and the relaxation's)
+SLIT_MAX_WALL_STRAIN = 0.1
 #: integrator = auto takes heun while 80% of its stability limit is at least this step (t_R), rkc2 below
 HEUN_MIN_DT_OVER_TR = 0.1
 
 
+#: the membranes a walled run carries (``particle``): the first is the default, whose parameters leave the key out
+WALLED_PARTICLES = ("rbc", "capsule")
+
+
 class RbcLbmConfig(Validated):
-    Sx: int = P(128, "dx", "periodic box length along the flow", lo=8, lo_open=False)
-    ny: int = P(47, "dx", "fluid nodes across the channel (2w)", lo=4, lo_open=False)
-    Sz: int = P(128, "dx", "periodic box width", lo=8, lo_open=False)
+    # the generated kernels index an axis with 32-bit integers (lattice.MAX_AXIS; the groups are bounded alike)
+    Sx: int = P(128, "dx", "periodic box length along the flow", lo=8, lo_open=False, hi=MAX_AXIS, hi_open=False)
+    ny: int = P(47, "dx", "fluid nodes across the channel (2w)", lo=4, lo_open=False, hi=MAX_AXIS, hi_open=False)
+    Sz: int = P(128, "dx", "periodic box width", lo=8, lo_open=False, hi=MAX_AXIS, hi_open=False)
     tau: float = P(1.0, "dt", "BGK relaxation time", lo=0.5)
     r0: float = P(9.0, "dx", "RBC large radius (d0 = 2 r0)", lo=0)
     kS: float = P(6.51879e-4, "lattice", "Skalak strain modulus", lo=0)
@@ -789,13 +854,16 @@ class RbcLbmConfig(Validated):
     snapshot_every: int = P(40, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
     fast_forward: float = P(0.0, "1", "phase fast-forward error budget per section in d0 (0 = off)", lo=0,
                             lo_open=False, hi=1)
+    particle: str = P("rbc", "-", "the membrane: rbc (biconcave, Skalak strain, Helfrich bending) or capsule (the "
+                      "sphere of model capsule: neo-Hookean strain, dihedral bending; kalpha unused), set by "
+                      "`softprop run capsule --set engine=...`", choices=WALLED_PARTICLES)
     engine: str = P("lbm", "-", "hydrodynamic engine: lbm (lattice Boltzmann, the paper's) or slit (steady slit "
                     "Stokes on the same grid, no fluid lattice: docs/slit.md)", choices=WALLED_ENGINES)
     integrator: str = P("auto", "-", "engine=slit: time-integration scheme of the node positions (auto: heun "
                         "where its stable step is >= 0.1 t_R, else rkc2; docs/slit.md)", choices=SLIT_INTEGRATORS)
     dt_over_tR: float = P(0.0, "t_R", "engine=slit: time step in units of t_R (0: heun/euler/rk4 at 80% of the "
                           "scheme's stability limit, from the membrane's largest relaxation rate at the start; rkc2 "
-                          "at 0.25 t_R, its stages from that rate)", lo=0, lo_open=False, hi=10,
+                          "at 0.25 t_R, its stages from that rate; either at most a wall shear strain of 0.1 per step)", lo=0, lo_open=False, hi=10,
                           hi_open=False)
 
     def as_dict(self) -> dict[str, Any]:
@@ -808,7 +876,26 @@ class RbcLbmConfig(Validated):
                 d.pop(k, None)  # another engine's keys do not describe this run
         if self.engine == DEFAULT_ENGINE:
             d.pop("engine")
+        if self.particle == WALLED_PARTICLES[0]:
+            d.pop("particle")  # the RBC's parameters (and hashes) as before the capsule could be walled
+        else:
+            d.pop("kalpha")  # the capsule's strain has no area-dilation term
         return d
+
+    def make_particle(self):
+        """The membrane of this run (``particle``) at its lattice values: the one place a walled run's particle
+        type is built (every engine uses it)."""
+        if self.particle == "capsule":
+            from softprop.particles.capsule import capsule, edge_for_radius
+
+            b = edge_for_radius(self.r0, self.subdivisions)
+            # a bead radius of a fifth of the edge as in model capsule; the walled engines spread node forces with
+            # the kernel and do not use it
+            return capsule(a=0.2 * b, b=b, kS=self.kS, kB=self.kB, kV=self.kV, subdivisions=self.subdivisions)
+        from softprop.particles.rbc import red_blood_cell
+
+        return red_blood_cell(r0=self.r0, a=0.5, kS=self.kS, kalpha=self.kalpha, kB=self.kB, kV=self.kV,
+                              subdivisions=self.subdivisions)
 
     def check(self) -> None:
         if self.u1 == 0:
@@ -879,6 +966,38 @@ class RbcLbmConfig(Validated):
         return membrane_relaxation_time(self.eta, self.r0, self.kS)
 
 
+#: the Stokesian membrane models a walled engine also runs (``rbc`` is the walled config itself)
+WALLED_MODELS = ("capsule",)
+
+
+class WalledSection(Validated):
+    """The lattice a walled engine runs a Stokesian membrane model on (its groups are the model's)."""
+
+    r0: float = P(3.0, "dx", "walled engines: resolution, the capsule's radius in lattice spacings", lo=1,
+                  lo_open=False)
+    tau: float = P(2.0, "dt", "walled engines: lattice relaxation time; the lattice viscosity (tau - 1/2)/3 sets "
+                   "the time step at fixed groups", lo=0.5)
+    Re: float = P(0.5, "1", "walled engines: channel Reynolds number |u1| 2w / nu of the lattice run (the "
+                  "Stokesian model's is 0)", lo=0, hi=5, hi_open=False)
+    box: float = P(3.0, "d0", "walled engines: periodic box length along x and along z, in units of d0", lo=1,
+                   lo_open=False, hi=100, hi_open=False)
+
+
+#: keys of the walled config that a walled capsule run takes as given (the engine's own; defaults of the
+#: capsule's lattice: TRT, whose wall sits at +-w for every tau)
+WALLED_PASSED_KEYS = ("kernel", "precision", "tilt",
+                      *(k for keys in ENGINE_KEYS.values() for k in keys if k != "Re"))
+CAPSULE_WALLED_DEFAULTS = {"collision": "trt"}
+
+
+def walled_keys() -> dict[str, Any]:
+    """The keys a walled run of a Stokesian model (:data:`WALLED_MODELS`) takes besides the model's:
+    ``{key: field info}`` (softprop.walled_models maps the model onto the walled config)."""
+    fields = dict(WalledSection.model_fields)
+    fields.update({k: RbcLbmConfig.model_fields[k] for k in WALLED_PASSED_KEYS})
+    return fields
+
+
 #: named presets of the lattice RBC run (``preset = ...``)
 RBC_LBM_PRESETS = {
     "paper": {},
@@ -897,6 +1016,9 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     """The validated walled RBC config of flat ``values`` (``preset`` plus overrides; ``engine`` picks the
     hydrodynamics, and a key of the other engine given by the user is refused naming the engine it belongs to)."""
     values = dict(values)
+    if coerce("particle", values.get("particle", WALLED_PARTICLES[0]), str) != WALLED_PARTICLES[0]:
+        raise ParameterError("particle", "is rbc for model rbc (the walled capsule: softprop run capsule --set "
+                                         "engine=lbm or engine=slit)")
     engine = coerce("engine", values.get("engine", DEFAULT_ENGINE), str)
     if engine not in ENGINE_KEYS:
         raise ParameterError("engine", f"must be one of {', '.join(WALLED_ENGINES)} (or stokes: the RBC in "

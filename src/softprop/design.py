@@ -22,6 +22,7 @@ All inputs are SI quantities (pint strings); all conversions go through :mod:`so
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
@@ -34,7 +35,8 @@ import numpy as np
 from softprop.errors import ParameterError, did_you_mean
 from softprop.extras import require
 from softprop.quasistatic import GCurve, default_samples, fit_lag, g_curve, lagged_step
-from softprop.sorting import PAPER_T1_OVER_TR, CellType, Study, regimes, stokes_values
+from softprop.sorting import (METHODS, PAPER_T1_OVER_TR, WALLED_METHODS, CellType, Study, check_height, regimes,
+                              stokes_values)
 from softprop.units import si_value
 
 #: the keys of a ``[design]`` table (and their command-line twins)
@@ -165,6 +167,9 @@ class DesignJob:
             raise ParameterError("pair", f"must name two different cell types of {names}, got {pair!r}")
         height = si_value(v["height"], "length", "height")
         eta = si_value(v.get("viscosity", "1 mPa*s"), "viscosity", "viscosity")
+        for key, val in (("height", height), ("viscosity", eta)):
+            if not val > 0:
+                raise ParameterError(key, f"must be in (0, inf), got {val}")
 
         def opt(key, dim):
             return si_value(v[key], dim, key) if v.get(key) is not None else None
@@ -199,12 +204,10 @@ class DesignJob:
             raise ParameterError("objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}"
                                  + did_you_mean(objective, OBJECTIVES))
         method = v.get("method", "stokes")
-        if method not in ("stokes", "lbm"):
-            raise ParameterError("method", f"must be stokes or lbm, got {method!r}")
-        for c_ in cts:
-            if c_.d0_m >= height:
-                raise ParameterError("height", f"must exceed every cell's d0; {c_.name} has d0 = "
-                                               f"{c_.d0_m * 1e6:.3g} um")
+        if method not in METHODS:
+            raise ParameterError("method", f"must be one of {', '.join(METHODS)}, got {method!r}"
+                                 + did_you_mean(str(method), METHODS))
+        check_height(height, cts)
         job = cls(cells=cts, pair=(pair[0], pair[1]), height_m=height, viscosity_pas=eta, constraints=c,
                   objective=objective, distance_m=opt("distance", "length") or 100e-6, time_s=opt("time", "time"),
                   paper_u1_mps=opt("paper_u1", "velocity") or 4.8e-3, paper_A=num("paper_A", 4.0, 1.0),
@@ -221,6 +224,13 @@ class DesignJob:
                          ("paper_T1", job.paper_T1_s)):
             if val is not None and not val > 0:
                 raise ParameterError(key, f"must be in (0, inf), got {val}")
+        # constraints that no waveform can meet are refused at input, before any g(C) curve is computed (the
+        # cells' t_R is analytic)
+        from types import SimpleNamespace
+
+        err = infeasibility(job, {n: SimpleNamespace(t_R_s=r.t_R_s) for n, r in cell_regimes(job).items()})
+        if err is not None:
+            raise err
         return job
 
     @property
@@ -376,6 +386,31 @@ def _feasible(job: DesignJob, cand: Candidate, max_period_s: float | None = None
     return True
 
 
+def infeasibility(job: DesignJob, models: dict, max_period_s: float | None = None) -> ParameterError | None:
+    """Why no two-level waveform can meet the constraints, or None: the constraint that excludes even the least
+    demanding one (forward at 5% of u_max, A = 1, sections as short as allowed: the shortest period and stroke),
+    named with the value it would need. Only the cells' t_R is read from ``models`` (analytic: checked before
+    any g(C) curve is computed)."""
+    cand = two_level(job, models, 0.05, 1.0, 1.0)
+    T, sec, c = cand.period_s, min_section_s(job, models), job.constraints
+    why_sec = (f"two sections of at least {sec:.4g} s: min_section = {c.min_section_s:.4g} s or min_section_tR = "
+               f"{c.min_section_tR:g} t_R of the slower cell")
+    if max_period_s is not None and T > max_period_s * (1 + 1e-12):
+        return ParameterError("budget", f"the shortest allowed period, {T:.4g} s ({why_sec}), exceeds the "
+                                        f"verification budget of {max_period_s:.4g} s (budget x the paper's "
+                                        "period); raise budget, or lower min_section/min_section_tR")
+    if job.time_s is not None and T > job.time_s / 10:
+        return ParameterError("time", f"the shortest allowed period, {T:.4g} s ({why_sec}), does not fit ten "
+                                      f"times into time = {job.time_s:.4g} s; valid: time >= {10 * T:.4g} s (or "
+                                      "lower min_section/min_section_tR)")
+    if c.channel_length_m is not None and cand.stroke_m() > c.channel_length_m:
+        return ParameterError("channel_length", f"the shortest stroke of a two-level waveform, {cand.stroke_m():.4g} "
+                                                f"m (5% of u_max over a section of {sec:.4g} s), exceeds "
+                                                f"channel_length = {c.channel_length_m:.4g} m; valid: channel_length "
+                                                f">= {cand.stroke_m():.4g} m (or lower min_section/min_section_tR)")
+    return None
+
+
 def search(job: DesignJob, models: dict, max_period_s: float | None = None) -> dict:
     """The theory optimum over two-level waveforms (grid + polish) and over K = 3..sections levels (differential
     evolution); returns the best candidate per K and the overall best.
@@ -405,8 +440,11 @@ def search(job: DesignJob, models: dict, max_period_s: float | None = None) -> d
     vals = [f2(x) for x in grid]
     i = int(np.argmin(vals))
     if not math.isfinite(vals[i]):
-        raise ParameterError("channel_length", "no two-level waveform meets the constraints (the stroke u T of the "
-                                               "shortest allowed sections exceeds the channel length?)")
+        # name the constraint that excludes them (it was always channel_length, also where the period or the
+        # time was the cause)
+        raise infeasibility(job, models, max_period_s) or ParameterError(
+            "max_asymmetry", f"no two-level waveform meets the constraints (max_asymmetry = "
+                             f"{job.constraints.max_asymmetry:g}, channel_length, time, budget)")
     scale = abs(vals[i]) or 1.0  # the polish works on the objective relative to the grid's best
     if lag:
         res = minimize(lambda x: f2(x) / scale, grid[i], method="Nelder-Mead",
@@ -504,19 +542,22 @@ def pareto(job: DesignJob, models: dict, n: int = 9, max_period_s: float | None 
 # verification by simulation
 
 def sim_values(job: DesignJob, models: dict, cand: Candidate, name: str) -> dict:
-    """``softprop run rbc_stokes`` (``method = "lbm"``: ``softprop run rbc``) parameters of cell ``name`` under
-    ``cand``: the same C of every section and the same T/t_R (the cell's own), levels and durations unchanged (on
-    the lattice: rounded to whole steps, :func:`softprop.sorting.lattice_shape`)."""
+    """``softprop run rbc_stokes`` (a walled ``method``, lbm or slit: ``softprop run rbc`` on that engine)
+    parameters of cell ``name`` under ``cand``: the same C of every section and the same T/t_R (the cell's own),
+    levels and durations unchanged (walled: rounded to whole lattice steps, :func:`softprop.sorting.lattice_shape`;
+    both walled engines share the lattice's time unit)."""
     m = models[name]
-    if job.method == "lbm":
+    if job.method in WALLED_METHODS:
         from softprop.lbm.run import resolve
         from softprop.sorting import lattice_values
 
-        ref = resolve({"preset": "quick", **job.sim_overrides})
+        # the walled methods are the walled run's engines (softprop run rbc --set engine=...), on one grid
+        over = {**job.sim_overrides, "engine": job.method}
+        ref = resolve({"preset": "quick", **over})
         T1 = max(1, int(round(cand.T_s / m.t_R_s * ref.t_R)))
         reg = replace(m.regime, C1=float(m.C(cand.u_s)), T1_over_tR=cand.T_s / m.t_R_s,
                       shape={"levels": cand.levels, "durations": cand.durations})
-        vals = lattice_values(reg, "quick", {**job.sim_overrides, "T1": T1})
+        vals = lattice_values(reg, "quick", {**over, "T1": T1})
         vals["periods"] = job.periods
         return vals
     reg = replace(m.regime, C1=float(m.C(cand.u_s)), T1_over_tR=cand.T_s / m.t_R_s, shape={})
@@ -530,7 +571,7 @@ def sim_values(job: DesignJob, models: dict, cand: Candidate, name: str) -> dict
 def sim_points(job: DesignJob, models: dict, cand: Candidate, tag: str) -> list:
     from softprop.points import rbc_lbm_point, rbc_stokes_point
 
-    point = rbc_lbm_point if job.method == "lbm" else rbc_stokes_point
+    point = rbc_lbm_point if job.method in WALLED_METHODS else rbc_stokes_point
     return [point(sim_values(job, models, cand, n), "design", f"{tag}: {n}") for n in job.pair]
 
 
@@ -576,6 +617,72 @@ def _study_storage(out: Path) -> str:
     return f"sqlite:///{db}"
 
 
+@contextlib.contextmanager
+def optuna_quiet():
+    """optuna with its INFO lines ("Trial 3 finished ...") off for the duration of a block, and its global level
+    as it was afterwards (softprop sets no logging level at import, nor leaves one changed)."""
+    import optuna
+
+    before = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        yield optuna
+    finally:
+        optuna.logging.set_verbosity(before)
+
+
+def _url_text(url) -> str:
+    try:
+        return url.render_as_string(hide_password=True)
+    except Exception:  # pragma: no cover - an URL object always renders
+        return "the storage URL"
+
+
+def check_storage(storage: str) -> str:
+    """An optuna storage URL (``--storage``) checked, and opened, before any computing: a database URL that
+    SQLAlchemy parses, whose driver is installed, that opens (a SQLite file in an existing, writable folder that
+    is not a link or special file; a server that answers). One-line ParameterError naming ``storage`` otherwise
+    (the password, if any, is not shown). Returns the URL."""
+    if not isinstance(storage, str) or "://" not in storage:
+        raise ParameterError("storage", f"must be a database URL such as sqlite:///design.db or "
+                                        f"postgresql://HOST/DB, got {storage!r}")
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError
+
+    try:
+        url = make_url(storage)
+    except (ArgumentError, ValueError, TypeError) as e:
+        raise ParameterError("storage", f"is not a database URL ({' '.join(str(e).split())[:160]}); e.g. "
+                                        "sqlite:///design.db or postgresql://HOST/DB") from None
+    shown = _url_text(url)
+    try:
+        url.get_dialect()
+    except Exception as e:  # NoSuchModuleError (unknown dialect), ImportError (driver not installed)
+        raise ParameterError("storage", f"{shown}: no database driver for {url.drivername!r} "
+                                        f"({' '.join(str(e).split())[:160]})") from None
+    if url.get_backend_name() == "sqlite" and url.database not in (None, "", ":memory:"):
+        from softprop.io.atomic import check_target
+
+        db = Path(os.path.abspath(url.database))
+        try:
+            if not db.parent.is_dir():
+                raise ParameterError("storage", f"{shown}: the folder {db.parent} does not exist")
+            for suffix in ("", "-journal", "-wal", "-shm"):
+                try:
+                    check_target(db.with_name(db.name + suffix))
+                except ParameterError as e:  # named by its path: the option is what the user gave
+                    raise ParameterError("storage", f"{shown}: {e}") from None
+        except OSError as e:  # a name longer than the file system takes
+            raise ParameterError("storage", f"{shown}: cannot be a database file ({e.strerror or e})") from None
+    try:
+        with optuna_quiet() as optuna:
+            optuna.storages.RDBStorage(storage)
+    except Exception as e:  # sqlalchemy's OperationalError (cannot open, no server, bad credentials), ...
+        first = " ".join(str(e).split("\n")[0].split())[:200] or type(e).__name__
+        raise ParameterError("storage", f"cannot open {shown} ({first})") from None
+    return storage
+
+
 class Verification:
     """The simulation-in-the-loop stage: an optuna study (SQLite in the output folder).
 
@@ -592,14 +699,14 @@ class Verification:
         require("design")  # one line naming softprop[design] if optuna is not installed
         import optuna
 
-        optuna.logging.set_verbosity(optuna.logging.WARNING)
         self.optuna = optuna
         self.job, self.models, self.cache_dir, self.client, self.workers = job, models, cache_dir, client, workers
         self.log = log or (lambda m: None)
         self.storage = storage or _study_storage(out)
-        self.study = optuna.create_study(study_name=f"design-{job.key()}", storage=self.storage,
-                                         direction="maximize", sampler=optuna.samplers.TPESampler(seed=job.seed),
-                                         load_if_exists=True)
+        with optuna_quiet():
+            self.study = optuna.create_study(study_name=f"design-{job.key()}", storage=self.storage,
+                                             direction="maximize", sampler=optuna.samplers.TPESampler(seed=job.seed),
+                                             load_if_exists=True)
         self.cost_cap = math.inf
 
     def cost(self, c: Candidate) -> float:
@@ -646,8 +753,9 @@ class Verification:
             return
         pts = [pt for r, c in todo for pt in sim_points(self.job, self.models, c, r)]
         run_points(pts, cache_dir=self.cache_dir, client=self.client, workers=self.workers)
-        while self._roles((S.WAITING,)) & {r for r, _ in todo}:
-            self.study.optimize(self._objective, n_trials=1)
+        with optuna_quiet():
+            while self._roles((S.WAITING,)) & {r for r, _ in todo}:
+                self.study.optimize(self._objective, n_trials=1)
 
     def refine(self, n: int, paper: Candidate) -> None:
         S = self.optuna.trial.TrialState
@@ -657,10 +765,11 @@ class Verification:
                         if t.user_attrs.get("role", "refine") == "refine"])
 
         # a pruned trial (infeasible, or beyond the budget) costs no simulation: sample until n have run
-        for _ in range(50 * n):
-            if n_done() >= n:
-                break
-            self.study.optimize(self._objective, n_trials=1)
+        with optuna_quiet():
+            for _ in range(50 * n):
+                if n_done() >= n:
+                    break
+                self.study.optimize(self._objective, n_trials=1)
 
     def trials(self) -> list[dict]:
         S = self.optuna.trial.TrialState

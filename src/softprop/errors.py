@@ -90,3 +90,86 @@ def did_you_mean(word, options) -> str:
     lower = {n.lower(): n for n in names}
     hits = difflib.get_close_matches(word.lower(), list(lower), n=1, cutoff=0.6)
     return f"; did you mean {lower[hits[0]]!r}?" if hits else ""
+
+
+#: the largest input file softprop reads (a run/sort/design/reproduce TOML, a CSV pump trace): 64 MiB. A larger
+#: file, or an unbounded one (``/dev/zero``, a pipe that never ends), is refused on one line instead of being read
+#: into memory until the machine runs out of it
+MAX_INPUT_BYTES = 64 * 2**20
+
+
+def read_input_text(path, name: str, what: str = "file", limit: int | None = None) -> str:
+    """The text of the input file ``path`` (UTF-8; a byte-order mark is dropped), read with one-line errors.
+
+    Refused with a :class:`ParameterError` naming ``name`` (the option or key that gave the path): a missing or
+    unreadable file, a directory, a path the OS cannot take (too long: ``ENAMETOOLONG``), more than ``limit``
+    bytes (default :data:`MAX_INPUT_BYTES`; at most ``limit + 1`` bytes are ever read, so a device or pipe that
+    never ends is refused too), text that is not UTF-8 (UTF-16, Latin-1, ...) or holds NUL bytes. A FIFO without
+    a writer reads as empty instead of blocking (it is opened non-blocking, then read blocking).
+    """
+    import os
+
+    limit = MAX_INPUT_BYTES if limit is None else int(limit)
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+    except FileNotFoundError:
+        raise ParameterError(name, f"file not found: {path}") from None
+    except IsADirectoryError:
+        raise ParameterError(name, f"must be a {what}, got the directory {path}") from None
+    except (OSError, ValueError) as e:  # ValueError: a path with a NUL character
+        raise ParameterError(name, f"cannot read {path} ({getattr(e, 'strerror', None) or e})") from None
+    try:
+        import stat
+
+        st = os.fstat(fd)
+        if stat.S_ISDIR(st.st_mode):
+            raise ParameterError(name, f"must be a {what}, got the directory {path}")
+        if stat.S_ISREG(st.st_mode) and st.st_size > limit:
+            raise ParameterError(name, f"{path} holds {st.st_size} bytes, more than the limit of {limit} bytes "
+                                       f"for a {what}")
+        if hasattr(os, "set_blocking"):
+            os.set_blocking(fd, True)
+        chunks, size = [], 0
+        while size <= limit:
+            b = os.read(fd, min(1 << 20, limit + 1 - size))
+            if not b:
+                break
+            chunks.append(b)
+            size += len(b)
+    except OSError as e:
+        raise ParameterError(name, f"cannot read {path} ({e.strerror or e})") from None
+    finally:
+        os.close(fd)
+    if size > limit:
+        raise ParameterError(name, f"{path} holds more than the limit of {limit} bytes for a {what} (a device or "
+                                   "a stream that does not end?)")
+    data = b"".join(chunks)
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        raise ParameterError(name, f"{path} is not UTF-8 text (byte {e.start}: {data[e.start:e.start + 1]!r}); "
+                                   "save it as UTF-8") from None
+    if "\x00" in text:
+        raise ParameterError(name, f"{path} holds a NUL character (a binary file, or UTF-16/32 text?); save it as "
+                                   "UTF-8 text")
+    return text
+
+
+def env_int(name: str, default: int, lo: int, hi: int) -> int:
+    """The integer setting ``$name`` (``default`` when unset or blank) in [lo, hi], or a one-line
+    :class:`ParameterError` naming the variable.
+
+    Only ASCII digits are taken (``str.isdigit`` also accepts ``"²"`` and ``"١"``, on which ``int()`` then fails
+    or reads another number), and at most 18 of them (``int()`` refuses more than 4300 digits with a
+    ValueError).
+    """
+    import os
+
+    raw = os.environ.get(name)
+    v = "" if raw is None else raw.strip()
+    if not v:
+        return int(default)
+    if not (v.isascii() and v.isdigit() and len(v) <= 18 and lo <= int(v) <= hi):
+        shown = v if len(v) <= 40 else v[:37] + "..."
+        raise ParameterError(name, f"must be an integer in [{lo}, {hi}], got {shown!r}")
+    return int(v)

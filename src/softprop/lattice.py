@@ -30,10 +30,8 @@ from fractions import Fraction
 
 from softprop.analysis.observables import capillary_number
 from softprop.errors import ParameterError
-
-#: lattice speed of sound (D3Q19) and the largest Mach number a run accepts
-CS = 1.0 / math.sqrt(3.0)
-MACH_MAX = 0.1
+# the lattice speed of sound (D3Q19) and the largest Mach number a run accepts: the fluid kernel's own
+from softprop.lbm.channel import CS, MACH_MAX  # noqa: F401 (re-exported: lbm.run, config)
 
 #: the groups, and the lattice key each one determines
 GROUP_SETS = {"chi": "ny", "Re": "u1", "C1": "kS", "T1_over_tR": "T1", "kalpha_over_kS": "kalpha",
@@ -62,6 +60,10 @@ def groups_of(cfg) -> dict[str, float]:
             "T1_over_tR": cfg.T1 / t_R, "kalpha_over_kS": cfg.kalpha / cfg.kS,
             "kB_over_kS_r0sq": cfg.kB / (cfg.kS * cfg.r0**2), "kV_over_kS": cfg.kV / cfg.kS,
             "box_x": cfg.Sx / d0, "box_z": cfg.Sz / d0}
+
+
+#: the largest relative change of T1 from rounding it to whole steps that a run from the groups accepts
+WHOLE_T1_RTOL = 0.05
 
 
 def _whole_T1(T1: float, A: float) -> int:
@@ -125,10 +127,19 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
     if not T1 <= MAX_STEPS:
         raise ParameterError("T1_over_tR", f"gives T1 = {T1:.3g} steps (t_R = {t_R:.4g}), above 2^53; valid: "
                                            f"T1_over_tR <= {MAX_STEPS / t_R:.4g}")
+    whole = _whole_T1(T1, A)
+    if abs(whole - T1) > WHOLE_T1_RTOL * T1:
+        # the lattice runs whole steps (and A T1 whole too): a T1 of a few steps, or below one, was silently
+        # clamped (T1_over_tR = 1e-300 ran T1 = 1 step)
+        q = Fraction(A).limit_denominator(10_000).denominator
+        raise ParameterError("T1_over_tR", f"gives T1 = {T1:.4g} lattice steps (t_R = {t_R:.4g} steps), which whole "
+                                           f"steps (A T1 whole too) would make {whole}, {100 * abs(whole - T1) / T1:.3g}% "
+                                           f"off; valid: T1_over_tR >= {q / (2 * WHOLE_T1_RTOL * t_R):.4g} at "
+                                           "this resolution (or a larger r0)")
     return {"Sx": max(8, axis("box_x", groups["box_x"] * d0)), "ny": ny,
             "Sz": max(8, axis("box_z", groups["box_z"] * d0)),
             "tau": float(tau), "r0": float(r0), "u1": math.copysign(u1, sign), "kS": kS, **moduli,
-            "T1": _whole_T1(T1, A)}
+            "T1": whole}
 
 
 def apply_groups(base, given: dict, explicit: dict) -> dict:

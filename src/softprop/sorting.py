@@ -87,6 +87,24 @@ def _si(value, dimension: str, name: str) -> float:
     return si_value(value, dimension, name)
 
 
+#: the widest channel a study takes, in cell diameters (chi = d0/2w >= 1e-6): wider, the cell sees no wall and the
+#: capillary numbers ~ 1/w^2 underflow
+MAX_HEIGHT_OVER_D0 = 1e6
+
+
+def check_height(height_m: float, cells) -> None:
+    """A one-line ParameterError unless every cell fits the channel (chi = d0/2w < 1) and the channel is at most
+    :data:`MAX_HEIGHT_OVER_D0` cell diameters high."""
+    for c in cells:
+        if c.d0_m >= height_m:
+            raise ParameterError("height", f"must exceed every cell's d0 (chi = d0/2w < 1); {c.name} has "
+                                           f"d0 = {c.d0_m * 1e6:.3g} um, height {height_m * 1e6:.3g} um")
+        if not height_m <= MAX_HEIGHT_OVER_D0 * c.d0_m:
+            raise ParameterError("height", f"must be at most {MAX_HEIGHT_OVER_D0:.0e} cell diameters (chi >= "
+                                           f"{1 / MAX_HEIGHT_OVER_D0:.0e}); {c.name} has d0 = {c.d0_m * 1e6:.3g} "
+                                           f"um, height {height_m:.3g} m")
+
+
 @dataclass(frozen=True)
 class Study:
     """The channel and the drive, in SI units (floats in m, s, Pa s).
@@ -132,10 +150,7 @@ class Study:
             from softprop.flows.waveforms import make_waveform
 
             make_waveform(self.waveform, 1.0, 1.0, **self.shape)  # zero mean, one duration per level, ...
-        for c in self.cells:
-            if c.d0_m >= self.height_m:
-                raise ParameterError("height", f"must exceed every cell's d0 (chi = d0/2w < 1); {c.name} has "
-                                               f"d0 = {c.d0_m * 1e6:.3g} um, height {self.height_m * 1e6:.3g} um")
+        check_height(self.height_m, self.cells)
 
     @classmethod
     def from_inputs(cls, cells: list[str] | list[CellType], height, u1=None, A=None, viscosity="1 mPa*s",
@@ -582,6 +597,13 @@ def plan(study: Study, tables: list[Table] | None = None, simulate: bool = True,
         raise ParameterError("sweep", "cached RBC points are rectangular-pulse runs; a piecewise or tabulated "
                                       "waveform needs simulations (drop --sweep)")
     if tables:
+        if overrides:
+            # nothing is simulated: the cached points fix the simulations' parameters. The overrides are checked
+            # as the simulation would take them (a typo gets its one-line error), then refused as unused
+            simulation_points(regs, method, preset, overrides)
+            raise ParameterError("sim", f"{', '.join(sorted(overrides))}: --sim/[sort.sim] set the parameters of "
+                                        "simulations, but with --sweep nothing is simulated (q is interpolated "
+                                        "from the cached points); drop them, or drop --sweep to simulate")
         source = "interpolated from cached RBC points"
         rows = []
         for reg in regs:

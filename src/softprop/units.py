@@ -14,6 +14,7 @@ Example
 from __future__ import annotations
 
 import math
+import sys
 import re
 from dataclasses import dataclass
 from functools import lru_cache
@@ -110,10 +111,16 @@ class UnitSystem:
         try:
             si = float(q.to(si_unit).magnitude)
         except Exception:
-            raise ParameterError(name, f"must have dimension of {dimension} ({si_unit}), got {q.units:~}") from None
+            unit = f"{q.units:~}".strip()
+            got = f"{value!r}, which has the unit {unit}" if unit else f"{value!r}, a number without a unit"
+            raise ParameterError(name, f"must have dimension of {dimension} ({si_unit}), got {got}") from None
         out = si / self.scale(dimension)
         if not math.isfinite(out):
             raise ParameterError(name, f"must be a finite quantity, got {value!r}")
+        if out != 0 and abs(out) < sys.float_info.min or (out == 0 and float(q.magnitude) != 0):
+            # a subnormal or underflowed value: it divides to inf or 0 downstream
+            raise ParameterError(name, f"is too small to compute with in {si_unit or dimension} (below "
+                                       f"{sys.float_info.min:.3g}), got {value!r}")
         return out
 
     def to_si(self, number: float, dimension: str):

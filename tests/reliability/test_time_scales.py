@@ -9,7 +9,8 @@ from tests.reliability.killing import cli
 
 @pytest.mark.parametrize("sets", [["T1=1e-310"], ["T1=1e-250"], ["T1=1e-199", "samples_per_period=100"]])
 def test_tiny_time_scales_are_refused_on_one_line(sets):
-    args = ["run", "minimal", "--set", "periods=1"]
+    # an adaptive scheme: a fixed step is refused earlier, for sections of fewer than 10 steps (the next test)
+    args = ["run", "minimal", "--set", "periods=1", "--set", "integrator=dopri5"]
     for s in sets:
         args += ["--set", s]
     try:
@@ -21,6 +22,15 @@ def test_tiny_time_scales_are_refused_on_one_line(sets):
     assert len(lines) == 1 and lines[0].startswith("softprop: error: T1: ") and "1e-200" in lines[0], r.stderr
 
 
+@pytest.mark.parametrize("T1", ["1e-310", "1e-150", "1e-4"])
+def test_a_section_of_fewer_than_ten_fixed_steps_is_refused(T1):
+    r = cli(["run", "minimal", "--set", "periods=1", "--set", f"T1={T1}"], timeout=60)
+    lines = [ln for ln in r.stderr.strip().splitlines() if not ln.startswith("softprop: warning:")]
+    assert r.returncode == 2 and len(lines) == 1 and lines[0].startswith("softprop: error: T1: "), r.stderr
+    assert "fewer than 10 steps of dt = 2e-05" in lines[0] and "smaller dt" in lines[0]
+
+
 def test_small_but_sane_time_scale_still_runs():
-    r = cli(["run", "minimal", "--set", "periods=1", "--set", "T1=1e-150", "--json"], timeout=120)
+    r = cli(["run", "minimal", "--set", "periods=1", "--set", "T1=1e-150", "--set", "dt=1e-152", "--json"],
+            timeout=120)
     assert r.returncode == 0, r.stderr

@@ -408,11 +408,14 @@ def read_trace(path) -> tuple[np.ndarray, np.ndarray, str, str]:
     import csv
     import re
 
+    from softprop.errors import read_input_text
+
+    text = read_input_text(path, "table", "CSV file")  # bounded, UTF-8, a regular or finite file
     try:
-        with open(path, newline="") as fh:
-            rows = [r for r in csv.reader(line for line in fh if line.strip() and not line.lstrip().startswith("#"))]
-    except OSError as e:
-        raise ParameterError("table", f"cannot read {path} ({e.strerror})") from None
+        rows = [r for r in csv.reader(line for line in text.splitlines() if line.strip()
+                                      and not line.lstrip().startswith("#"))]
+    except csv.Error as e:  # a field beyond csv's limit (131072 characters), an unterminated quote
+        raise ParameterError("table", f"{path}: not a CSV table of time, velocity ({e})") from None
     if len(rows) < 4:
         raise ParameterError("table", f"{path}: needs a header and at least 3 rows of time, velocity")
     head = [h.strip() for h in rows[0]]

@@ -35,8 +35,14 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.errors import ParameterError, SimulationError
+from softprop.errors import ParameterError, SimulationError, env_int
 from softprop.extras import require
+
+
+#: the lattice speed of sound (D3Q19, lattice units)
+CS = 1.0 / math.sqrt(3.0)
+#: the largest Mach number |u| / c_s a run may reach (the weakly compressible limit of the scheme)
+MACH_MAX = 0.1
 
 
 def codegen_cache_dir() -> Path:
@@ -576,12 +582,12 @@ class Channel:
                 self.check()
 
     def check(self) -> None:
-        """Stop on NaN or a Mach number above 0.1 (|u| / c_s, c_s = 1/sqrt 3)."""
+        """Stop on NaN or a Mach number |u| / c_s above :data:`MACH_MAX`."""
         umax = float(self.xp.sqrt((self.velocity**2).sum(-1)).max())
         if not math.isfinite(umax):
             raise SimulationError(f"lattice Boltzmann fluid: NaN at step {self.time}")
-        if umax * math.sqrt(3.0) > 0.1:
-            raise SimulationError(f"lattice Boltzmann fluid: Mach number {umax * math.sqrt(3):.3f} > 0.1 at step "
+        if umax / CS > MACH_MAX:
+            raise SimulationError(f"lattice Boltzmann fluid: Mach number {umax / CS:.3f} > {MACH_MAX} at step "
                                   f"{self.time} (lower the forcing or refine)")
 
 
@@ -660,7 +666,4 @@ def lbm_threads() -> int:
     on it (to round-off, ~1e-15 relative: gcc compiles the OpenMP loop's arithmetic differently), and a run resumed
     with another thread count is the same run to that level.
     """
-    v = os.environ.get("SOFTPROP_LBM_THREADS", "1").strip()
-    if not v.isdigit() or not 1 <= int(v) <= 1024:
-        raise ParameterError("SOFTPROP_LBM_THREADS", f"must be an integer in [1, 1024], got {v!r}")
-    return int(v)
+    return env_int("SOFTPROP_LBM_THREADS", 1, 1, 1024)

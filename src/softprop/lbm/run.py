@@ -8,12 +8,13 @@ GPU to finish in reasonable time (3e6 steps of 770k nodes); the ``quick`` preset
 from __future__ import annotations
 
 
-from softprop.config import CS, HEUN_MIN_DT_OVER_TR, MACH_MAX, RBC_LBM_PRESETS as PRESETS, RKC_DT_OVER_TR, RbcLbmConfig
+from softprop.config import (CS, HEUN_MIN_DT_OVER_TR, MACH_MAX, RBC_LBM_PRESETS as PRESETS, RKC_DT_OVER_TR,
+                             SLIT_MAX_WALL_STRAIN, RbcLbmConfig)
 from softprop.config import resolve_rbc_lbm as resolve
 from softprop.errors import SimulationError
 
 __all__ = ["CS", "MACH_MAX", "PRESETS", "RbcLbmConfig", "resolve", "simulate_rbc", "execute_rbc", "build_engine",
-           "build_slit_engine", "execute_lattice", "execute_slit", "ENGINES", "measure_mlups"]
+           "build_slit_engine", "execute_lattice", "execute_slit", "ENGINES", "measure_mlups", "loop_options"]
 
 
 def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool = False,
@@ -26,6 +27,15 @@ def simulate_rbc(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool =
 CHECK_EVERY = 50
 
 
+def loop_options(cfg: RbcLbmConfig, check_every: int = CHECK_EVERY):
+    """The loop's settings of a walled run, the same for every engine (samples, snapshots, fast-forward and the
+    steps between the membrane checks)."""
+    from softprop.core.state import LoopOptions
+
+    return LoopOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
+                       fast_forward=cfg.fast_forward, check_every=check_every)
+
+
 def build_engine(cfg: RbcLbmConfig):
     """The lattice engine of ``cfg`` (channel, RBC, waveform, drive, immersed boundary) and its
     waveform; the one place a walled RBC run is assembled (the run and the MLUPS measurement use it)."""
@@ -33,7 +43,6 @@ def build_engine(cfg: RbcLbmConfig):
     from softprop.lbm.channel import Channel, ChannelConfig, gpu_array_module, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.particles.rbc import red_blood_cell
 
     gpu = cfg.backend == "gpu"
     if gpu:
@@ -41,8 +50,7 @@ def build_engine(cfg: RbcLbmConfig):
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
                                streaming=cfg.streaming, precision=cfg.precision,
                                threads=1 if gpu else lbm_threads(), target="gpu" if gpu else "cpu"))
-    particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
-                              subdivisions=cfg.subdivisions)
+    particle = cfg.make_particle()
     wf = cfg.make_waveform()
     engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel),
                            origin=(0.5 * cfg.Sx, cfg.y0, 0.5 * cfg.Sz), check_every=CHECK_EVERY, start=cfg.start,
@@ -69,14 +77,9 @@ def walled_regime(cfg: RbcLbmConfig, particle, wf):
 def slit_workers() -> int:
     """Threads of the slit engine's FFTs: ``$SOFTPROP_SLIT_THREADS`` (default 1; a runtime setting, not part of
     a run's configuration: the result does not depend on it beyond round-off)."""
-    import os
+    from softprop.errors import env_int
 
-    v = os.environ.get("SOFTPROP_SLIT_THREADS", "1").strip()
-    if not (v.isascii() and v.isdigit() and 1 <= int(v) <= 1024):
-        from softprop.errors import ParameterError
-
-        raise ParameterError("SOFTPROP_SLIT_THREADS", f"must be an integer in [1, 1024], got {v!r}")
-    return int(v)
+    return env_int("SOFTPROP_SLIT_THREADS", 1, 1, 1024)
 
 
 def build_slit_engine(cfg: RbcLbmConfig):
@@ -87,10 +90,8 @@ def build_slit_engine(cfg: RbcLbmConfig):
     from softprop.hydro.integrators import INTEGRATORS
     from softprop.hydro.slit import SlitStokes, SlitSystem
     from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.particles.rbc import red_blood_cell
 
-    particle = red_blood_cell(r0=cfg.r0, a=0.5, kS=cfg.kS, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
-                              subdivisions=cfg.subdivisions)
+    particle = cfg.make_particle()
     wf = cfg.make_waveform()
     solver = SlitStokes(cfg.Sx, cfg.ny, cfg.Sz, cfg.eta, precision=cfg.precision, workers=slit_workers())
     system = SlitSystem(particle, solver, ImmersedBoundary(cfg.ny, cfg.kernel), wf)
@@ -101,18 +102,21 @@ def build_slit_engine(cfg: RbcLbmConfig):
     if cfg.dt_over_tR == 0 or scheme in ("rkc2", "auto"):
         rate = system.max_rate(particle.instance(origin, rotation))
         system.n_eval = 0  # the estimate's solves are not part of the run
+    # the flow's own time scale: a step shears the cell by at most SLIT_MAX_WALL_STRAIN at the wall (binding for
+    # soft cells, C1 >~ 0.3 at chi 0.375, and the capsule's C1 1.65; the relaxation limits the stiff ones)
+    flow_dt = SLIT_MAX_WALL_STRAIN * 0.5 * cfg.ny / (2.0 * wf.peak())
     if scheme == "auto":
-        # heun while its stable step resolves the relaxation (>= HEUN_MIN_DT_OVER_TR t_R) and, for a step given,
-        # is at least that step; else the stabilised scheme
+        # heun while its stable step resolves the relaxation (>= HEUN_MIN_DT_OVER_TR t_R) or the flow's limit and,
+        # for a step given, is at least that step; else the stabilised scheme
         heun_dt = 0.8 * INTEGRATORS["heun"].stability / rate
         want = cfg.dt_over_tR * cfg.t_R if cfg.dt_over_tR > 0 else heun_dt
-        scheme = "heun" if heun_dt >= max(HEUN_MIN_DT_OVER_TR * cfg.t_R, want) else "rkc2"
+        scheme = "heun" if heun_dt >= min(max(HEUN_MIN_DT_OVER_TR * cfg.t_R, want), flow_dt) else "rkc2"
     if cfg.dt_over_tR > 0:
         dt = cfg.dt_over_tR * cfg.t_R
     elif scheme == "rkc2":
-        dt = RKC_DT_OVER_TR * cfg.t_R
+        dt = min(RKC_DT_OVER_TR * cfg.t_R, flow_dt)
     else:
-        dt = 0.8 * INTEGRATORS[scheme].stability / rate
+        dt = min(0.8 * INTEGRATORS[scheme].stability / rate, flow_dt)
     engine = SlitEngine(system, scheme, dt=min(dt, float(cfg.T1)), fast_forward=cfg.fast_forward,
                         origin=origin, rotation=rotation, rate=rate)
     return engine, wf
@@ -123,13 +127,11 @@ def execute_slit(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool =
     kernel and summary keys as the lattice run (``mlups`` null; ``lattice`` holds the groups, t_R and the
     time step)."""
     from softprop.core.execute import execute
-    from softprop.core.state import DriverOptions
     from softprop.lattice import groups_of
 
     engine, wf = build_slit_engine(cfg)
     particle = engine.particle
-    opts = DriverOptions(integrator=engine.scheme.name, dt=engine.dt, samples_per_period=cfg.samples_per_period,
-                         snapshot_every=cfg.snapshot_every, fast_forward=cfg.fast_forward)
+    opts = loop_options(cfg)
     groups = {k: v for k, v in groups_of(cfg).items() if k != "Re"}
     info = {"groups": groups, "t_R_steps": cfg.t_R, "nodes": cfg.Sx * cfg.ny * cfg.Sz, "dt": engine.dt,
             "dt_over_tR": engine.dt / cfg.t_R, "integrator": engine.scheme.name,
@@ -138,7 +140,7 @@ def execute_slit(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: bool =
     def extras(st) -> dict:
         return {"volume_change": particle.volume_change(st.x), "lattice": info}
 
-    return execute(engine, wf, cfg.periods, opts, model="rbc", params=cfg.as_dict(),
+    return execute(engine, wf, cfg.periods, opts, model=cfg.particle, params=cfg.as_dict(),
                    regime=walled_regime(cfg, particle, wf), out=out_dir, restart=restart, extend=extend,
                    progress=progress, extras=extras, units={"length": "dx", "time": "dt"})
 
@@ -152,13 +154,11 @@ def execute_lattice(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: boo
     (:func:`softprop.core.writers.standard_writers`).
     """
     from softprop.core.execute import execute
-    from softprop.core.state import DriverOptions
     from softprop.lattice import plan
 
     engine, wf = build_engine(cfg)
     particle = engine.particle
-    opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=cfg.snapshot_every,
-                         check_every=CHECK_EVERY, fast_forward=cfg.fast_forward)
+    opts = loop_options(cfg, engine.check_every)  # the fluid's and the membrane's checks at one interval
     regime = walled_regime(cfg, particle, wf)
     nodes = cfg.Sx * cfg.ny * cfg.Sz
 
@@ -169,7 +169,7 @@ def execute_lattice(cfg: RbcLbmConfig, out_dir=None, progress=None, restart: boo
         return {"volume_change": particle.volume_change(st.x),
                 "mlups": nodes * st.steps / max(st.wall_s, 1e-9) / 1e6, "lattice": lattice}
 
-    return execute(engine, wf, cfg.periods, opts, model="rbc", params=cfg.as_dict(), regime=regime,
+    return execute(engine, wf, cfg.periods, opts, model=cfg.particle, params=cfg.as_dict(), regime=regime,
                    out=out_dir, restart=restart, extend=extend, progress=progress, extras=extras,
                    units={"length": "dx", "time": "dt"})
 
@@ -193,10 +193,10 @@ def measure_mlups(cfg: RbcLbmConfig, steps: int = 40) -> float:
     eng.begin_section(wf.sections()[0], 0.0, float(cfg.T1))
     try:
         for n in range(2):
-            _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+            x = eng.step(float(n), x, float(cfg.T1)).x
         t0 = time.perf_counter()
         for n in range(2, steps + 2):
-            _, x, _, _ = eng.step(float(n), x, float(cfg.T1))
+            x = eng.step(float(n), x, float(cfg.T1)).x
     except StepFailure as e:
         # the explicit membrane update is unstable for these lattice moduli (they grow as nu^2 at fixed groups)
         raise SimulationError(f"these lattice values are unstable ({e}) within the {steps + 2} steps of the "

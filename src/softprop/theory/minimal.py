@@ -30,7 +30,8 @@ Three levels are implemented:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import sys
+from dataclasses import dataclass, fields
 
 from scipy.optimize import brentq
 
@@ -68,9 +69,28 @@ class MMParams:
             raise ParameterError("u1", f"must be a finite non-zero velocity, got {self.u1!r}")
         if self.u2 is not None and not (isinstance(self.u2, (int, float)) and math.isfinite(self.u2)):
             raise ParameterError("u2", f"must be a finite velocity, got {self.u2!r}")
+        # each value finite, a derived one may not be (k = 1e-320: t_R = inf, which made C1 = inf and the limit
+        # of u1 read "|u1| < 0"): the derived scales are checked first, naming the parameter that produced them
+        self._derived_positive("zeta = 6 pi eta a", self.zeta, ("eta", "a"))
+        self._derived_positive("t_R = 6 pi eta a / k", self.t_R, ("eta", "a", "k"))
+        self._derived_positive("w^2", self.w * self.w, ("w",))
+        for label, C, names in (("C1", self.C1, ("u1", "b", "w", "k", "eta", "a")),
+                                ("C2", self.C2, ("u2" if self.u2 is not None else "A", "u1", "b", "w", "k", "eta",
+                                                 "a"))):
+            if not math.isfinite(C):
+                self._refuse(names, f"gives {label} = 2 |u| b t_R / w^2 = {C:.4g}; the closed forms need a finite "
+                                    f"C < 6 sqrt(3) = {C_MAX:.4g}")
+        if not (math.isfinite(self.U2) and self.U2 != 0):
+            self._refuse(("u2",) if self.u2 is not None else ("A", "u1"),
+                         f"gives u2 = -u1/A = {self.U2:.4g}; the closed forms need a finite non-zero backward "
+                         "velocity")
         # the order-1 expansion h^2 = b^2 (1 - eps0(C)) needs eps0(C) < 1, i.e. C < 6 sqrt(3): beyond it the
         # small-deformation picture (and the printed forms built on it) has no meaning
         u_max = velocity_for_capillary(C_MAX, self.b, self.t_R, self.w)
+        if not (math.isfinite(u_max) and u_max >= sys.float_info.min):
+            # no u1 > 0 qualifies: the scales (b, w, t_R) are the cause, not u1
+            self._refuse(("b", "w", "k", "eta", "a"), f"gives a largest |u1| of {u_max:.3g} for C < 6 sqrt(3) "
+                                                      f"(u = C w^2 / (2 b t_R)); no flow qualifies")
         if not self.C1 < C_MAX:
             raise ParameterError("u1", f"gives C1 = {self.C1:.4g}; the closed forms need C < 6 sqrt(3) = "
                                        f"{C_MAX:.4g}, i.e. |u1| < {u_max:.6g}")
@@ -79,6 +99,29 @@ class MMParams:
             rng = (f"A > |u1| / {u_max:.6g} = {abs(self.u1) / u_max:.4g}" if self.u2 is None
                    else f"|u2| < {u_max:.6g}")
             raise ParameterError(name, f"gives C2 = {self.C2:.4g}; the closed forms need C < {C_MAX:.4g}, i.e. {rng}")
+
+    def culprit(self, names) -> str:
+        """Of ``names``, the parameter farthest (in decades) from the paper's value: the one that made a derived
+        quantity degenerate (a value far from the paper's is what a user typed on purpose, or by mistake)."""
+        defaults = {f.name: f.default for f in fields(self)}
+
+        def decades(n):
+            v, d = getattr(self, n), defaults.get(n)
+            if v is None or d is None:
+                return -1.0
+            v = abs(v)
+            return abs(math.log10(v) - math.log10(abs(d))) if v > 0 and math.isfinite(v) else math.inf
+
+        return max(names, key=decades)
+
+    def _refuse(self, names, what: str):
+        given = ", ".join(f"{n} = {getattr(self, n):.4g}" for n in ("eta", "a", "b", "k", "w", "u1", "A")
+                          if getattr(self, n) is not None)
+        raise ParameterError(self.culprit(names), f"{what} ({given})")
+
+    def _derived_positive(self, label: str, v: float, names) -> None:
+        if not (math.isfinite(v) and v >= sys.float_info.min):
+            self._refuse(names, f"gives {label} = {v:.4g}; the closed forms need a finite positive (normal) value")
 
     @property
     def zeta(self) -> float:
@@ -197,7 +240,28 @@ def printed(p: MMParams) -> dict:
 
 
 def all_forms(p: MMParams) -> dict:
-    """The JSON of ``softprop theory minimal``."""
+    """The JSON of ``softprop theory minimal``: every value finite, or a ParameterError naming the parameter
+    farthest from the paper's (never nan with exit status 0)."""
+    names = ("eta", "a", "b", "k", "w", "u1", "A", "T1") + (("u2",) if p.u2 is not None else ())
+    try:
+        res = _all_forms(p)
+    except (ZeroDivisionError, OverflowError, ValueError) as e:
+        p._refuse(names, f"the closed forms fail with these parameters ({e})")
+    bad = [k for k, v in _floats(res) if not math.isfinite(v)]
+    if bad:
+        p._refuse(names, f"the closed forms give {bad[0]} = {dict(_floats(res))[bad[0]]} with these parameters")
+    return res
+
+
+def _floats(d: dict, prefix: str = ""):
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _floats(v, f"{prefix}{k}.")
+        elif isinstance(v, float):
+            yield f"{prefix}{k}", v
+
+
+def _all_forms(p: MMParams) -> dict:
     q = quasistatic(p)
     e = expansion(p, 2)
     e1 = expansion(p, 1)
