@@ -46,7 +46,7 @@ def resolve(model: str, params: dict | None = None):
 
             return resolve_walled(model, params)
         for k in walled_keys():
-            if k in params:
+            if k in params and k not in RunConfig.valid_keys(model):  # integrator is also the Stokesian scheme
                 raise ParameterError(k, f"belongs to the walled engines (engine={' or engine='.join(WALLED_ENGINES)}"
                                         f"); this run has engine=stokes (remove {k}, or set engine)")
     if model == "rbc":

@@ -54,13 +54,15 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
     mine = {k: values.pop(k) for k in list(values) if k in lattice_keys}
     section = WalledSection(**{k: coerce(k, v, WalledSection.model_fields[k].annotation) for k, v in mine.items()
                                if k in WalledSection.model_fields})
-    own = {k: v for k, v in CAPSULE_WALLED_DEFAULTS.items() if k not in ENGINE_KEYS["lbm"] or engine == "lbm"}
+    foreign = {k for owner, keys in ENGINE_KEYS.items() if owner != engine for k in keys}
+    own = {k: v for k, v in CAPSULE_WALLED_DEFAULTS.items() if k not in foreign}
     passed = {**own, **{k: v for k, v in mine.items() if k not in WalledSection.model_fields}}
-    if engine == "lbm" and "integrator" in passed:
+    if "integrator" in passed and "integrator" in foreign:
         # the Stokesian scheme at its default (a template from `softprop config`) is no choice; another is refused
         if coerce("integrator", passed.pop("integrator"), str) != defaults.flat()["integrator"]:
-            raise ParameterError("integrator", "belongs to engine=stokes or engine=slit; this run has engine=lbm "
-                                               "(remove integrator, or set engine=slit)")
+            owners = " or engine=".join(["stokes", *(o for o, keys in ENGINE_KEYS.items() if "integrator" in keys)])
+            raise ParameterError("integrator", f"belongs to engine={owners}; this run has engine={engine} (remove "
+                                               "integrator, or set engine)")
     rc = RunConfig.from_flat(model, values, check_steps=False)
     return walled_config(rc, section, engine, passed)
 

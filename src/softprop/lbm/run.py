@@ -109,8 +109,11 @@ def build_slit_engine(cfg: RbcLbmConfig):
         # heun while its stable step resolves the relaxation (>= HEUN_MIN_DT_OVER_TR t_R) or the flow's limit and,
         # for a step given, is at least that step; else the stabilised scheme
         heun_dt = 0.8 * INTEGRATORS["heun"].stability / rate
-        want = cfg.dt_over_tR * cfg.t_R if cfg.dt_over_tR > 0 else heun_dt
-        scheme = "heun" if heun_dt >= min(max(HEUN_MIN_DT_OVER_TR * cfg.t_R, want), flow_dt) else "rkc2"
+        if cfg.dt_over_tR > 0:
+            need = cfg.dt_over_tR * cfg.t_R  # the step given is the step taken
+        else:
+            need = min(max(HEUN_MIN_DT_OVER_TR * cfg.t_R, heun_dt), flow_dt)
+        scheme = "heun" if heun_dt >= need else "rkc2"
     if cfg.dt_over_tR > 0:
         dt = cfg.dt_over_tR * cfg.t_R
     elif scheme == "rkc2":
