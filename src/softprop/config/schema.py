@@ -1,203 +1,29 @@
-"""Validated, frozen configuration: one pydantic model per concern.
+"""The config models: one pydantic model per concern, the presets, and the resolution of flat values into them.
 
-Every field carries its unit, a one-line description and its valid range in
-the pydantic field; construction validates and raises :class:`ParameterError` naming
-the parameter and its range. :class:`RunConfig` assembles the concerns for one
-model and resolves a flat ``{key: value}`` mapping (the CLI's ``--set`` and TOML
-files) into them, refusing unknown keys and conflicting drivers.
-
-All values are in simulation units (see :mod:`softprop.units` for SI).
+:class:`RunConfig` assembles the concerns (:class:`FluidConfig`, :class:`FlowConfig`, a particle config of
+:data:`PARTICLE_CONFIGS`, :class:`NumericsConfig`, :class:`OutputConfig`) of one Stokesian model and resolves a
+flat ``{key: value}`` mapping into them (:meth:`RunConfig.from_flat`); :class:`RbcLbmConfig` is the walled RBC run
+(lattice units; :func:`resolve_rbc_lbm` applies its presets and groups, ``engine`` picks the hydrodynamics), and
+:class:`WalledSection` the lattice of a Stokesian model on a walled engine. Fields are made with
+:func:`softprop.config.fields.P`.
 """
 from __future__ import annotations
 
 import math
 import sys
-import tomllib
-import typing
 import warnings
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field
 
+from softprop.config.fields import (MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD, P, SoftpropWarning, Validated, coerce,
+                                    short_value)
 from softprop.errors import ParameterError, did_you_mean
-from softprop.lattice import CS, GROUP_SETS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups
+from softprop.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups
 
-
-#: the samples of a run are kept in memory: at most this many per period, and MAX_SAMPLES in all
-MAX_SAMPLES_PER_PERIOD = 100_000
-MAX_SAMPLES = 20_000_000
 #: a fixed-step scheme's dt must give every section of the waveform at least this many steps (a dt beyond a
 #: section ran it in one truncated step: `run minimal --set periods=1 --set dt=5` reported v/u~ = -240)
 MIN_STEPS_PER_SECTION = 10
-
-
-class SoftpropWarning(UserWarning):
-    """A run is valid but outside the regime where the paper's reasoning holds."""
-
-
-def P(default, unit: str, doc: str, lo=None, hi=None, lo_open=True, hi_open=True, choices=None):
-    """A documented, range-checked config field (a pydantic ``Field``).
-
-    ``unit`` and ``doc`` are shown by ``softprop run MODEL --help`` and ``softprop config MODEL``; ``lo``/``hi``
-    become pydantic's gt/ge/lt/le constraints (open or closed); ``choices`` is a tuple of names or the name of
-    a registry in :data:`CHOICES` (resolved when a value is checked, so that importing the configs imports no
-    kernels).
-    """
-    kw = {}
-    if lo is not None:
-        kw["gt" if lo_open else "ge"] = lo
-    if hi is not None:
-        kw["lt" if hi_open else "le"] = hi
-    return Field(default, description=doc, json_schema_extra=dict(unit=unit, lo=lo, hi=hi, lo_open=lo_open,
-                                                                  hi_open=hi_open, choices=choices), **kw)
-
-
-def field_meta(info) -> dict:
-    """unit, doc, lo, hi, lo_open, hi_open, choices of a config field (a pydantic FieldInfo); {} for a plain one."""
-    extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else None
-    if extra is None:
-        return {}
-    return {**extra, "doc": info.description or ""}
-
-
-def choices_of(m: dict) -> tuple:
-    ch = m["choices"]
-    return tuple(CHOICES[ch]()) if isinstance(ch, str) else tuple(ch)
-
-
-def _range_text(m) -> str:
-    if m["choices"] is not None:
-        return "one of " + ", ".join(map(str, choices_of(m)))
-    lo = "-inf" if m["lo"] is None else m["lo"]
-    hi = "inf" if m["hi"] is None else m["hi"]
-    lb = "(" if (m["lo"] is None or m["lo_open"]) else "["
-    rb = ")" if (m["hi"] is None or m["hi_open"]) else "]"
-    return f"in {lb}{lo}, {hi}{rb}"
-
-
-def _finite(v) -> bool:
-    """A finite float, or an int a float can hold."""
-    try:
-        return math.isfinite(v)
-    except OverflowError:
-        return False
-
-
-def _short(v) -> str:
-    text = repr(v)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def base_type(annotation) -> tuple[type, bool]:
-    """(the field's value type, whether None is allowed) of an annotation such as ``float`` or ``float | None``."""
-    args = typing.get_args(annotation)
-    if args:
-        rest = [a for a in args if a is not type(None)]
-        return rest[0], len(rest) < len(args)
-    return annotation, False
-
-
-def _message(cls, err: dict, data: dict) -> ParameterError:
-    """The one-line ParameterError of pydantic's first validation error."""
-    loc = err.get("loc") or ("?",)
-    name = str(loc[0])
-    if err["type"] == "value_error" and isinstance((err.get("ctx") or {}).get("error"), ParameterError):
-        return err["ctx"]["error"]
-    info = cls.model_fields.get(name)
-    if info is None:
-        return ParameterError(name or "''", f"unknown parameter of {cls.__name__}; valid keys: "
-                              + ", ".join(cls.model_fields) + did_you_mean(name, cls.model_fields))
-    m = field_meta(info)
-    rng = f" {_range_text(m)}" if m else ""
-    got = _short(data.get(name, err.get("input")))
-    typ, _ = base_type(info.annotation)
-    if err["type"] in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        return ParameterError(name, f"must be{rng}, got {got}")
-    if typ is bool:
-        return ParameterError(name, f"must be true or false, got {got}")
-    if typ is int:
-        return ParameterError(name, f"must be a whole number{rng}, got {got}")
-    if typ is float:
-        return ParameterError(name, f"must be a finite number{rng}, got {got}")
-    if typ is str:
-        return ParameterError(name, f"must be a name{rng}, got {got}")
-    return ParameterError(name, f"is invalid ({err.get('msg', err['type'])}), got {got}")
-
-
-class Validated(BaseModel):
-    """Base of the config models: frozen, strict types (an int is an int, a float finite), no unknown keys.
-
-    Ranges come from the fields' constraints (:func:`P`), choices from their registries, and a model's own
-    cross-field rules from its :meth:`check`; every failure is one :class:`ParameterError` naming the field and
-    its valid range (never a pydantic traceback).
-    """
-
-    model_config = ConfigDict(frozen=True, extra="forbid", strict=True, allow_inf_nan=False)
-
-    def __init__(self, **data):
-        try:
-            super().__init__(**data)
-        except ValidationError as e:
-            raise _message(type(self), e.errors()[0], data) from None
-
-    @model_validator(mode="before")
-    @classmethod
-    def _case_of_choices(cls, data):
-        """A choice given in another case (``mobility=Oseen``) is the choice (``oseen``), where exactly one matches."""
-        if not isinstance(data, dict):
-            return data
-        out = dict(data)
-        for name, v in data.items():
-            info = cls.model_fields.get(name)
-            m = field_meta(info) if info is not None else {}
-            if isinstance(v, str) and m and m["choices"] is not None:
-                choices = choices_of(m)
-                hits = [c for c in choices if isinstance(c, str) and c.lower() == v.lower()]
-                if v not in choices and len(hits) == 1:
-                    out[name] = hits[0]
-        return out
-
-    @model_validator(mode="after")
-    def _choices_and_rules(self):
-        for name, info in type(self).model_fields.items():
-            m = field_meta(info)
-            v = getattr(self, name)
-            if m and m["choices"] is not None and v not in choices_of(m):
-                raise ParameterError(name, f"must be {_range_text(m)}, got {_short(v)}"
-                                     + did_you_mean(v, choices_of(m)))
-            # an int beyond a float's range is out of every range (and would overflow the cross-field rules)
-            if isinstance(v, int) and not isinstance(v, bool) and not _finite(v):
-                rng = f" {_range_text(m)}" if m else ""
-                raise ParameterError(name, f"must be a finite number{rng}, got {_short(v)}")
-        self.check()
-        return self
-
-    def check(self) -> None:
-        """Cross-field rules of a model (raise ParameterError); none by default."""
-
-    def as_dict(self) -> dict[str, Any]:
-        """The fields as a plain dict (the form hashed into checkpoint and cache keys)."""
-        return self.model_dump()
-
-
-def _mobilities():
-    from softprop.hydro.mobility import MOBILITIES
-    return sorted(MOBILITIES)
-
-
-def _periodic_waveforms():
-    # the registry's oscillating protocols ('steady' is the start-up flow of the validation runs)
-    from softprop.flows.waveforms import WAVEFORMS
-    return tuple(k for k in WAVEFORMS if k != "steady")
-
-
-def _integrators():
-    from softprop.hydro.integrators import INTEGRATORS
-    return sorted(INTEGRATORS)
-
-
-#: the registries a field's ``choices`` may name
-CHOICES = {"mobilities": _mobilities, "integrators": _integrators, "waveforms": _periodic_waveforms}
 
 
 class FluidConfig(Validated):
@@ -394,66 +220,8 @@ MODEL_DEFAULTS: dict[str, dict[str, Any]] = {
                        integrator="dopri5", rtol=1e-6),
 }
 
-_CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfig, "output": OutputConfig}
-
-
-def coerce(name: str, value: Any, typ) -> Any:
-    """Convert a CLI/TOML value to the field's type (``int``, ``float``, ``bool``, ``str``, optional ``| None``),
-    with a one-line error naming the parameter.
-
-    Strict: a bool is only true/false (also as text: true/false, yes/no, on/off, 1/0), an int only a whole finite
-    number (``3``, ``3.0``, ``"3e2"``), a float a finite number - an int given for a float field becomes a float,
-    so that ``u1 = 40`` and ``u1 = 40.0`` are the same configuration (and hash alike).
-    """
-    typ, optional = base_type(typ)
-    base = getattr(typ, "__name__", str(typ))
-    if value is None and optional:
-        return None
-    if base == "bool":
-        if isinstance(value, bool):
-            return value
-        if isinstance(value, str) and value.strip().lower() in ("1", "true", "yes", "on"):
-            return True
-        if isinstance(value, str) and value.strip().lower() in ("0", "false", "no", "off"):
-            return False
-        raise ParameterError(name, f"must be true or false, got {_short(value)}")
-    if base == "str":
-        if isinstance(value, str):
-            return value.strip()
-        raise ParameterError(name, f"must be a name, got {_short(value)}")
-    if base == "tuple":
-        items = value
-        if isinstance(value, str):
-            text = value.strip().removeprefix("[").removesuffix("]").strip()
-            items = [x for x in (t.strip() for t in text.split(",")) if x] if text else []
-        if not isinstance(items, (list, tuple)):
-            raise ParameterError(name, f"must be a list of numbers (e.g. [1, -0.25] or 1,-0.25), got {_short(value)}")
-        return tuple(coerce(f"{name}[{i}]", x, float) for i, x in enumerate(items))
-    if base not in ("int", "float"):
-        return value
-    kind = "a whole number" if base == "int" else "a finite number"
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise ParameterError(name, f"must be {kind}, got {_short(value)}")
-    v = value
-    if isinstance(value, str):
-        text = value.strip()
-        try:
-            v = int(text) if base == "int" and text.lstrip("+-").isdigit() and len(text) < 30 else float(text)
-        except ValueError:
-            raise ParameterError(name, f"must be {kind}, got {_short(value)}") from None
-    if base == "int":
-        if isinstance(v, float):
-            if not math.isfinite(v) or v != int(v):
-                raise ParameterError(name, f"must be a whole number, got {_short(value)}")
-            v = int(v)
-        return v
-    try:
-        v = float(v)
-    except OverflowError:
-        raise ParameterError(name, f"must be a finite number, got {_short(value)}") from None
-    if not math.isfinite(v):
-        raise ParameterError(name, f"must be a finite number, got {_short(value)}")
-    return v
+#: the concerns of every Stokesian model's run config besides its particle (table name: model)
+CONCERNS = {"fluid": FluidConfig, "flow": FlowConfig, "numerics": NumericsConfig, "output": OutputConfig}
 
 
 def expand_table(values: dict[str, Any] | None) -> dict[str, Any]:
@@ -467,7 +235,7 @@ def expand_table(values: dict[str, Any] | None) -> dict[str, Any]:
     if path is None:
         return values
     if not isinstance(path, str):
-        raise ParameterError("table", f"must be the path of a CSV file, got {_short(path)}")
+        raise ParameterError("table", f"must be the path of a CSV file, got {short_value(path)}")
     if "table_t" in values or "table_u" in values:
         raise ParameterError("table", "give either table (a CSV file) or table_t and table_u, not both")
     from softprop.flows.waveforms import read_trace
@@ -497,7 +265,7 @@ class RunConfig(BaseModel):
     @classmethod
     def valid_keys(cls, model: str) -> list[str]:
         keys = []
-        for c in (*_CONCERNS.values(), PARTICLE_CONFIGS[model]):
+        for c in (*CONCERNS.values(), PARTICLE_CONFIGS[model]):
             keys += list(c.model_fields)
         return keys
 
@@ -523,7 +291,7 @@ class RunConfig(BaseModel):
                     raise ParameterError("model", f"is {model!r} for this run, got {v!r}")
                 continue
             merged[k] = v
-        concerns = dict(_CONCERNS, particle=PARTICLE_CONFIGS[model])
+        concerns = dict(CONCERNS, particle=PARTICLE_CONFIGS[model])
         owner = {}
         for cname, c in concerns.items():
             for name, info in c.model_fields.items():
@@ -605,183 +373,6 @@ def check_dt(numerics: "NumericsConfig", flow: "FlowConfig", given=()) -> None:
                                    f"shortest section of the waveform ({which}, {shortest:.4g} long) needs at "
                                    f"least {MIN_STEPS_PER_SECTION} steps; got {numerics.dt:.4g} (or use "
                                    "integrator=dopri5, which chooses its steps)")
-
-
-def read_toml(path) -> dict[str, Any]:
-    """Read a TOML file as nested dicts (one-line errors for a missing, unreadable, oversized, non-UTF-8,
-    malformed or too deeply nested file: :func:`softprop.errors.read_input_text`)."""
-    from softprop.errors import read_input_text
-
-    text = read_input_text(path, "--config", "TOML file")
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        raise ParameterError("--config", f"not valid TOML ({e})") from None
-    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
-        raise ParameterError("--config", f"{path}: arrays or inline tables nested too deeply (a run config is "
-                                         "flat: tables of keys)") from None
-    except ValueError as e:  # e.g. an integer of more than 4300 digits
-        raise ParameterError("--config", f"not valid TOML ({' '.join(str(e).split())[:160]})") from None
-
-
-def table_keys(model: str) -> dict[str, set[str]]:
-    """The tables a run config file of ``model`` may hold, and the keys each may hold."""
-    if model == "rbc":
-        return {"rbc": set(RbcLbmConfig.model_fields) | {"preset"}}
-    tables = {name: set(c.model_fields) for name, c in _CONCERNS.items()}
-    tables["flow"].add("table")  # a CSV trace, read into table_t / table_u (expand_table)
-    tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
-    if model in WALLED_MODELS:  # the lattice of engine = lbm | slit (the top-level key engine picks it)
-        tables["walled"] = set(walled_keys())
-    return tables
-
-
-def load_toml(path, model: str | None = None) -> dict[str, Any]:
-    """Read a run config file into a flat {key: value} dict.
-
-    Top-level keys and the tables ``[fluid] [flow] [particle] [numerics] [output]`` (``[rbc]`` for the lattice
-    model) are read; with ``model`` given, a table of another name, a key in the wrong table, a key given twice
-    or a ``model = ...`` naming another model is refused (one line naming the key).
-    """
-    data = read_toml(path)
-    file_model = data.get("model")
-    if model is not None and file_model is not None and file_model != model:
-        raise ParameterError("model", f"the config file is for model {file_model!r}, the command runs {model!r}")
-    tables = table_keys(model) if model is not None and model in (*PARTICLE_CONFIGS, "rbc") else None
-    flat: dict[str, Any] = {}
-
-    def put(k, v, where):
-        if k in flat:
-            raise ParameterError(k, f"is given twice in {path} (last in {where})")
-        flat[k] = v
-
-    for k, v in data.items():
-        if k == "model":
-            if model is None:
-                flat["model"] = v
-            continue
-        if isinstance(v, dict):
-            if tables is not None and k not in tables:
-                raise ParameterError(k, f"is not a table of a {model} config; valid tables: " + ", ".join(tables))
-            for kk, vv in v.items():
-                if isinstance(vv, dict):
-                    raise ParameterError(f"{k}.{kk}", "nested tables are not part of a run config")
-                if tables is not None and kk not in tables[k]:
-                    owner = [t for t, keys in tables.items() if kk in keys]
-                    hint = f" (it belongs in [{owner[0]}])" if owner else ""
-                    raise ParameterError(kk, f"is not a key of [{k}]{hint}")
-                put(kk, vv, f"[{k}]")
-        else:
-            put(k, v, "the top level")
-    if isinstance(flat.get("table"), str):  # a trace file named in a config is found beside the config
-        from pathlib import Path
-
-        t = Path(flat["table"]).expanduser()
-        flat["table"] = str(t if t.is_absolute() else Path(path).parent / t)
-    return flat
-
-
-def parse_set(items: list[str]) -> dict[str, str]:
-    """Parse ``KEY=VALUE`` strings."""
-    out = {}
-    for it in items or []:
-        if "=" not in it:
-            raise ParameterError("--set", f"expects KEY=VALUE, got {it!r}")
-        k, v = it.split("=", 1)
-        out[k.strip()] = v.strip()
-    return out
-
-
-def _type_name(typ) -> str:
-    t, optional = base_type(typ)
-    name = "list of floats" if typing.get_origin(t) is tuple else getattr(t, "__name__", str(t))
-    return name + (" or none" if optional else "")
-
-
-def describe(model: str, walled: bool = False) -> list[dict[str, Any]]:
-    """Every parameter of ``model``'s run config: table, key, type, resolved default, unit, range, doc.
-
-    The defaults are the model's (``MODEL_DEFAULTS`` applied; for ``rbc`` the paper preset), read from the
-    schema (the fields' metadata), so this list, ``softprop run MODEL --help`` and ``softprop config MODEL``
-    cannot drift from what the code accepts. ``walled`` adds the table ``walled`` of a model of
-    :data:`WALLED_MODELS`: the keys of its walled engines (``engine = lbm | slit``; not in the template, whose
-    run is the Stokesian one).
-    """
-    if model == "rbc":
-        cfg = resolve_rbc_lbm({})
-        parts = {"rbc": cfg}
-    else:
-        cfg = RunConfig.from_flat(model)
-        parts = {"fluid": cfg.fluid, "flow": cfg.flow, "particle": cfg.particle, "numerics": cfg.numerics,
-                 "output": cfg.output}
-    rows = []
-    for table, part in parts.items():
-        for name, info in type(part).model_fields.items():
-            m = field_meta(info)
-            rows.append({"table": table, "key": name, "type": _type_name(info.annotation),
-                         "default": getattr(part, name), "unit": m.get("unit", "-"),
-                         "range": _range_text(m) if m else "true or false", "doc": info.description or ""})
-    if walled and model in WALLED_MODELS:
-        rows.append({"table": "walled", "key": "engine", "type": "str", "default": "stokes", "unit": "-",
-                     "range": "one of stokes, " + ", ".join(WALLED_ENGINES),
-                     "doc": "hydrodynamic engine: stokes (unbounded Stokesian beads) or a walled one, the model at "
-                            "its groups on a lattice (the keys below; docs/lbm.md 'the walled capsule')"})
-        defaults = {**WalledSection().model_dump(), **CAPSULE_WALLED_DEFAULTS}
-        for name, info in walled_keys().items():
-            m = field_meta(info)
-            rows.append({"table": "walled", "key": name, "type": _type_name(info.annotation),
-                         "default": defaults.get(name, info.default), "unit": m.get("unit", "-"),
-                         "range": _range_text(m) if m else "true or false", "doc": info.description or ""})
-    return rows
-
-
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    return repr(v)
-
-
-def template_toml(model: str) -> str:
-    """A complete, commented run config of ``model`` with its defaults (``softprop config MODEL``).
-
-    Every key is present (a key without a default, such as ``u2``, is commented out); the comment above each
-    gives its unit, valid range and meaning. The file loads with ``softprop run MODEL --config`` unchanged.
-    """
-    lines = [f"# softprop run {model} --config THIS_FILE", f'model = "{model}"']
-    table = None
-    for r in describe(model):
-        if r["table"] != table:
-            table = r["table"]
-            lines += ["", f"[{table}]"]
-        lines.append(f"# {r['doc']} [{r['unit']}; {r['type']}; {r['range']}]")
-        if r["default"] is None:
-            lines.append(f"# {r['key']} =")
-        else:
-            lines.append(f"{r['key']} = {toml_value(r['default'])}")
-    return "\n".join(lines) + "\n"
-
-
-def help_table(model: str) -> str:
-    """The parameters of ``model`` as plain text lines (``softprop run MODEL --help``)."""
-    rows = describe(model, walled=True)
-    width = max(len(r["key"]) for r in rows)
-    out = [f"Parameters of model {model!r} (--set KEY=VALUE, or a TOML from `softprop config {model}`):"]
-    table = None
-    for r in rows:
-        if r["table"] != table:
-            table = r["table"]
-            out.append(f"  [{table}]")
-        default = "none" if r["default"] is None else toml_value(r["default"])
-        out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
-    if model == "rbc":
-        out.append("  dimensionless groups (instead of the lattice value each sets; the others are kept, and tau "
-                   "then rescales the run at fixed physics, see `softprop lattice`):")
-        out.append("    " + ", ".join(f"{g} -> {k}" for g, k in GROUP_SETS.items()))
-    return "\n".join(out)
 
 
 # the walled RBC run (``softprop run rbc``), lattice units
@@ -1022,7 +613,7 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     engine = coerce("engine", values.get("engine", DEFAULT_ENGINE), str)
     if engine not in ENGINE_KEYS:
         raise ParameterError("engine", f"must be one of {', '.join(WALLED_ENGINES)} (or stokes: the RBC in "
-                                       f"unbounded Stokesian flow, model rbc_stokes), got {_short(engine)}")
+                                       f"unbounded Stokesian flow, model rbc_stokes), got {short_value(engine)}")
     fields = RbcLbmConfig.model_fields
     foreign = {k: owner for owner, keys in ENGINE_KEYS.items() if owner != engine for k in keys if k in values}
     if foreign:

@@ -1,0 +1,98 @@
+"""Reading run parameters: TOML files (per table, one-line refusals) and ``--set KEY=VALUE`` items.
+
+The values read here are flat ``{key: value}`` mappings; :meth:`softprop.config.schema.RunConfig.from_flat` and
+:func:`softprop.config.schema.resolve_rbc_lbm` coerce and validate them (``table = "trace.csv"`` is expanded
+there, :func:`softprop.config.schema.expand_table`).
+"""
+from __future__ import annotations
+
+import tomllib
+from typing import Any
+
+from softprop.config.schema import CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, RbcLbmConfig, walled_keys
+from softprop.errors import ParameterError
+
+
+def read_toml(path) -> dict[str, Any]:
+    """Read a TOML file as nested dicts (one-line errors for a missing, unreadable, oversized, non-UTF-8,
+    malformed or too deeply nested file: :func:`softprop.errors.read_input_text`)."""
+    from softprop.errors import read_input_text
+
+    text = read_input_text(path, "--config", "TOML file")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ParameterError("--config", f"not valid TOML ({e})") from None
+    except RecursionError:  # tomllib parses nested arrays and inline tables recursively
+        raise ParameterError("--config", f"{path}: arrays or inline tables nested too deeply (a run config is "
+                                         "flat: tables of keys)") from None
+    except ValueError as e:  # e.g. an integer of more than 4300 digits
+        raise ParameterError("--config", f"not valid TOML ({' '.join(str(e).split())[:160]})") from None
+
+
+def table_keys(model: str) -> dict[str, set[str]]:
+    """The tables a run config file of ``model`` may hold, and the keys each may hold."""
+    if model == "rbc":
+        return {"rbc": set(RbcLbmConfig.model_fields) | {"preset"}}
+    tables = {name: set(c.model_fields) for name, c in CONCERNS.items()}
+    tables["flow"].add("table")  # a CSV trace, read into table_t / table_u (expand_table)
+    tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
+    if model in WALLED_MODELS:  # the lattice of engine = lbm | slit (the top-level key engine picks it)
+        tables["walled"] = set(walled_keys())
+    return tables
+
+
+def load_toml(path, model: str | None = None) -> dict[str, Any]:
+    """Read a run config file into a flat {key: value} dict.
+
+    Top-level keys and the tables ``[fluid] [flow] [particle] [numerics] [output]`` (``[rbc]`` for the lattice
+    model) are read; with ``model`` given, a table of another name, a key in the wrong table, a key given twice
+    or a ``model = ...`` naming another model is refused (one line naming the key).
+    """
+    data = read_toml(path)
+    file_model = data.get("model")
+    if model is not None and file_model is not None and file_model != model:
+        raise ParameterError("model", f"the config file is for model {file_model!r}, the command runs {model!r}")
+    tables = table_keys(model) if model is not None and model in (*PARTICLE_CONFIGS, "rbc") else None
+    flat: dict[str, Any] = {}
+
+    def put(k, v, where):
+        if k in flat:
+            raise ParameterError(k, f"is given twice in {path} (last in {where})")
+        flat[k] = v
+
+    for k, v in data.items():
+        if k == "model":
+            if model is None:
+                flat["model"] = v
+            continue
+        if isinstance(v, dict):
+            if tables is not None and k not in tables:
+                raise ParameterError(k, f"is not a table of a {model} config; valid tables: " + ", ".join(tables))
+            for kk, vv in v.items():
+                if isinstance(vv, dict):
+                    raise ParameterError(f"{k}.{kk}", "nested tables are not part of a run config")
+                if tables is not None and kk not in tables[k]:
+                    owner = [t for t, keys in tables.items() if kk in keys]
+                    hint = f" (it belongs in [{owner[0]}])" if owner else ""
+                    raise ParameterError(kk, f"is not a key of [{k}]{hint}")
+                put(kk, vv, f"[{k}]")
+        else:
+            put(k, v, "the top level")
+    if isinstance(flat.get("table"), str):  # a trace file named in a config is found beside the config
+        from pathlib import Path
+
+        t = Path(flat["table"]).expanduser()
+        flat["table"] = str(t if t.is_absolute() else Path(path).parent / t)
+    return flat
+
+
+def parse_set(items: list[str]) -> dict[str, str]:
+    """Parse ``KEY=VALUE`` strings."""
+    out = {}
+    for it in items or []:
+        if "=" not in it:
+            raise ParameterError("--set", f"expects KEY=VALUE, got {it!r}")
+        k, v = it.split("=", 1)
+        out[k.strip()] = v.strip()
+    return out

@@ -1,0 +1,104 @@
+"""Rendering the schema: the parameter table of ``softprop run MODEL --help`` and the commented TOML template of
+``softprop config MODEL``, both read from the fields' metadata (so they cannot drift from what the code accepts).
+"""
+from __future__ import annotations
+
+import typing
+from typing import Any
+
+from softprop.config.fields import base_type, field_meta, range_text
+from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, WALLED_ENGINES, WALLED_MODELS, RunConfig, WalledSection,
+                                    resolve_rbc_lbm, walled_keys)
+from softprop.lattice import GROUP_SETS
+
+
+def _type_name(typ) -> str:
+    t, optional = base_type(typ)
+    name = "list of floats" if typing.get_origin(t) is tuple else getattr(t, "__name__", str(t))
+    return name + (" or none" if optional else "")
+
+
+def describe(model: str, walled: bool = False) -> list[dict[str, Any]]:
+    """Every parameter of ``model``'s run config: table, key, type, resolved default, unit, range, doc.
+
+    The defaults are the model's (``MODEL_DEFAULTS`` applied; for ``rbc`` the paper preset), read from the
+    schema (the fields' metadata), so this list, ``softprop run MODEL --help`` and ``softprop config MODEL``
+    cannot drift from what the code accepts. ``walled`` adds the table ``walled`` of a model of
+    :data:`WALLED_MODELS`: the keys of its walled engines (``engine = lbm | slit``; not in the template, whose
+    run is the Stokesian one).
+    """
+    if model == "rbc":
+        cfg = resolve_rbc_lbm({})
+        parts = {"rbc": cfg}
+    else:
+        cfg = RunConfig.from_flat(model)
+        parts = {"fluid": cfg.fluid, "flow": cfg.flow, "particle": cfg.particle, "numerics": cfg.numerics,
+                 "output": cfg.output}
+    rows = []
+    for table, part in parts.items():
+        for name, info in type(part).model_fields.items():
+            m = field_meta(info)
+            rows.append({"table": table, "key": name, "type": _type_name(info.annotation),
+                         "default": getattr(part, name), "unit": m.get("unit", "-"),
+                         "range": range_text(m) if m else "true or false", "doc": info.description or ""})
+    if walled and model in WALLED_MODELS:
+        rows.append({"table": "walled", "key": "engine", "type": "str", "default": "stokes", "unit": "-",
+                     "range": "one of stokes, " + ", ".join(WALLED_ENGINES),
+                     "doc": "hydrodynamic engine: stokes (unbounded Stokesian beads) or a walled one, the model at "
+                            "its groups on a lattice (the keys below; docs/lbm.md 'the walled capsule')"})
+        defaults = {**WalledSection().model_dump(), **CAPSULE_WALLED_DEFAULTS}
+        for name, info in walled_keys().items():
+            m = field_meta(info)
+            rows.append({"table": "walled", "key": name, "type": _type_name(info.annotation),
+                         "default": defaults.get(name, info.default), "unit": m.get("unit", "-"),
+                         "range": range_text(m) if m else "true or false", "doc": info.description or ""})
+    return rows
+
+
+def toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def template_toml(model: str) -> str:
+    """A complete, commented run config of ``model`` with its defaults (``softprop config MODEL``).
+
+    Every key is present (a key without a default, such as ``u2``, is commented out); the comment above each
+    gives its unit, valid range and meaning. The file loads with ``softprop run MODEL --config`` unchanged.
+    """
+    lines = [f"# softprop run {model} --config THIS_FILE", f'model = "{model}"']
+    table = None
+    for r in describe(model):
+        if r["table"] != table:
+            table = r["table"]
+            lines += ["", f"[{table}]"]
+        lines.append(f"# {r['doc']} [{r['unit']}; {r['type']}; {r['range']}]")
+        if r["default"] is None:
+            lines.append(f"# {r['key']} =")
+        else:
+            lines.append(f"{r['key']} = {toml_value(r['default'])}")
+    return "\n".join(lines) + "\n"
+
+
+def help_table(model: str) -> str:
+    """The parameters of ``model`` as plain text lines (``softprop run MODEL --help``)."""
+    rows = describe(model, walled=True)
+    width = max(len(r["key"]) for r in rows)
+    out = [f"Parameters of model {model!r} (--set KEY=VALUE, or a TOML from `softprop config {model}`):"]
+    table = None
+    for r in rows:
+        if r["table"] != table:
+            table = r["table"]
+            out.append(f"  [{table}]")
+        default = "none" if r["default"] is None else toml_value(r["default"])
+        out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
+    if model == "rbc":
+        out.append("  dimensionless groups (instead of the lattice value each sets; the others are kept, and tau "
+                   "then rescales the run at fixed physics, see `softprop lattice`):")
+        out.append("    " + ", ".join(f"{g} -> {k}" for g, k in GROUP_SETS.items()))
+    return "\n".join(out)
