@@ -189,15 +189,20 @@ QUICK_DEFAULT = True
 
 #: ``schema_version`` of each command's ``--json`` object, bumped when a key is added, removed or changes meaning
 #: (``run --json`` is the run summary: softprop.core.summary.SCHEMA_VERSION)
-JSON_SCHEMA_VERSIONS = {"theory": 1, "lattice": 1, "sort": 1, "design": 1, "quasistatic": 1}
+#: (2: the ``units`` block added)
+JSON_SCHEMA_VERSIONS = {"theory": 2, "lattice": 2, "sort": 2, "design": 2, "quasistatic": 2}
 
 
 def _echo_json(obj: dict, command: str) -> None:
-    """The ``--json`` object of ``command`` on stdout, ``schema_version`` first."""
+    """The ``--json`` object of ``command`` on stdout, ``schema_version`` first and ``units`` last (each key's
+    unit: softprop.core.summary.json_units)."""
+    from softprop.core.summary import json_units
     from softprop.io.summary import to_json
 
     if "schema_version" not in obj:
         obj = {"schema_version": JSON_SCHEMA_VERSIONS[command], **obj}
+    if "units" not in obj:
+        obj = {**obj, "units": json_units(command, obj)}
     typer.echo(to_json(obj))
 
 

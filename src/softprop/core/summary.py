@@ -81,6 +81,65 @@ def units_block(summary: dict) -> dict:
             "keys": {k: unit(d) for k, d in _KEY_DIMENSIONS.items()}}
 
 
+#: the SI unit of a key of the SI commands' JSON (sort, design) by the suffix of its name, longest first
+SI_SUFFIXES = (("_m_per_s", "m s-1"), ("_N_per_m", "N m-1"), ("_Pa_s", "Pa s"), ("_per_s", "s-1"), ("_Hz", "Hz"),
+               ("_Pa", "Pa"), ("_J", "J"), ("_m", "m"), ("_s", "s"))
+#: units of the keys of the simulation-unit commands' JSON (theory, lattice, quasistatic) by name; a name with
+#: ``_over_`` is a ratio ("1"), ``*_tR`` is in units of t_R; ``params``/``lattice`` carry the config's units
+#: (``softprop run MODEL --help``) and get None
+_SIM_KEYS = {"d0": "length", "t_R": "time", "C": "1", "C1": "1", "C2": "1", "g": "1", "q_predicted": "1", "A": "1",
+             "groups": "1", "mach": "1", "nodes": "1", "steps": "1", "node_updates": "1", "field_bytes": "byte",
+             "mlups": "Mnode s-1", "t_R_steps": "time", "periodicity": "1", "steady_settle": "time"}
+
+
+def _si_units(obj):
+    if isinstance(obj, dict):
+        return {k: (_si_units(v) if isinstance(v, (dict, list)) else
+                    next((u for suf, u in SI_SUFFIXES if k.endswith(suf)), None)) for k, v in obj.items()}
+    if isinstance(obj, list) and obj and isinstance(obj[0], dict):
+        return [_si_units(obj[0])]  # every element has the first one's keys
+    return None
+
+
+def _sim_unit(key: str, length: str, time_: str):
+    if key.startswith("wall_s"):
+        return "s"
+    if "_over_" in key:
+        return "1"
+    if key.endswith("_tR"):
+        return "t_R"
+    if key.startswith("v"):  # vp_* (the net velocity), v1_*, v2_* (the sections' velocities)
+        return f"{length} {time_}-1"
+    if key.startswith("dy"):
+        return length
+    u = _SIM_KEYS.get(key)
+    return {"length": length, "time": time_}.get(u, u)
+
+
+def _sim_units(obj, length: str, time_: str):
+    out = {}
+    for k, v in obj.items():
+        if k in ("params", "lattice", "model", "waveform"):
+            out[k] = None
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            out[k] = [_sim_units(v[0], length, time_)]
+        else:
+            out[k] = _sim_unit(k, length, time_)
+    return out
+
+
+def json_units(command: str, obj: dict) -> dict:
+    """The ``units`` block of a command's ``--json`` object (``theory``, ``lattice``, ``quasistatic``: simulation or
+    lattice units, as a summary's :func:`units_block`; ``sort``, ``design``: SI, each key's unit read from its
+    name's suffix, :data:`SI_SUFFIXES`). ``keys`` maps each key to its unit string, None where the key is not a
+    quantity or carries a config's parameters (whose units ``softprop run MODEL --help`` lists)."""
+    if command in ("sort", "design"):
+        return {"system": "SI", "symbols": {}, "keys": _si_units(obj)}
+    system = "softprop-lattice" if command == "lattice" else "softprop-simulation"
+    length, time_ = _SYMBOLS[system]
+    return {"system": system, "symbols": dict(UNIT_SYSTEMS[system]), "keys": _sim_units(obj, length, time_)}
+
+
 def command_line() -> list[str] | None:
     """The command line of this process when it is the ``softprop`` command (``softprop ...`` or ``python -m
     softprop ...``), else None (a Python script, a notebook, a sweep's worker)."""
