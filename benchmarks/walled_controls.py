@@ -144,8 +144,11 @@ CASES = {
     "slit_r45_C03_hat2": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "hat2", "periods": 12},
     "slit_r45_C03_A1": {"preset": "half", "C1": 0.03, "integrator": "heun", "A": 1.0, "periods": 12},
     # does the stiff branch settle? slit_r45_C03's step peaks in period 5-6 and falls to half by period 12 (the
-    # lattice run from rest stays at +0.0137): the same run continued to 24 periods (its run folder copied)
+    # lattice run from rest stays at +0.0137): the same run continued to 24 periods (its run folder copied); there
+    # (2026-12-21) the step oscillates (minimum +0.0072 at period 14, +0.0198 and rising at 24): continued again
+    # to 48 periods (slit_r45_C03_long's folder copied)
     "slit_r45_C03_long": {"preset": "half", "r0": 4.5, "C1": 0.03, "integrator": "heun", "periods": 24},
+    "slit_r45_C03_48": {"preset": "half", "r0": 4.5, "C1": 0.03, "integrator": "heun", "periods": 48},
     # the slow shape mode (item 2): >= 2e4 t_R (46 periods of 435 t_R) on the soft side, A = 4 and A = 1
     "slit_r45_C12_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "periods": 46},
     "slit_r45_C12_A1_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "A": 1.0, "periods": 46},
