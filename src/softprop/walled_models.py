@@ -25,7 +25,7 @@ from softprop.config import (CAPSULE_WALLED_DEFAULTS, ENGINE_KEYS, WALLED_ENGINE
                              RunConfig, WalledSection, coerce, resolve_rbc_lbm, walled_keys)
 from softprop.errors import ParameterError
 
-__all__ = ["STOKES_ONLY_KEYS", "WALLED_WAVEFORMS", "resolve_walled", "walled_config", "model_keys"]
+__all__ = ["STOKES_ONLY_KEYS", "WALLED_WAVEFORMS", "resolve_walled", "walled_config"]
 
 #: keys of the model that only the Stokesian engine reads (its mobility, time stepping and bead radius)
 STOKES_ONLY_KEYS = (*(k for k in NumericsConfig.model_fields if k not in ("periods", "fast_forward")), "a")
@@ -42,11 +42,11 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
     engine = coerce("engine", values.pop("engine"), str)
     if engine not in WALLED_ENGINES:
         raise ParameterError("engine", f"must be one of stokes, {', '.join(WALLED_ENGINES)}, got {engine!r}")
-    defaults = RunConfig.from_flat(model, {}, check_steps=False)
+    defaults = RunConfig.from_flat(model, {}, check_steps=False).flat()
     for k in STOKES_ONLY_KEYS:
         if k in values and k != "integrator":
-            given = coerce(k, values[k], type(defaults.flat()[k]))
-            if given != defaults.flat()[k]:  # a complete template from `softprop config` names them all
+            given = coerce(k, values[k], type(defaults[k]))
+            if given != defaults[k]:  # a complete template from `softprop config` names them all
                 raise ParameterError(k, f"belongs to engine=stokes; this run has engine={engine} (remove {k}, or "
                                         "set engine=stokes)")
             values.pop(k)
@@ -59,7 +59,7 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
     passed = {**own, **{k: v for k, v in mine.items() if k not in WalledSection.model_fields}}
     if "integrator" in passed and "integrator" in foreign:
         # the Stokesian scheme at its default (a template from `softprop config`) is no choice; another is refused
-        if coerce("integrator", passed.pop("integrator"), str) != defaults.flat()["integrator"]:
+        if coerce("integrator", passed.pop("integrator"), str) != defaults["integrator"]:
             owners = " or engine=".join(["stokes", *(o for o, keys in ENGINE_KEYS.items() if "integrator" in keys)])
             raise ParameterError("integrator", f"belongs to engine={owners}; this run has engine={engine} (remove "
                                                "integrator, or set engine)")
@@ -109,12 +109,3 @@ def walled_config(rc: RunConfig, section: WalledSection, engine: str, passed: di
         flat["levels"], flat["durations"] = flow.levels, flow.durations
     cfg = resolve_rbc_lbm(flat)
     return cfg.model_copy(update={"particle": "capsule"})
-
-
-def model_keys(model: str) -> list[str]:
-    """Every key ``softprop run MODEL`` takes, with the walled engines' (for a did-you-mean and the help)."""
-    keys = RunConfig.valid_keys(model)
-    if model in WALLED_MODELS:
-        keys += ["engine", *walled_keys()]
-    return keys
-
