@@ -12,7 +12,10 @@ from softprop.config import PARTICLE_CONFIGS, RunConfig
 from softprop.errors import ParameterError
 
 runner = CliRunner()
-FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# the default suite draws the same examples every run (CI must not pass or fail by chance: hypothesis' own "ci"
+# profile does the same); the slow campaigns below draw new ones each time
+FUZZ = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture],
+                derandomize=True)
 
 numbers = st.one_of(st.integers(-10**400, 10**400), st.floats(allow_nan=True, allow_infinity=True),
                     st.sampled_from([0, 1, -1, 0.5, 1e-300, 1e300, 2**63, 3.0]))
