@@ -149,6 +149,10 @@ CASES = {
     # to 48 periods (slit_r45_C03_long's folder copied)
     "slit_r45_C03_long": {"preset": "half", "r0": 4.5, "C1": 0.03, "integrator": "heun", "periods": 24},
     "slit_r45_C03_48": {"preset": "half", "r0": 4.5, "C1": 0.03, "integrator": "heun", "periods": 48},
+    # r0 = 9 past its start transient (slit_r45_C03_48 settles only from period ~26): slit_r9_C03 / slit_r9_C06
+    # continued to 40 periods (their run folders copied)
+    "slit_r9_C03_40": {"preset": "half", "r0": 9.0, "C1": 0.03, "integrator": "rkc2", "periods": 40},
+    "slit_r9_C06_40": {"preset": "half", "r0": 9.0, "C1": 0.06, "integrator": "rkc2", "periods": 40},
     # the slow shape mode (item 2): >= 2e4 t_R (46 periods of 435 t_R) on the soft side, A = 4 and A = 1
     "slit_r45_C12_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "periods": 46},
     "slit_r45_C12_A1_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "A": 1.0, "periods": 46},
