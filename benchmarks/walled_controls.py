@@ -157,6 +157,20 @@ CASES = {
     "slit_r45_C12_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "periods": 46},
     "slit_r45_C12_A1_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "A": 1.0, "periods": 46},
     "slit_r45_C12_tilt_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "tilt": 5.0, "periods": 46},
+    # ... at a second resolution (r0 = 3.375: does the wandering change with the grid?) and at C1 = 0.2
+    "slit_r3_C12_long": {"preset": "half", "r0": 3.375, "C1": 0.12, "integrator": "heun", "periods": 46},
+    "slit_r45_C2_long": {"preset": "half", "C1": 0.2, "integrator": "heun", "periods": 46},
+    "slit_r3_C2_long": {"preset": "half", "r0": 3.375, "C1": 0.2, "integrator": "heun", "periods": 46},
+    # Fig. 5 on the slit engine (item 3) at r0 = 4.5, 16 periods: chi = 0.375 between the long runs above
+    # (C1 0.03, 0.06, 0.12, 0.2), and chi = 0.5; Fig. S1 at one T1 (the 2x stiffer cell at twice T1/t_R) and the
+    # sickle example at their groups
+    **{f"slit_f5_C{tag}": {"preset": "half", "C1": c1, "integrator": "heun", "periods": 16}
+       for tag, c1 in (("01", 0.01), ("015", 0.015), ("02", 0.02), ("045", 0.045), ("09", 0.09), ("3", 0.3))},
+    **{f"slit_f5_chi05_C{tag}": {"preset": "half", "chi": 0.5, "C1": c1, "integrator": "heun", "periods": 16}
+       for tag, c1 in (("01", 0.01), ("02", 0.02), ("03", 0.03), ("06", 0.06), ("09", 0.09), ("12", 0.12),
+                       ("2", 0.2), ("3", 0.3))},
+    "slit_S1_C06_T174": {"preset": "half", "C1": 0.06, "T1_over_tR": 174.0, "integrator": "heun", "periods": 16},
+    "slit_sickle": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "integrator": "heun", "periods": 16},
 }
 #: the committed long studies (finished rows and resumable run states; studies/README.md)
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

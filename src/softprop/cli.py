@@ -410,6 +410,18 @@ def _print_summary(s: dict) -> None:
     typer.echo(f"  steps {s['steps']} (rejected {s['rejected_steps']}), fast-forward skipped "
                f"{100 * ff['skipped_time_fraction']:.1f}% of the time, wall {s['wall_s']:.2f} s"
                + (f", {s['mlups']:.1f} MLUPS" if s["mlups"] is not None else ""))
+    units = s.get("units") or {}
+    if units.get("si"):
+        from softprop.units import ureg
+
+        def si(key):
+            v, unit = units["si"][key]
+            return f"{ureg().Quantity(v if not isinstance(v, list) else v[-1], unit).to_compact():.4g~P}"
+
+        sc = units["scale"]
+        typer.echo(f"  in SI (L = {sc['length']}, T = {sc['time']}, ETA = {sc['viscosity']}, {sc['source']} scale): "
+                   f"d0 = {si('d0')}, t_R = {si('t_R')}, period = {si('period')}"
+                   + (f", last step {si('dx')}" if s["dx"] else ""))
 
 
 @command()

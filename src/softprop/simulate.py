@@ -117,4 +117,13 @@ def execute_config(cfg: RunConfig, out_dir: str | os.PathLike | None = None, pro
     return execute(engine, system.waveform, cfg.numerics.periods, opts, model=cfg.model, params=cfg.flat(),
                    regime=regime(cfg, system), out=out_dir, restart=restart or not resume, extend=extend,
                    progress=progress,
-                   extras=lambda s: {"volume_change": particle.volume_change(s.x)})
+                   extras=lambda s: {"volume_change": particle.volume_change(s.x)}, scale=scale_of(cfg))
+
+
+def scale_of(cfg: RunConfig):
+    """The summary's SI block of ``cfg`` (its scale, else the lab default; :mod:`softprop.config.physical`)."""
+    from softprop.config.physical import si_block
+    from softprop.units import lab_units
+
+    source = "given" if cfg.scale_given else "default"
+    return lambda summary: si_block(cfg.scale or lab_units(), source, summary["params"], cfg.param_fields(), summary)

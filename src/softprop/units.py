@@ -86,9 +86,9 @@ class UnitSystem:
 
     @classmethod
     def from_strings(cls, length="1 m", time="1 s", viscosity="1 Pa*s") -> "UnitSystem":
-        L = quantity(length, "length").to("m").magnitude
-        T = quantity(time, "time").to("s").magnitude
-        E = quantity(viscosity, "viscosity").to("Pa*s").magnitude
+        # each scale's dimension checked (one line naming it, not pint's DimensionalityError)
+        L, T, E = (UnitSystem(1.0, 1.0, 1.0).to_sim(v, d, d) for v, d in ((length, "length"), (time, "time"),
+                                                                          (viscosity, "viscosity")))
         for n, v in (("length", L), ("time", T), ("viscosity", E)):
             if not v > 0:
                 raise ParameterError(n, f"scale must be in (0, inf), got {v}")
@@ -126,6 +126,48 @@ class UnitSystem:
     def to_si(self, number: float, dimension: str):
         """Convert a number in simulation units to a pint quantity in SI."""
         return ureg().Quantity(number * self.scale(dimension), DIMENSIONS[dimension][1])
+
+
+    def describe(self) -> dict[str, str]:
+        """The three scales as text (``{"length": "1e-06 m", "time": ..., "viscosity": ...}``)."""
+        return {"length": f"{self.length_m:.6g} m", "time": f"{self.time_s:.6g} s",
+                "viscosity": f"{self.viscosity_pas:.6g} Pa*s"}
+
+
+#: the scale of a Stokesian run when none is given: the units of a microfluidics lab, as ``softprop sort`` (so a
+#: number without a unit is in um, ms, mPa s, and a velocity in mm/s, a modulus in uN/m)
+LAB_SCALE = {"length": "1 um", "time": "1 ms", "viscosity": "1 mPa*s"}
+
+#: the dimension of each unit text of the config fields (``softprop.config.fields.P``'s ``unit``); a field whose
+#: unit is not here (``1``, ``-``, ``u1``, ``T1``, ``dx``, ...) is a pure number or a lattice value
+FIELD_DIMENSIONS = {"length": "length", "time": "time", "viscosity": "viscosity", "length/time": "velocity",
+                    "force/length": "spring_constant", "energy": "energy", "energy/area": "surface_modulus",
+                    "energy/volume": "stress"}
+
+
+@lru_cache(maxsize=1)
+def lab_units() -> UnitSystem:
+    """The :data:`LAB_SCALE` unit system."""
+    return UnitSystem.from_strings(**LAB_SCALE)
+
+
+def has_unit(value) -> bool:
+    """Whether ``value`` is text that is not a plain number: a quantity to convert (``"4.8 mm/s"``), or text that
+    is neither (which :meth:`UnitSystem.to_sim` then refuses with one line)."""
+    if not isinstance(value, str):
+        return False
+    try:
+        float(value)
+    except ValueError:
+        return value.strip() != ""
+    return False
+
+
+def si_unit_text(dimension: str) -> str:
+    """The SI unit of a dimension at the lab scale, for help texts (``velocity`` -> ``mm/s``)."""
+    return {"length": "um", "time": "ms", "viscosity": "mPa s", "velocity": "mm/s", "rate": "1/ms",
+            "stress": "Pa", "force": "pN", "energy": "aJ", "spring_constant": "uN/m", "surface_modulus": "uN/m",
+            "force_density": "MN/m^3"}[dimension]
 
 
 def si_value(value, dimension: str, name: str | None = None) -> float:

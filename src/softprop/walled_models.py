@@ -50,7 +50,10 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
                 raise ParameterError(k, f"belongs to engine=stokes; this run has engine={engine} (remove {k}, or "
                                         "set engine=stokes)")
             values.pop(k)
-    lattice_keys = walled_keys()
+    from softprop.units import has_unit
+
+    # r0 is the lattice resolution (in dx) on a walled engine; a radius with a unit (r0 = 4um) is the capsule's
+    lattice_keys = [k for k in walled_keys() if not (k == "r0" and has_unit(values.get("r0")))]
     mine = {k: values.pop(k) for k in list(values) if k in lattice_keys}
     section = WalledSection(**{k: coerce(k, v, WalledSection.model_fields[k].annotation) for k, v in mine.items()
                                if k in WalledSection.model_fields})

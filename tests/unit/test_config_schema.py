@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 from softprop.api import MODELS, resolve
 from softprop.cli import app
 from softprop.config import (CapsuleConfig, FlowConfig, RbcLbmConfig, RbcStokesConfig, RunConfig, describe, load_toml,
-                             template_toml)
+                             template_toml, unit_text)
 from softprop.errors import ParameterError
 
 
@@ -53,7 +53,14 @@ def test_run_model_help_lists_its_keys(model):
     r = CliRunner().invoke(app, ["run", model, "--help"])
     assert r.exit_code == 0
     for row in describe(model):
-        assert row["key"] in r.output and f"[{row['unit']}]" in r.output
+        assert row["key"] in r.output and f"[{unit_text(row['unit'])}]" in r.output
+    if model != "rbc":  # a dimension is shown as its unit at the default scale, and the scale is named
+        assert "[mm/s]" in r.output and "units.length" in r.output
+
+
+def test_help_units_are_units():
+    assert [unit_text(u) for u in ("length", "time", "viscosity", "length/time", "energy/area", "energy", "1", "dx")] \
+        == ["um", "ms", "mPa s", "mm/s", "uN/m", "aJ", "1", "dx"]
 
 
 def test_help_defaults_are_the_models_defaults():

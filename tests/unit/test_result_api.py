@@ -82,7 +82,9 @@ def test_load_reads_a_summary_of_the_previous_schema(ring, tmp_path):
     old["schema_version"] = 2
     (tmp_path / "summary.json").write_text(json.dumps(old))
     o = Result.load(tmp_path)
-    assert o.dx_over_d0 == r.dx_over_d0 and o.units == r.summary["units"] and "Result(ring" in repr(o)
+    # the unit system and the keys' units are rebuilt; the SI scale (schema 3's scale/si) was not in schema 2
+    base = {k: v for k, v in r.summary["units"].items() if k not in ("scale", "si")}
+    assert o.dx_over_d0 == r.dx_over_d0 and o.units == base and "Result(ring" in repr(o)
 
 
 def test_summary_has_units_and_provenance(ring):
@@ -95,7 +97,8 @@ def test_summary_has_units_and_provenance(ring):
     assert u["keys"]["d0"] == "L" and u["keys"]["period"] == "T" and u["keys"]["C1"] == "1"
     assert u["keys"]["wall_s"] == "s" and u["keys"]["model"] is None
     assert set(u["keys"]["fast_forward"]) == set(s["fast_forward"])
-    assert u == units_block(s) == r.units
+    assert {k: v for k, v in u.items() if k not in ("scale", "si")} == units_block(s) and u == r.units
+    assert u["scale"]["source"] == "default" and u["si"]["d0"] == [pytest.approx(s["d0"] * 1e-6), "m"]
     p = s["provenance"]
     from softprop import __version__
 

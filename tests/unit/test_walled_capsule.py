@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 from softprop import cli
 from softprop.analysis.observables import capillary_number, membrane_relaxation_time
 from softprop.api import resolve, run
-from softprop.config import RbcLbmConfig, RunConfig
+from softprop.config import RbcLbmConfig, RunConfig, walled_keys
 from softprop.errors import ParameterError
 from softprop.lattice import groups_of
 
@@ -24,7 +24,8 @@ SHORT = {"engine": "slit", "T1": 125.0, "periods": 1, "samples_per_period": 100}
 @pytest.mark.parametrize("given", [{}, {"u1": 0.75, "w": 15.0, "kS": 0.1}, {"r0": 4.0, "tau": 1.0, "Re": 0.25}])
 def test_the_lattice_carries_the_models_groups(engine, given):
     """chi, C1, T1/t_R (to whole lattice steps), kB / (kS r0^2) and kV r0 / kS are the Stokesian model's."""
-    model = {k: v for k, v in given.items() if k in RunConfig.valid_keys("capsule")}
+    # on a walled engine r0 (a number) is the lattice's resolution in dx, not the capsule's radius
+    model = {k: v for k, v in given.items() if k in RunConfig.valid_keys("capsule") and k not in walled_keys()}
     rc = RunConfig.from_flat("capsule", model, check_steps=False)
     cfg = resolve("capsule", {"engine": engine, **given})
     assert isinstance(cfg, RbcLbmConfig) and cfg.particle == "capsule" and cfg.engine == engine
@@ -46,7 +47,7 @@ def test_the_lattice_carries_the_models_groups(engine, given):
 
 
 @pytest.mark.parametrize("values,key,words", [
-    ({"r0": 4.0}, "r0", "walled engines"),                      # a lattice key without a walled engine
+    ({"tau": 1.0}, "tau", "walled engines"),                    # a lattice key without a walled engine
     ({"engine": "lbm", "dt": 0.1}, "dt", "engine=stokes"),       # the Stokesian step on the lattice
     ({"engine": "slit", "mobility": "oseen"}, "mobility", "engine=stokes"),
     ({"engine": "lbm", "integrator": "rk4"}, "integrator", "engine=slit"),

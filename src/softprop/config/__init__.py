@@ -19,14 +19,17 @@ What lives where (each module imports only those above it; every name is re-expo
 * :mod:`softprop.config.parsing`: TOML files (:func:`read_toml`, :func:`table_keys`, :func:`load_toml`) and
   ``--set`` items (:func:`parse_set`);
 * :mod:`softprop.config.rendering`: :func:`describe` and what is made from it, ``softprop run MODEL --help``
-  (:func:`help_table`) and ``softprop config MODEL`` (:func:`template_toml`, :func:`toml_value`).
+  (:func:`help_table`) and ``softprop config MODEL`` (:func:`template_toml`, :func:`toml_value`), a field's unit
+  as shown (:func:`unit_text`);
+* :mod:`softprop.config.physical`: values given as quantities (``--set u1=4.8mm/s``) and the run's scale
+  (``units.length`` ...).
 """
 from __future__ import annotations
 
 from softprop.config.fields import (CHOICES, MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD, P, SoftpropWarning, Validated,
                                     base_type, choices_of, coerce, field_meta, range_text, short_value)
 from softprop.config.parsing import load_toml, parse_set, read_toml, table_keys
-from softprop.config.rendering import describe, help_table, template_toml, toml_value
+from softprop.config.rendering import describe, help_table, template_toml, toml_value, unit_text
 from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, CONCERNS, CS, DEFAULT_ENGINE, ENGINE_KEYS,
                                     HEUN_MIN_DT_OVER_TR, LATTICE_ONLY_KEYS, MACH_MAX, MIN_STEPS_PER_SECTION,
                                     MODEL_DEFAULTS, PARTICLE_CONFIGS, RBC_LBM_GROUP_PRESETS, RBC_LBM_PRESETS,
@@ -51,5 +54,5 @@ __all__ = [
     # parsing
     "load_toml", "parse_set", "read_toml", "table_keys",
     # rendering
-    "describe", "help_table", "template_toml", "toml_value",
+    "describe", "help_table", "template_toml", "toml_value", "unit_text",
 ]

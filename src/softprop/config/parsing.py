@@ -9,6 +9,7 @@ from __future__ import annotations
 import tomllib
 from typing import Any
 
+from softprop.config.physical import SCALE_KEYS
 from softprop.config.schema import CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, RbcLbmConfig, walled_keys
 from softprop.errors import ParameterError
 
@@ -37,6 +38,8 @@ def table_keys(model: str) -> dict[str, set[str]]:
     tables = {name: set(c.model_fields) for name, c in CONCERNS.items()}
     tables["flow"].add("table")  # a CSV trace, read into table_t / table_u (expand_table)
     tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
+    # the SI meaning of the simulation units (softprop.config.physical): [units] length = "1 um", ...
+    tables["units"] = {k.removeprefix("units.") for k in SCALE_KEYS}
     if model in WALLED_MODELS:  # the lattice of engine = lbm | slit (the top-level key engine picks it)
         tables["walled"] = set(walled_keys())
     return tables
@@ -45,8 +48,8 @@ def table_keys(model: str) -> dict[str, set[str]]:
 def load_toml(path, model: str | None = None) -> dict[str, Any]:
     """Read a run config file into a flat {key: value} dict.
 
-    Top-level keys and the tables ``[fluid] [flow] [particle] [numerics] [output]`` (``[rbc]`` for the lattice
-    model) are read; with ``model`` given, a table of another name, a key in the wrong table, a key given twice
+    Top-level keys and the tables ``[fluid] [flow] [particle] [numerics] [output] [units]`` (``[rbc]`` for the
+    lattice model; ``[units] length = "2 um"`` is read as ``units.length``) are read; with ``model`` given, a table of another name, a key in the wrong table, a key given twice
     or a ``model = ...`` naming another model is refused (one line naming the key).
     """
     data = read_toml(path)
@@ -76,7 +79,7 @@ def load_toml(path, model: str | None = None) -> dict[str, Any]:
                     owner = [t for t, keys in tables.items() if kk in keys]
                     hint = f" (it belongs in [{owner[0]}])" if owner else ""
                     raise ParameterError(kk, f"is not a key of [{k}]{hint}")
-                put(kk, vv, f"[{k}]")
+                put(f"units.{kk}" if k == "units" else kk, vv, f"[{k}]")
         else:
             put(k, v, "the top level")
     if isinstance(flat.get("table"), str):  # a trace file named in a config is found beside the config

@@ -55,6 +55,21 @@ def describe(model: str, walled: bool = False) -> list[dict[str, Any]]:
     return rows
 
 
+def unit_text(unit: str) -> str:
+    """A field's unit as shown to a user: a dimension as its unit at the default (lab) scale (``length/time`` ->
+    ``mm/s``, :data:`softprop.units.LAB_SCALE`), anything else (``1``, ``dx``, ``u1``, ...) as it is."""
+    from softprop.units import FIELD_DIMENSIONS, si_unit_text
+
+    dim = FIELD_DIMENSIONS.get(unit)
+    return unit if dim is None else si_unit_text(dim)
+
+
+#: the lines that say what the numbers of a Stokesian model's parameters mean
+SCALE_NOTE = ("numbers are in the run's units: um, ms, mPa s (and mm/s, uN/m, ...) at the default scale, which "
+              "--set units.length=..., units.time=..., units.viscosity=... (a [units] table) change; a value with "
+              "a unit is converted (--set u1=4.8mm/s --set eta=1.2mPa*s); docs/units.md")
+
+
 def toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -77,11 +92,15 @@ def template_toml(model: str) -> str:
         if r["table"] != table:
             table = r["table"]
             lines += ["", f"[{table}]"]
-        lines.append(f"# {r['doc']} [{r['unit']}; {r['type']}; {r['range']}]")
+        lines.append(f"# {r['doc']} [{unit_text(r['unit'])}; {r['type']}; {r['range']}]")
         if r["default"] is None:
             lines.append(f"# {r['key']} =")
         else:
             lines.append(f"{r['key']} = {toml_value(r['default'])}")
+    if model != "rbc":
+        from softprop.units import LAB_SCALE
+
+        lines += ["", f"# {SCALE_NOTE}", "# [units]"] + [f"# {k} = {toml_value(v)}" for k, v in LAB_SCALE.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -90,13 +109,15 @@ def help_table(model: str) -> str:
     rows = describe(model, walled=True)
     width = max(len(r["key"]) for r in rows)
     out = [f"Parameters of model {model!r} (--set KEY=VALUE, or a TOML from `softprop config {model}`):"]
+    if model != "rbc":
+        out.append(f"  ({SCALE_NOTE})")
     table = None
     for r in rows:
         if r["table"] != table:
             table = r["table"]
             out.append(f"  [{table}]")
         default = "none" if r["default"] is None else toml_value(r["default"])
-        out.append(f"    {r['key']:<{width}}  {default}  [{r['unit']}]  {r['range']}  - {r['doc']}")
+        out.append(f"    {r['key']:<{width}}  {default}  [{unit_text(r['unit'])}]  {r['range']}  - {r['doc']}")
     if model == "rbc":
         out.append("  dimensionless groups (instead of the lattice value each sets; the others are kept, and tau "
                    "then rescales the run at fixed physics, see `softprop lattice`):")

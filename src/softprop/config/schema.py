@@ -14,7 +14,7 @@ import sys
 import warnings
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_serializer
 
 from softprop.config.fields import (MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD, P, SoftpropWarning, Validated, coerce,
                                     short_value)
@@ -166,22 +166,45 @@ class OutputConfig(Validated):
 
 class CapsuleConfig(Validated):
     a: float = P(0.2, "length", "bead radius", lo=0)
-    b: float = P(1.0, "length", "mean initial edge length of the icosphere (b = 1: r0 = 6.634)", lo=0)
+    b: float = P(1.0, "length", "mean initial edge length of the icosphere (b = 1: r0 = 6.634); with r0 given it "
+                                "follows r0", lo=0)
+    r0: float | None = P(None, "length", "capsule radius: the mesh edge b follows it, so the cell is the same at "
+                                         "every subdivisions (default: none, the radius of edge b)", lo=0)
     kS: float = P(0.2, "energy/area", "Neo-Hookean shear modulus kappa_S", lo=0)
     kB: float = P(0.1, "energy", "bending rigidity kappa_B of the dihedral bending energy", lo=0, lo_open=False)
     kV: float = P(3.0, "energy/volume", "volume modulus kappa_V", lo=0, lo_open=False)
     subdivisions: int = P(3, "1", "icosphere subdivisions (3: 642 nodes)", lo=0, lo_open=False, hi=5,
                           hi_open=False)
 
+    @property
+    def edge(self) -> float:
+        """The mesh's mean edge length: b, or the edge that puts the nodes on the sphere of radius r0."""
+        if self.r0 is None:
+            return self.b
+        from softprop.particles.capsule import edge_for_radius
+
+        return edge_for_radius(self.r0, int(self.subdivisions))
+
     def check(self) -> None:
-        if not self.a < self.b:
-            raise ParameterError("a", f"must be below the mean edge length b = {self.b!r} (the bead radius would "
-                                      f"exceed the spring length), got {self.a!r}")
+        default_b = type(self).model_fields["b"].default
+        if self.r0 is not None and self.b != default_b:
+            raise ParameterError("r0", f"and b = {self.b!r} both set the capsule's size; give one (r0: the mesh "
+                                       "follows it at every subdivisions)")
+        if not self.a < self.edge:
+            raise ParameterError("a", f"must be below the mean edge length b = {self.edge:.6g} (the bead radius "
+                                      f"would exceed the spring length), got {self.a!r}")
+
+    def as_dict(self) -> dict[str, Any]:
+        # r0 enters the parameters only when given: every run without it keeps its hash (and checkpoint)
+        d = self.model_dump()
+        if d["r0"] is None:
+            del d["r0"]
+        return d
 
     def make_particle(self):
         from softprop.particles.capsule import capsule
 
-        return capsule(self.a, self.b, self.kS, self.kB, self.kV, int(self.subdivisions))
+        return capsule(self.a, self.edge, self.kS, self.kB, self.kV, int(self.subdivisions))
 
 
 class RbcStokesConfig(Validated):
@@ -261,6 +284,16 @@ class RunConfig(BaseModel):
     particle: Any
     numerics: NumericsConfig
     output: OutputConfig
+    #: the SI meaning of the simulation units (``units.length`` ...; :mod:`softprop.config.physical`) and whether
+    #: it was given (else the lab default): not a parameter of the physics, so not in the hash, the flat
+    #: parameters nor the dump
+    scale: Any = Field(default=None, exclude=True)
+    scale_given: bool = Field(default=False, exclude=True)
+
+    @field_serializer("particle")
+    def _particle_params(self, particle):
+        # the particle's own parameter form (a capsule without r0 leaves it out: the hashes of the points stay)
+        return particle.as_dict()
 
     @classmethod
     def valid_keys(cls, model: str) -> list[str]:
@@ -277,6 +310,9 @@ class RunConfig(BaseModel):
             raise ParameterError("MODEL", f"must be one of {', '.join(PARTICLE_CONFIGS)}, got {model!r}"
                                  + did_you_mean(model, PARTICLE_CONFIGS))
         merged = dict(MODEL_DEFAULTS[model])
+        from softprop.config.physical import split_scale, to_numbers
+
+        values, scale, scale_given = split_scale(values)
         values = expand_table(values)
         shaped = (values or {}).get("waveform") in ("piecewise", "table")
         for k in ("A", "u2", "tau_s"):
@@ -297,6 +333,8 @@ class RunConfig(BaseModel):
             for name, info in c.model_fields.items():
                 owner[name] = (cname, info.annotation)
         kwargs: dict[str, dict] = {c: {} for c in concerns}
+        fields = {name: info for c in concerns.values() for name, info in c.model_fields.items()}
+        merged = to_numbers(fields, merged, scale)
         for k, v in merged.items():
             if k not in owner:
                 raise ParameterError(k or "''", f"unknown parameter for model {model!r}; valid keys: "
@@ -310,7 +348,12 @@ class RunConfig(BaseModel):
                                  f"samples are kept in memory), got {n:.3g}")
         if check_steps:
             check_dt(built["numerics"], built["flow"], given=set(values or {}))
-        return cls(model=model, **built)
+        return cls(model=model, scale=scale, scale_given=scale_given, **built)
+
+    def param_fields(self) -> dict:
+        """key -> pydantic FieldInfo of every parameter of this run's concerns."""
+        return {name: info for part in (self.fluid, self.flow, self.particle, self.numerics, self.output)
+                for name, info in type(part).model_fields.items()}
 
     def flat(self) -> dict[str, Any]:
         out: dict[str, Any] = {"model": self.model}
@@ -608,6 +651,9 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     """The validated walled RBC config of flat ``values`` (``preset`` plus overrides; ``engine`` picks the
     hydrodynamics, and a key of the other engine given by the user is refused naming the engine it belongs to)."""
     values = dict(values)
+    from softprop.config.physical import refuse_quantities
+
+    refuse_quantities(values, RbcLbmConfig.model_fields)
     if coerce("particle", values.get("particle", WALLED_PARTICLES[0]), str) != WALLED_PARTICLES[0]:
         raise ParameterError("particle", "is rbc for model rbc (the walled capsule: softprop run capsule --set "
                                          "engine=lbm or engine=slit)")

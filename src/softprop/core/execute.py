@@ -49,7 +49,8 @@ def check_snapshot_memory(n_nodes: int, periods: int, samples_per_period: int, s
 
 
 def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, regime, out=None,
-            restart: bool = False, extend: bool = False, progress=None, writers=None, extras=None, units=None):
+            restart: bool = False, extend: bool = False, progress=None, writers=None, extras=None, units=None,
+            scale=None):
     """Run ``periods`` periods and return ``(state, summary)``.
 
     Parameters
@@ -76,6 +77,9 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
         Engine-specific summary values (``volume_change``, ``mlups``) computed from the final state.
     units : dict, optional
         Unit labels of length and time for the trajectory file (default: simulation units).
+    scale : callable(summary) -> dict, optional
+        The SI meaning of the run's units, added to the summary's ``units`` block (``scale`` and ``si``:
+        :func:`softprop.config.physical.si_block`).
 
     Raises
     ------
@@ -133,6 +137,8 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
                     progress=progress)
         summary = summarise(model=model, engine=engine, params=params, regime=regime, state=state, periods=periods,
                             **(extras(state) if extras is not None else {}))
+        if scale is not None:
+            summary["units"].update(scale(summary))
         for w in writers:
             if w.trigger(state.period, True):
                 w.write(state, engine, summary)
