@@ -39,10 +39,10 @@ DEVIATIONS = {
         "A = 1 control; at C1 <= 0.06 it settles within ~5 periods (half resolution: +0.023, +0.014, +0.003 d0 at "
         "C1 = 0.06, 0.03, 0.015, and +0.0013 at 0.01: no negative branch), and stops settling between C1 = 0.06 "
         "and 0.09; at C1 = 0.03 it is +0.007 (r0 = 3.4), +0.014 (r0 = 4.5) and +0.005 (r0 = 6.75, settled over 12 "
-        "periods): positive at every resolution, its size uncertain by a factor ~3 (docs/lbm.md \"The stiff "
+        "periods): positive at every resolution, its size uncertain by a factor ~3 (docs/lbm-log.md \"The stiff "
         "branch\", \"Fig. 5's C1 range\"); box (7.1 against 10 d0: 2%), tau (0.75 against 1: 0.2%) and Re (1%) "
         "are converged there. At chi = 0.5 the settled steps equal those at chi = 0.375 within 2-15% (C1 = 0.01, "
-        "0.03, 0.06) and are 1.7-2x larger in q: |Delta x| is not larger at chi = 0.38 (docs/lbm.md \"Box size, "
+        "0.03, 0.06) and are 1.7-2x larger in q: |Delta x| is not larger at chi = 0.38 (docs/lbm-log.md \"Box size, "
         "tau, and Fig. 5 at chi = 0.5\"). At C1 = 0.2 the step is negative in periods 3-8 without settling. The "
         "entry `walled` of this report tests the claims on those runs.",
     ],
@@ -58,7 +58,7 @@ DEVIATIONS = {
         "At the paper's T1/t_R the soft cell (C1 = 0.12) has no periodic step; on the stiff branch (half resolution, "
         "each cell at its own T1/t_R = 87, same u1) the softer cell steps more per period (+0.023 d0 at C1 = 0.06 "
         "against +0.014 at 0.03) but the stiffer one is 1.2x faster per unit time (q = 0.30% against 0.25%) "
-        "(docs/lbm.md \"The stiff branch\"). At the paper's one T1 (the stiffer cell C1 = 0.03 at 174 of its t_R "
+        "(docs/lbm-log.md \"The stiff branch\"). At the paper's one T1 (the stiffer cell C1 = 0.03 at 174 of its t_R "
         "beside C1 = 0.06 at 87 t_R) the stiffer cell steps further in every period from the second on (entry "
         "`walled`).",
     ],
