@@ -69,8 +69,10 @@ nav:
       - Membranes: membranes.md
       - Minimal-model theory: theory_minimal_model.md
       - Lattice Boltzmann: lbm.md
+      - Lattice Boltzmann study log: lbm-log.md
       - Slit Stokes engine: slit.md
   - Results:
+      - Gallery: gallery.md
       - Deviations from the paper: deviations.md
   - Development:
       - Architecture: architecture.md

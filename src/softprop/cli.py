@@ -462,8 +462,10 @@ def figure(name: Annotated[str, typer.Argument(metavar="NAME", help=" | ".join(F
     mod = experiments.get(name)
     check_out_dir(out)  # before the sweep, not after it
     res = mod.run({"quick": quick})
+    from softprop.reproduce import check_line
+
     for c in res.get("checks", []):
-        typer.echo(f"  [{ {True: '+', False: 'x', None: '?'}[c['agrees']] }] {c['claim']}: {c['observed']}")
+        typer.echo(check_line(c))  # the verdict in words (issue 29, item 4: no [x] marks)
     write_text(out / f"{name}.json", to_json(res))
     paths = mod.plot(res, out)
     typer.echo(f"{name}: {res.get('caption', '')}")
@@ -498,7 +500,7 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
                                                             help="point cache (default OUT/cache)")] = None,
               config: ConfigOpt = None):
     """Reproduce the paper: every figure's sweep (cached, on Dask), PNG/PDF figures, data and a report."""
-    from softprop.reproduce import parse_only, read_config, reproduce as run_all
+    from softprop.reproduce import parse_only, read_config, reproduce as run_all, summary_lines
 
     overrides = {}
     names = parse_only(only)
@@ -519,11 +521,8 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
         check_out_dir(cache, "--cache")
     rep = run_all(quick=quick, only=names, scheduler=scheduler, out=out, workers=workers, cache_dir=cache,
                   progress=_stderr_is_terminal(), overrides=overrides)
-    for n, e in rep["figures"].items():
-        marks = "".join({True: "+", False: "x", None: "?"}[c["agrees"]] for c in e.get("checks", []))
-        fail = f", {len(e['failed_points'])} failed point(s)" if e.get("failed_points") else ""
-        err = f", not assembled: {e['error']}" if e.get("error") else ""
-        typer.echo(f"{n:>7}: claims [{marks}]{fail}{err}")
+    for line in summary_lines(rep):  # claims counted in words (issue 29, item 4: no [x] marks)
+        typer.echo(line)
     typer.echo(f"{rep['points']} points ({rep['computed']} computed, {rep['cached']} cached) in {rep['wall_s']:.0f} s; "
                f"report {out / 'report.md'}")
 

@@ -252,8 +252,47 @@ def _cell(text: str) -> str:
     return str(text).replace("|", "\\|")
 
 
+#: a check's verdict in words: the report's "reproduced" column and the command's summary lines (never marks
+#: such as ``[x]``, which reads as "checked" where it meant "not reproduced")
+VERDICTS = {True: "yes", False: "no", None: "undecided"}
+#: the verdicts explained, the report's legend line
+VERDICT_LEGEND = ("Verdicts: **yes**: this run's data reproduce the paper's claim; **no**: they contradict it "
+                  "(not reproduced); **undecided**: the data decide neither way (too few points, a run whose step "
+                  "has not settled, or a difference within the uncertainty).")
+
+
 def _mark(a) -> str:
-    return {True: "yes", False: "**no**", None: "?"}[a]
+    """A verdict's cell in the report: yes, **no** (bold: a failure stands out) or undecided."""
+    return "**no**" if a is False else VERDICTS[a]
+
+
+def claims_counts(checks: list) -> dict:
+    """Per verdict in words (reproduced, not reproduced, undecided), how many of ``checks``."""
+    words = {True: "reproduced", False: "not reproduced", None: "undecided"}
+    out = {w: 0 for w in words.values()}
+    for c in checks:
+        out[words[c["agrees"]]] += 1
+    return out
+
+
+def check_line(c: dict) -> str:
+    """One check as ``softprop figure`` prints it: the verdict in words first (``reproduced``, ``NOT reproduced``,
+    ``undecided``), then the claim and what this run observed."""
+    verdict = {True: "reproduced", False: "NOT reproduced", None: "undecided"}[c["agrees"]]
+    return f"  {verdict}: {c['claim']}: {c['observed']}"
+
+
+def summary_lines(report: dict) -> list[str]:
+    """The lines ``softprop reproduce`` prints at the end: per figure its claims counted in words (``fig3: claims:
+    3 reproduced, 1 not reproduced, 0 undecided``), failed points and assembly errors, then the totals."""
+    lines = []
+    for n, e in report["figures"].items():
+        counts = claims_counts(e.get("checks", []))
+        claims = ", ".join(f"{v} {k}" for k, v in counts.items())
+        fail = f"; {len(e['failed_points'])} failed point(s)" if e.get("failed_points") else ""
+        err = f"; not assembled: {e['error']}" if e.get("error") else ""
+        lines.append(f"{n:>7}: claims: {claims}{fail}{err}")
+    return lines
 
 
 def write_report(report: dict, out: Path) -> Path:
@@ -267,9 +306,9 @@ def write_report(report: dict, out: Path) -> Path:
          f"on {report['machine']}, Python {report['python']}.", "",
          "Each figure: the paper's caption, the figure from this run, the paper's claims tested on this run's data, "
          "and the deviations from the paper found so far (with the documents that hold the evidence).", ""]
-    n_no = sum(1 for e in report["figures"].values() for c in e.get("checks", []) if c["agrees"] is False)
-    n_yes = sum(1 for e in report["figures"].values() for c in e.get("checks", []) if c["agrees"] is True)
-    L += [f"Claims reproduced: {n_yes}; not reproduced: {n_no}.", ""]
+    tot = claims_counts([c for e in report["figures"].values() for c in e.get("checks", [])])
+    L += [f"Claims reproduced: {tot['reproduced']}; not reproduced: {tot['not reproduced']}; undecided: "
+          f"{tot['undecided']}.", "", VERDICT_LEGEND, ""]
     for n, e in report["figures"].items():
         L += [f"## {n}", "", f"*Paper:* {e.get('caption', '')}", ""]
         for p in e.get("paths", []):
@@ -278,7 +317,7 @@ def write_report(report: dict, out: Path) -> Path:
         if e.get("error"):
             L += [f"**The figure could not be assembled:** `{e['error']}`", "", "```", e["traceback"], "```", ""]
         if e.get("checks"):
-            L += ["| paper's claim | this run | agrees |", "| --- | --- | --- |"]
+            L += ["| paper's claim | this run | reproduced |", "| --- | --- | --- |"]
             L += [f"| {_cell(c['claim'])} | {_cell(c['observed'])} | {_mark(c['agrees'])} |" for c in e["checks"]]
             L += [""]
         res = e.get("result") or {}

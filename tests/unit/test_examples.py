@@ -85,7 +85,7 @@ def test_figure_example_quick(path, tmp_path, shared_cache):
     assert f"## {name}" in md and f"figures/{name}.png" in md
     rows = [ln for ln in md.splitlines() if ln.startswith("| ")]
     # every check of the JSON is a row of the report with the same verdict (a claim tested on data, not a stub)
-    mark = {True: "yes", False: "**no**", None: "?"}
+    mark = {True: "yes", False: "**no**", None: "undecided"}  # words, never marks such as [x] (issue 29, item 4)
     for c in entry["checks"]:
         assert c["claim"].strip() and str(c["observed"]).strip()
         assert c["agrees"] is True or c["agrees"] is False or c["agrees"] is None

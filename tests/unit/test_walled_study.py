@@ -41,7 +41,8 @@ def test_slit_rows_form_their_own_engine_block():
     pts = [s for v in slit["fig5"].values() for s in v]
     assert pts and all(s["engine"] == "slit" and s["case"].startswith("slit_") for s in pts)
     assert {round(s["C1"], 6) for s in pts} >= {0.03, 0.06}
-    assert [c["A1"]["case"] for c in slit["controls"]] == ["slit_r45_C03_A1"]
+    controls = [c["A1"]["case"] for c in slit["controls"]]
+    assert "slit_r45_C03_A1" in controls and all(c.startswith("slit_") for c in controls)
     claims = [c["claim"] for c in walled.checks(res)]
     assert any(c.startswith("[slit] Fig. 5") for c in claims) and any(c.startswith("[lattice] Fig. 5") for c in claims)
 
@@ -150,3 +151,35 @@ def test_a_drifting_step_is_not_settled_and_its_trend_counts_in_the_error():
     assert s["error"] >= abs(s["trend"]) > s["sem"]
     flat = walled.settled(_row([0.002] + [0.01 + 1e-4 * (-1) ** k for k in range(11)]))
     assert flat["settled"] and flat["error"] == pytest.approx(flat["sem"], rel=0.2)
+
+
+@pytest.mark.parametrize("P", [12, 20])
+def test_the_slow_mode_recovers_a_known_cycle_and_its_mean(P):
+    """A step oscillating with a period of P flow periods (plus noise) over 3 cycles: the period found is P and the
+    mean over whole cycles is the oscillation's centre, well within the mode's amplitude."""
+    rng = np.random.default_rng(1)
+    k = np.arange(3 * P)
+    dx = 0.1 + 0.08 * np.sin(2 * np.pi * k / P + 0.3) + 0.01 * rng.standard_normal(k.size)
+    m = walled.slow_mode({"dx_over_d0": dx.tolist()})
+    assert m["period"] == P and m["cycles"] == 3
+    assert m["mean"] == pytest.approx(0.1, abs=0.01) and m["amplitude"] > 0.07 and m["spread"] < 0.01
+
+
+def test_the_slow_mode_needs_a_long_run_and_a_cycle():
+    assert walled.slow_mode({"dx_over_d0": [0.1] * 20}) is None                       # too short
+    assert walled.slow_mode({"dx_over_d0": np.linspace(0, 1, 40).tolist()}) is None   # a ramp: no cycle
+    assert walled.slow_mode({"dx_over_d0": [0.1] * 40}) is None                       # constant: no mode
+
+
+def test_a_long_runs_mean_counts_the_correlation_of_its_periods():
+    """An AR(1) series (correlation 0.8 between periods): the long-run error is the correlated standard error,
+    about 3x the naive one, and the mean is within it of the true mean 0.05."""
+    rng = np.random.default_rng(2)
+    x, out = 0.0, []
+    for _ in range(400):
+        x = 0.8 * x + 0.02 * rng.standard_normal()
+        out.append(0.05 + x)
+    lg = walled.long_run({"dx_over_d0": out})
+    naive = lg["std"] / np.sqrt(lg["averaged"])
+    assert 2.0 < lg["error"] / naive < 4.5 and abs(lg["mean"] - 0.05) < 3 * lg["error"]
+    assert walled.long_run({"dx_over_d0": out[:20]}) is None

@@ -70,24 +70,44 @@ def report(res: dict) -> str:
     return "\n".join(lines)
 
 
-def plot(res: dict, out_dir) -> None:
+def demo_figure(res: dict, trajectories: dict):
+    """The demo's figure: per model x_c(t)/d0 against t/T with its local minima (the dots), a matplotlib ``Figure``.
+
+    ``trajectories`` maps ``minimal`` and ``ring`` to their trajectory arrays
+    (:func:`softprop.io.hdf5.read_trajectory`).
+    """
     from softprop.experiments.common import subplots
-    from softprop.io.atomic import savefig
+    from softprop.io.plots import plain_ticks
 
-
-    from softprop.io.hdf5 import read_trajectory
-
-    out = Path(out_dir)
     fig, axes = subplots(1, 2, figsize=(10, 3.8))
     for ax, model in zip(axes, ("minimal", "ring")):
         s = res["models"][model]
-        tr = read_trajectory(out / _folder(model, res["quick"]) / "trajectory.h5")
+        tr = trajectories[model]
         T = s["period"]
-        ax.plot(tr["time"] / T, tr["centre"][:, 0] / s["d0"], "k-", lw=0.8)
-        ax.plot(tr["minima_t"] / T, tr["minima_x"] / s["d0"], "o", color="tab:blue", ms=4)
-        ax.set_xlabel("t / T")
-        ax.set_ylabel("x_c / d0")
-        ax.set_title(f"{model}: dx/d0 = {s['dx_over_d0']:.4g}, C1 = {s['C1']:.3g}", fontsize=9)
-    fig.tight_layout()
-    savefig(fig, out / "demo.png", dpi=120)
+        ax.plot(tr["time"] / T, tr["centre"][:, 0] / s["d0"], "k-", lw=0.8, label=r"centre $x_c(t)$")
+        if len(tr["minima_t"]):
+            ax.plot(tr["minima_t"] / T, tr["minima_x"] / s["d0"], "o", color="tab:blue", ms=4,
+                    label=r"local minima of $x_c$ (their spacing: the net step $\Delta x$)")
+        ax.set_xlabel(r"$t / T$ (periods)")
+        ax.set_ylabel(r"$x_c / d_0$")
+        ax.set_title(f"{MODEL_NAMES.get(model, model)}: " + r"$\Delta x / d_0$" + f" = {s['dx_over_d0']:.4g}, "
+                     + r"$C_1$" + f" = {s['C1']:.3g}", fontsize=9)
+        plain_ticks(ax, "both")
+    # one legend for both panels, below them (inside, it covered the first maximum)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
+    return fig
 
+
+#: the demo's models in words
+MODEL_NAMES = {"minimal": "minimal model (three beads)", "ring": "ring polymer"}
+
+
+def plot(res: dict, out_dir) -> None:
+    from softprop.io.atomic import savefig
+    from softprop.io.hdf5 import read_trajectory
+
+    out = Path(out_dir)
+    trs = {m: read_trajectory(out / _folder(m, res["quick"]) / "trajectory.h5") for m in ("minimal", "ring")}
+    savefig(demo_figure(res, trs), out / "demo.png", dpi=120)

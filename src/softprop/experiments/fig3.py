@@ -64,6 +64,11 @@ def run(params: dict | None = None) -> dict:
     return run_figure(sys.modules[__name__], params)
 
 
+#: a step below this (in d0) is at the level of the start-up transient: its sign is not tested by the checks
+SIGN_THRESHOLD = 1e-3
+_THRESHOLD_TEXT = "1e-3"
+
+
 def checks(res: dict) -> list:
     out = []
     for model, sign in (("minimal", 1), ("ring", -1), ("capsule", -1)):
@@ -72,10 +77,16 @@ def checks(res: dict) -> list:
             out.append(check(f"{model}: sign {'+' if sign > 0 else '-'}, |dx| grows with C1", "too few points", None))
             continue
         dx = [p["dx_over_d0"] for p in pts]
-        # steps below 1e-3 d0 (small C1) are at the level of the start-up transient: their sign is not tested
-        ok = all(sign * d > 0 for d in dx if abs(d) >= 1e-3) and abs(dx[-1]) > abs(dx[0])
-        out.append(check(f"{model}: Delta x {'> 0' if sign > 0 else '< 0'} and |Delta x| grows with C1",
-                         ", ".join(f"{p['C1']:.3g}: {p['dx_over_d0']:+.4g}" for p in pts), ok))
+        # steps below 1e-3 d0 (small C1) are at the level of the start-up transient: their sign is not tested, and
+        # the row says so (a "yes" beside a listed step of the other sign would otherwise read as a contradiction)
+        ok = all(sign * d > 0 for d in dx if abs(d) >= SIGN_THRESHOLD) and abs(dx[-1]) > abs(dx[0])
+        small = [p for p in pts if abs(p["dx_over_d0"]) < SIGN_THRESHOLD]
+        exempt = (f"; |Delta x| < {_THRESHOLD_TEXT} d0 counted as zero, sign not tested: "
+                  + ", ".join(f"{p['dx_over_d0']:+.4g} at C1 = {p['C1']:.3g}" for p in small)) if small else ""
+        out.append(check(f"{model}: Delta x {'> 0' if sign > 0 else '< 0'} and |Delta x| grows with C1 "
+                         f"(|Delta x| < {_THRESHOLD_TEXT} d0 counted as zero)",
+                         "Delta x/d0 at C1 = " + ", ".join(f"{p['C1']:.3g}: {p['dx_over_d0']:+.4g}" for p in pts)
+                         + exempt, ok))
     mm = res["series"].get("minimal", [])
     if mm:
         th = res["theory_minimal"]

@@ -1,5 +1,5 @@
 """The walled RBC at the paper's T1/t_R: the paper's walled claims (Fig. 5, Fig. S1, the sickle example) tested on
-the long lattice runs of the walled study (docs/lbm.md, "The stiff branch" and later sections).
+the long lattice runs of the walled study (docs/lbm-log.md, "The stiff branch" and later entries).
 
 Each of those runs takes 10-80 minutes of one core (12 periods of the half-resolution lattice at T1 = 87 t_R), too
 long for ``softprop reproduce``. Their per-period steps are kept in ``softprop/data/walled_study.json``, written
@@ -89,6 +89,69 @@ def settled(row: dict) -> dict:
             "settled": bool(ok), "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
 
 
+#: periods a run needs for :func:`slow_mode` (two cycles of a mode of ~20 periods, and its start)
+MODE_MIN_PERIODS = 30
+
+
+def slow_mode(row: dict) -> dict | None:
+    """The slow shape mode in a long run's steps: its period, and the step averaged over whole cycles of it.
+
+    The period P is the lag (in flow periods) of the largest autocorrelation of the steps after its first minimum
+    (lags up to half the run); the mean is over the last ``k P`` periods (``k`` whole cycles, as many as the run holds), with the
+    spread of the ``k`` cycle means (the error bar of the mean over cycles) and the amplitude (half the range of the
+    steps in those periods). None for a run of fewer than :data:`MODE_MIN_PERIODS` periods, or one whose
+    autocorrelation has no minimum followed by a maximum within half its length (no cycle yet)."""
+    dx = np.asarray(row["dx_over_d0"], float)
+    n = dx.size
+    if n < MODE_MIN_PERIODS:
+        return None
+    c = dx - dx.mean()
+    norm = float(np.dot(c, c))
+    if norm == 0:
+        return None
+    ac = np.array([np.dot(c[:-k], c[k:]) / norm for k in range(1, n // 2 + 1)])  # ac[j]: lag j + 1
+    lo = next((j for j in range(1, ac.size - 1) if ac[j] < 0 and ac[j] <= ac[j - 1] and ac[j] <= ac[j + 1]), None)
+    if lo is None:
+        return None
+    if lo + 1 >= ac.size:
+        return None
+    hi = lo + 1 + int(np.argmax(ac[lo + 1:]))  # the largest correlation after the minimum (noise makes small bumps)
+    if ac[hi] <= 0:  # no return of the correlation: no cycle (noise or a drift)
+        return None
+    P = hi + 1
+    k = n // P
+    tail = dx[n - k * P:]
+    means = tail.reshape(k, P).mean(axis=1)
+    return {"period": int(P), "cycles": int(k), "mean": float(tail.mean()),
+            "spread": float(means.std(ddof=1)) if k > 1 else math.nan, "cycle_means": means.tolist(),
+            "amplitude": float(0.5 * np.ptp(tail)), "std": float(tail.std(ddof=1)),
+            "autocorrelation_min": float(ac[lo]), "autocorrelation_max": float(ac[hi])}
+
+
+def long_run(row: dict) -> dict | None:
+    """The step of a long run (at least :data:`MODE_MIN_PERIODS` periods) averaged over its slow wandering: over
+    whole cycles of its :func:`slow_mode` where it has one, else over all periods after the first quarter (the
+    start transient), with the standard error of a correlated series, std * sqrt(tau_int / n) (tau_int: the
+    integrated autocorrelation time in periods, summed to the first negative correlation). None for a shorter
+    run."""
+    dx = np.asarray(row["dx_over_d0"], float)
+    if dx.size < MODE_MIN_PERIODS:
+        return None
+    mode = slow_mode(row)
+    tail = dx[dx.size - mode["cycles"] * mode["period"]:] if mode else dx[dx.size // 4:]
+    c = tail - tail.mean()
+    norm = float(np.dot(c, c))
+    tau = 1.0
+    for k in range(1, tail.size // 2):
+        r = float(np.dot(c[:-k], c[k:])) / norm if norm else 0.0
+        if r <= 0:
+            break
+        tau += 2.0 * r
+    std = float(tail.std(ddof=1))
+    return {"mean": float(tail.mean()), "error": std * math.sqrt(tau / tail.size), "std": std,
+            "averaged": int(tail.size), "tau_int": tau, "mode": mode}
+
+
 def _summary(case: str, row: dict) -> dict:
     g, lat = row["groups"], row["lattice"]
     return {"case": case, "engine": engine_of(row), "C1": g["C1"], "chi": g["chi"], "T1_over_tR": g["T1_over_tR"],
@@ -96,7 +159,7 @@ def _summary(case: str, row: dict) -> dict:
             "subdivisions": lat.get("subdivisions"), "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
             "grid": [lat.get("Sx"), lat.get("ny"), lat.get("Sz")],
             "u1": lat["u1"], "T1": lat["T1"], "dx_over_d0": row["dx_over_d0"], "wall_s": row.get("wall_s"),
-            **settled(row)}
+            "long": long_run(row), **settled(row)}
 
 
 _UNSET = object()
@@ -266,8 +329,23 @@ def run(params: dict | None = None) -> dict:
 
 
 def _step(s: dict) -> str:
-    return (f"{s['mean']:+.4f} +- {s['std']:.4f}" + ("" if s["settled"] else
-                                                      f" (not settled: {s['min']:+.3f} to {s['max']:+.3f})"))
+    text = (f"{s['mean']:+.4f} +- {s['std']:.4f}" + ("" if s["settled"] else
+                                                     f" (not settled: {s['min']:+.3f} to {s['max']:+.3f})"))
+    lg = s.get("long")
+    if lg is not None and not s["settled"]:
+        m = lg["mode"]
+        over = (f"{m['cycles']} cycles of its {m['period']}-period slow mode" if m else
+                f"periods {s['periods'] - lg['averaged'] + 1}-{s['periods']}")
+        text += f"; long-run {lg['mean']:+.4f} +- {lg['error']:.4f} over {over}"
+    return text
+
+
+def _long_or_settled(s: dict) -> dict | None:
+    """A run's step as a (mean, error) to compare: the settled one, else the long-run mean of a long run."""
+    if s["settled"]:
+        return s
+    lg = s.get("long")
+    return {**s, "mean": lg["mean"], "error": lg["error"], "settled": True} if lg is not None else None
 
 
 def _larger(a: dict, b: dict) -> bool:
@@ -288,9 +366,11 @@ def _ahead(a: dict, b: dict) -> bool | None:
     """Does ``a`` step further than ``b``? Between settled runs: yes or no where one exceeds the other by more than
     twice the combined uncertainty; otherwise only where the averaged periods' ranges do not overlap (every period
     of one beyond every period of the other); else undecided (None)."""
-    if a["settled"] and b["settled"]:
-        # a difference within twice the combined uncertainty decides nothing
-        return True if _larger(a, b) else False if _larger(b, a) else None
+    la, lb = _long_or_settled(a), _long_or_settled(b)
+    if la is not None and lb is not None:
+        # settled, or averaged over a long run's wandering: a difference within twice the combined uncertainty
+        # decides nothing
+        return True if _larger(la, lb) else False if _larger(lb, la) else None
     if a["min"] > b["max"]:
         return True
     if a["max"] < b["min"]:
@@ -315,11 +395,15 @@ def _engine_checks(res: dict, label: str) -> list:
     f5 = res["fig5"]
     pts = [s for chi in sorted(f5) for s in f5[chi]]
     settled_pts = [s for s in pts if s["settled"]]
-    obs = "; ".join(f"chi {chi}: " + ", ".join(f"{s['C1']:.3g}: {s['mean']:+.4f}{'' if s['settled'] else '?'}"
+    def mark(s):
+        return "" if s["settled"] else "~" if s.get("long") else "?"
+
+    obs = "; ".join(f"chi {chi}: " + ", ".join(f"{s['C1']:.3g}: {(_long_or_settled(s) or s)['mean']:+.4f}{mark(s)}"
                                                for s in f5[chi]) for chi in sorted(f5))
     # the sign is tested where the step settles (the soft side wanders in sign: no sign to test there)
     out.append(check(f"[{label}] Fig. 5: Delta x < 0 at small C1 (the negative branch; '?': the run does not "
-                     "settle)", obs or "no runs", any(s["mean"] < 0 for s in settled_pts) if settled_pts else None))
+                     "settle; '~': a long run's mean over its wandering)", obs or "no runs",
+                     any(s["mean"] < 0 for s in settled_pts) if settled_pts else None))
     pairs = []
     chis = sorted(f5)
     for a in f5[chis[0]] if len(chis) > 1 else []:
@@ -349,9 +433,10 @@ def _engine_checks(res: dict, label: str) -> list:
                                 f"{_step(s)} d0 per period)", _ahead(h, s)))
     for c in res["controls"]:
         a1, a4 = c["A1"], c["A4"]
+        l1, l4 = _long_or_settled(a1) or a1, _long_or_settled(a4) or a4
         out.append(check(f"[{label}] A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
                          "Delta x(A=4)", f"{_step(a1)} vs {_step(a4)}",
-                         abs(a1["mean"]) + 2 * a1["error"] < 0.1 * abs(a4["mean"])))
+                         abs(l1["mean"]) + 2 * l1["error"] < 0.1 * abs(l4["mean"])))
     for c1, ser in res["resolution_by_C1"].items():
         cont = ser["continuum"]
         obs = ", ".join(f"r0 {s['r0']:g}: {_step(s)}" for s in ser["runs"])
@@ -370,9 +455,29 @@ MARKERS = {"lbm": {"0.375": ("tab:red", "o"), "0.500": ("tab:blue", "s")},
 
 
 def plot(res: dict, out_dir) -> list[Path]:
+    """walled.png/pdf: :func:`figure` saved."""
+    return save(figure(res), out_dir, "walled")
+
+
+def error_bar_text(spread: dict) -> str:
+    """What the error bars of the walled figure are, in words (``spread``: per engine label, the (lowest, highest)
+    step over the resolution series relative to the reference r0 = 4.5, or None where the engine has no series)."""
+    lines = ["Error bars: filled markers (settled runs): the standard deviation of the step over the averaged "
+             "periods;", "open markers (not settled): the lowest to the highest step of those periods."]
+    for lab, lohi in spread.items():
+        if lohi is not None:
+            lines.append(f"{lab}, chi = 0.375: widened to at least the step's spread over the grid resolutions "
+                         f"({lohi[0]:.2f} to {lohi[1]:.2f} times the r0 = 4.5 value).")
+    return "\n".join(lines)
+
+
+def figure(res: dict):
+    """The walled study's figure (a matplotlib ``Figure``): the settled step per period against C1 in d0 and in
+    q = Delta x / (u1 T1), per engine and confinement, and the step against the grid spacing (resolution)."""
     from softprop.experiments.common import subplots
 
-    fig, ax = subplots(1, 3, figsize=(14, 3.9))
+    fig, ax = subplots(1, 3, figsize=(14, 4.6))
+    spread: dict = {}
     for eng, blk in res["engines"].items():
         res_pts = blk["resolution"]
         # the lattice's resolution spread at the reference point, as a relative error bar of its chi = 0.375 points
@@ -382,6 +487,7 @@ def plot(res: dict, out_dir) -> list[Path]:
             lo, hi = min(s["mean"] for s in res_pts) / ref, max(s["mean"] for s in res_pts) / ref
         else:
             lo = hi = 1.0
+        spread[ENGINE_LABELS[eng]] = (lo, hi) if hi > lo else None
         for chi, style in MARKERS[eng].items():
             pts = blk["fig5"].get(chi, [])
             for panel in (0, 1):
@@ -426,12 +532,15 @@ def plot(res: dict, out_dir) -> list[Path]:
         a.set_xscale("log")
         a.set_xlabel(r"$C_1$")
         a.set_ylabel(lab)
-    ax[0].set_title("walled RBC, T1 = 87 t_R, A = 4; bars: spread of the averaged periods\n(lattice at "
-                    "chi 0.375: widened to its resolution spread)", fontsize=8)
+    fig.suptitle(r"Walled RBC, $T_1 = 87\,t_R$, $A = 4$: net step per period against $C_1$ (left: in $d_0$; "
+                 r"middle: as $q$), and against the grid spacing (right)", fontsize=9)
+    ax[0].set_title(error_bar_text(spread), fontsize=6.5, loc="left")
     ax[2].axhline(0, color="gray", lw=0.5)
     ax[2].set_xlabel(r"$1 / r_0^2$ (grid spacing$^2$ / cell radius$^2$)")
     ax[2].set_ylabel(r"$\Delta x / d_0$ per period")
-    ax[2].set_title("resolution (chi 0.375, 642 nodes); star: continuum estimate", fontsize=8)
+    ax[2].set_title("Resolution series at chi = 0.375 (642 membrane nodes): bars, the lowest to the highest step\n"
+                    "of the averaged periods; star: the continuum estimate (r0 -> infinity) with its uncertainty",
+                    fontsize=6.5, loc="left")
     legend_outside(ax[2])
     ax[1].legend(fontsize=6)
-    return save(fig, out_dir, "walled")
+    return fig

@@ -1,7 +1,13 @@
-"""The per-run plot of ``softprop run --out``: x_c(t) with its local minima.
+"""The per-run plot of ``softprop run --out``: x_c(t) with its local minima, and the net step per period.
 
 Uses matplotlib's object API (a ``Figure`` with an Agg canvas), so it neither needs a display nor changes the
 backend of the caller's session (a notebook keeps its own).
+
+Readable for short runs too (issue 29, item 4): positions are plotted relative to the start, x_c(t) - x_c(0), and
+every tick label is written out in full (no offset or ``1e-18`` multiplier text above the axis); the minima get a
+legend entry only where there are some (the title says "no local minima yet" otherwise); the lower panel holds the
+centre at the period boundaries t = 0, T, 2T, ..., whose differences are the net steps Delta x of the summary, so
+a one-period run shows its one step as a line between two points.
 """
 from __future__ import annotations
 
@@ -17,21 +23,45 @@ _LAYOUTS = ({"t": "sample_t", "c": "sample_c", "strobe": "strobe_x"},
             {"t": "time", "c": "centre", "strobe": "stroboscopic_x"})
 
 
-def _centre_arrays(arr: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-    """(t, x_c, minima t, minima x, x_c at t = 0) from either layout."""
+def _centre_arrays(arr: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t, x_c, minima t, minima x, x_c at t = 0, T, 2T, ...) from either layout (the last at least x_c(0))."""
     for lay in _LAYOUTS:
         if lay["t"] in arr:
             t = np.asarray(arr[lay["t"]], float)
             xc = np.asarray(arr[lay["c"]], float).reshape(-1, 3)[:, 0]
-            strobe = np.asarray(arr[lay["strobe"]], float)
-            x_start = float(strobe[0]) if strobe.size else (float(xc[0]) if xc.size else 0.0)
-            return t, xc, np.asarray(arr["minima_t"], float), np.asarray(arr["minima_x"], float), x_start
+            strobe = np.asarray(arr[lay["strobe"]], float).ravel()
+            if not strobe.size:
+                strobe = np.array([float(xc[0]) if xc.size else 0.0])
+            return t, xc, np.asarray(arr["minima_t"], float), np.asarray(arr["minima_x"], float), strobe
     raise KeyError("the arrays of a run: sample_t, sample_c, ... (a run state) or time, centre, ... (a trajectory)")
 
 
+def plain_ticks(ax, axis: str = "y") -> None:
+    """Every tick label of ``ax``'s ``axis`` written out (``%g``): no offset text (``+7.1``) and no scientific
+    multiplier (``1e-18``) above the axis, which a reader of a short run's plot takes for data."""
+    from matplotlib.ticker import FuncFormatter
+
+    fmt = FuncFormatter(lambda v, _pos: f"{v:g}" if v != 0 else "0")
+    for a in ((ax.xaxis, ax.yaxis) if axis == "both" else (ax.xaxis,) if axis == "x" else (ax.yaxis,)):
+        a.set_major_formatter(fmt)
+
+
+def _periods(summary: dict, t: np.ndarray, T: float) -> int:
+    p = (summary.get("params") or {}).get("periods")
+    if isinstance(p, (int, float)) and p > 0:
+        return int(p)
+    return max(1, int(round(float(t[-1]) / T))) if t.size else 1
+
+
 def centre_figure(arr: dict, summary: dict):
-    """x_c(t)/d0 with the local minima marked (like paper Fig. 1c/1d) and the minima against time: a matplotlib
-    ``Figure``.
+    """x_c(t)/d0 with the local minima marked (like paper Fig. 1c/1d) and the centre at the period boundaries
+    (the net steps): a matplotlib ``Figure``.
+
+    Both panels are relative to the start, (x_c - x_c(0)) / d0, with every tick written out. The upper panel's
+    legend lists the minima only where the run has some; otherwise the figure's title says "no local minima yet (N
+    period(s))". The lower panel: x_c at t = 0, T, 2T, ... (their differences are the summary's net steps
+    ``dx``; the last one is ``dx_over_d0``) and, where there are minima, the minima after the start (the paper's
+    Fig. 1d definition of the step).
 
     ``arr``: a run's arrays, either the run state's (``sample_t``, ``sample_c``, ``strobe_x``, ``minima_t``,
     ``minima_x``) or a trajectory (``time``, ``centre``, ``stroboscopic_x``, ``minima_t``, ``minima_x``: what
@@ -42,22 +72,45 @@ def centre_figure(arr: dict, summary: dict):
 
     d0 = summary["d0"]
     T = summary["period"]
-    t, xc, mt, mx, x_start = _centre_arrays(arr)
+    t, xc, mt, mx, strobe = _centre_arrays(arr)
+    x0 = float(strobe[0])
+    n_per = _periods(summary, t, T)
+    per = f"{n_per} period{'s' if n_per != 1 else ''}"
     fig = Figure(figsize=(6.4, 5.6))
     ax1, ax2 = fig.subplots(2, 1, sharex=True)
-    ax1.plot(t / T, xc / d0, lw=1.0, color="k", label=r"$x_c(t)$")
+    ax1.plot(t / T, (xc - x0) / d0, lw=1.0, color="k", label=r"centre $x_c(t)$")
     if mt.size:
-        ax1.plot(mt / T, mx / d0, "o", ms=4, color="tab:blue", label="local minima")
-    ax1.set_ylabel(r"$x_c / d_0$")
-    ax1.legend(loc="upper left", fontsize=8)
+        ax1.plot(mt / T, (mx - x0) / d0, "o", ms=4, color="tab:blue", label=f"local minima of $x_c$ ({mt.size})")
+    ax1.set_ylabel(r"$(x_c - x_c(0)) / d_0$")
+    # the legends above their panels: inside, they covered the maxima of the oscillation
+    above = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=2, fontsize=8, frameon=False, borderaxespad=0.2)
+    ax1.legend(**above)
     A = (summary.get("params") or {}).get("A")
     flow = f", A = {A:g}" if isinstance(A, (int, float)) else ""
-    ax1.set_title(f"{summary['model']}: C1 = {summary['C1']:.3g}{flow}, "
-                  rf"$\Delta x/d_0$ = {summary['dx_over_d0']:.4g}", fontsize=9)
-    allm = np.concatenate([[x_start], mx]) / d0
-    ax2.plot(np.concatenate([[0.0], mt]) / T, allm, "o-", color="tab:blue")
-    ax2.set_xlabel(r"$t / T$")
-    ax2.set_ylabel(r"minima of $x_c / d_0$")
+    dx = summary.get("dx_over_d0")
+    dx_text = f"{dx:+.4g}" if isinstance(dx, (int, float)) else "n/a"
+    minima = f"{mt.size} local minima of $x_c$ in {per}" if mt.size else f"no local minima yet ({per})"
+    fig.suptitle(f"{summary['model']}: C1 = {summary['C1']:.3g}{flow}; "
+                 rf"net step $\Delta x/d_0$ = {dx_text} (last period)" + f"\n{minima}", fontsize=9)
+    n = np.arange(strobe.size)
+    ax2.plot(n, (strobe - x0) / d0, "o-", color="tab:green", ms=5,
+             label=r"$x_c$ at $t = 0, T, 2T, \ldots$ (net step $\Delta x$ = difference)")
+    if mt.size:
+        ax2.plot(mt / T, (mx - x0) / d0, "s:", color="tab:blue", ms=4, mfc="none",
+                 label="local minima (paper Fig. 1d)")
+    if strobe.size < 2:
+        ax2.text(0.5, 0.5, "one sample: no full period yet, no net step", transform=ax2.transAxes,
+                 ha="center", va="center", fontsize=8)
+    else:
+        last = (strobe[-1] - strobe[-2]) / d0
+        # in the corner the progress line leaves empty: bottom right when it rises, top right when it falls
+        ax2.text(0.98, 0.05 if last >= 0 else 0.95, rf"last period's net step $\Delta x/d_0$ = {last:+.4g}",
+                 transform=ax2.transAxes, ha="right", va="bottom" if last >= 0 else "top", fontsize=8)
+    ax2.set_xlabel(r"$t / T$ (periods)")
+    ax2.set_ylabel(r"net progress $/ d_0$")
+    ax2.legend(**above)
+    for a in (ax1, ax2):
+        plain_ticks(a, "both")
     fig.tight_layout()
     return fig
 

@@ -1,0 +1,73 @@
+"""The docs' gallery (scripts/gallery.py): its page has one section per figure, each image link resolving to a
+file of the gallery folder, with a paragraph of what it shows and the claims' verdicts in words; the shipped page
+is the script's output for the shipped images (no simulation here: fake PNGs)."""
+from __future__ import annotations
+
+import importlib.util
+import re
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def gallery():
+    spec = importlib.util.spec_from_file_location("gallery_script", ROOT / "scripts" / "gallery.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _fake_pngs(folder: Path, stems) -> None:
+    from matplotlib.figure import Figure
+
+    folder.mkdir(parents=True)
+    for s in stems:
+        fig = Figure(figsize=(1, 1))
+        fig.savefig(folder / f"{s}.png", dpi=20)
+
+
+def test_page_has_one_section_per_figure(gallery, tmp_path):
+    stems = ["walled", "fig3", "fig1", "fig1_3d", gallery.RBC_SHAPES, "extra_plot"]
+    _fake_pngs(tmp_path / "docs" / "gallery", stems)
+    report = {"figures": {"fig3": {"checks": [{"claim": "capsule: Delta x < 0", "observed": "-0.01",
+                                               "agrees": True},
+                                              {"claim": "ring: Delta x < 0", "observed": "+0.01", "agrees": False}]},
+                          "fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "?", "agrees": None}]}}}
+    page = tmp_path / "docs" / "gallery.md"
+    text = gallery.write_page(tmp_path / "docs" / "gallery", page, report)
+    assert page.read_text() == text
+    sections = re.split(r"^## ", text, flags=re.M)[1:]
+    assert len(sections) == len(stems)
+    images = [re.search(r"!\[[^]]*\]\(([^)]+)\)", s).group(1) for s in sections]
+    # every section shows its own image, by a link relative to the page that resolves
+    assert sorted(Path(i).stem for i in images) == sorted(stems)
+    assert all((page.parent / i).is_file() for i in images)
+    # the known figures in the report's order, the slit RBC's 3-D shapes after them, an unknown PNG last
+    assert [Path(i).stem for i in images] == ["fig1", "fig1_3d", "fig3", "walled", gallery.RBC_SHAPES, "extra_plot"]
+    for s in sections:
+        body = s.split("\n", 1)[1]
+        paragraph = [ln for ln in body.split("\n\n") if ln.strip() and not ln.startswith("!")][0]
+        assert len(paragraph) > 40 or "extra_plot" in s
+    fig3 = next(s for s in sections if s.startswith("Fig. 3"))
+    assert "Read off" in fig3
+    assert "- capsule: Delta x < 0: reproduced (-0.01)" in fig3 and "- ring: Delta x < 0: **not reproduced**" in fig3
+    assert "undecided" in next(s for s in sections if s.startswith("Fig. 1:"))
+    assert "[x]" not in text and "[+]" not in text
+
+
+def test_every_figure_of_reproduce_has_a_paragraph(gallery):
+    from softprop.experiments import FIGURES
+
+    assert set(FIGURES) <= set(gallery.TEXT) and gallery.RBC_SHAPES in gallery.TEXT
+    assert all("Read off" in text for _, text in gallery.TEXT.values())
+
+
+def test_shipped_gallery_page_lists_every_shipped_image():
+    folder = ROOT / "docs" / "gallery"
+    page = (ROOT / "docs" / "gallery.md").read_text()
+    pngs = sorted(p.name for p in folder.glob("*.png"))
+    assert pngs and sorted(re.findall(r"\]\(gallery/([^)]+\.png)\)", page)) == pngs
+    assert sum((folder / p).stat().st_size for p in pngs) < 3e6  # small enough for the repository
