@@ -159,6 +159,8 @@ CASES = {
     "slit_r45_C12_tilt_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "tilt": 5.0, "periods": 46},
     # ... at a second resolution (r0 = 3.375: does the wandering change with the grid?) and at C1 = 0.2
     "slit_r3_C12_long": {"preset": "half", "r0": 3.375, "C1": 0.12, "integrator": "heun", "periods": 46},
+    # slit_r3_C12_long stopped in period 46 at the 5% volume guard (-6.9%): its 45 good periods (folder copied)
+    "slit_r3_C12_45": {"preset": "half", "r0": 3.375, "C1": 0.12, "integrator": "heun", "periods": 45},
     "slit_r45_C2_long": {"preset": "half", "C1": 0.2, "integrator": "heun", "periods": 46},
     "slit_r3_C2_long": {"preset": "half", "r0": 3.375, "C1": 0.2, "integrator": "heun", "periods": 46},
     # Fig. 5 on the slit engine (item 3) at r0 = 4.5, 16 periods: chi = 0.375 between the long runs above
