@@ -93,27 +93,28 @@ def settled(row: dict) -> dict:
 MODE_MIN_PERIODS = 30
 
 
+def _autocorrelation(x: np.ndarray, max_lag: int) -> np.ndarray:
+    """The autocorrelation of ``x`` about its mean at lags 1 .. ``max_lag`` (0 for a constant series)."""
+    c = x - x.mean()
+    norm = float(np.dot(c, c))
+    return np.array([float(np.dot(c[:-k], c[k:])) / norm if norm else 0.0 for k in range(1, max_lag + 1)])
+
+
 def slow_mode(row: dict) -> dict | None:
     """The slow shape mode in a long run's steps: its period, and the step averaged over whole cycles of it.
 
     The period P is the lag (in flow periods) of the largest autocorrelation of the steps after its first minimum
-    (lags up to half the run); the mean is over the last ``k P`` periods (``k`` whole cycles, as many as the run holds), with the
-    spread of the ``k`` cycle means (the error bar of the mean over cycles) and the amplitude (half the range of the
+    (lags up to half the run); the mean is over the last ``k P`` periods (``k`` whole cycles, as many as the run
+    holds), with the spread of the ``k`` cycle means (the error bar of the mean over cycles) and the amplitude (half the range of the
     steps in those periods). None for a run of fewer than :data:`MODE_MIN_PERIODS` periods, or one whose
     autocorrelation has no minimum followed by a maximum within half its length (no cycle yet)."""
     dx = np.asarray(row["dx_over_d0"], float)
     n = dx.size
     if n < MODE_MIN_PERIODS:
         return None
-    c = dx - dx.mean()
-    norm = float(np.dot(c, c))
-    if norm == 0:
-        return None
-    ac = np.array([np.dot(c[:-k], c[k:]) / norm for k in range(1, n // 2 + 1)])  # ac[j]: lag j + 1
+    ac = _autocorrelation(dx, n // 2)  # ac[j]: lag j + 1; all 0 for a constant run (no minimum: None)
     lo = next((j for j in range(1, ac.size - 1) if ac[j] < 0 and ac[j] <= ac[j - 1] and ac[j] <= ac[j + 1]), None)
     if lo is None:
-        return None
-    if lo + 1 >= ac.size:
         return None
     hi = lo + 1 + int(np.argmax(ac[lo + 1:]))  # the largest correlation after the minimum (noise makes small bumps)
     if ac[hi] <= 0:  # no return of the correlation: no cycle (noise or a drift)
@@ -139,11 +140,8 @@ def long_run(row: dict) -> dict | None:
         return None
     mode = slow_mode(row)
     tail = dx[dx.size - mode["cycles"] * mode["period"]:] if mode else dx[dx.size // 4:]
-    c = tail - tail.mean()
-    norm = float(np.dot(c, c))
     tau = 1.0
-    for k in range(1, tail.size // 2):
-        r = float(np.dot(c[:-k], c[k:])) / norm if norm else 0.0
+    for r in _autocorrelation(tail, tail.size // 2 - 1):
         if r <= 0:
             break
         tau += 2.0 * r
