@@ -31,7 +31,7 @@ from fractions import Fraction
 from softprop.analysis.observables import capillary_number
 from softprop.errors import ParameterError
 # the lattice speed of sound (D3Q19) and the largest Mach number a run accepts: the fluid kernel's own
-from softprop.lbm.channel import CS, MACH_MAX  # noqa: F401 (re-exported: lbm.run, config)
+from softprop.lbm.channel import CS, MACH_MAX, lattice_viscosity  # noqa: F401 (re-exported: lbm.run, config)
 
 #: the groups, and the lattice key each one determines
 GROUP_SETS = {"chi": "ny", "Re": "u1", "C1": "kS", "T1_over_tR": "T1", "kalpha_over_kS": "kalpha",
@@ -46,13 +46,9 @@ MAX_STEPS = 2**53
 MAX_AXIS = 2**31 - 1
 
 
-def _nu(tau: float) -> float:
-    return (tau - 0.5) / 3.0
-
-
 def groups_of(cfg) -> dict[str, float]:
     """The dimensionless groups of a lattice config (a :class:`~softprop.config.RbcLbmConfig`; exact)."""
-    nu = _nu(cfg.tau)
+    nu = lattice_viscosity(cfg.tau)
     w = 0.5 * cfg.ny
     t_R = cfg.t_R
     d0 = 2.0 * cfg.r0
@@ -97,7 +93,7 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
             raise ParameterError(g, f"must be a finite number in (0, inf), got {v!r}")
     if not tau > 0.5:
         raise ParameterError("tau", f"must be in (0.5, inf), got {tau!r}")
-    nu = _nu(tau)
+    nu = lattice_viscosity(tau)
     d0 = 2.0 * r0
 
     def axis(group: str, n: float) -> int:

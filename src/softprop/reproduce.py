@@ -114,14 +114,15 @@ def lattice_updates(points: list) -> tuple[int, float]:
     """(number, node updates) of the walled-lattice points among ``points``, each point counted once (Fig. 1's run
     is also a Fig. 5 point, the sickle example's lattice rows are Fig. 5's): the size of a run before it starts.
     A four-cell run (Fig. S1) counts its lattice once."""
-    from softprop.config import RbcLbmConfig
+    from softprop.config import DEFAULT_ENGINE, FLUID_LATTICE_ENGINES, RbcLbmConfig
     from softprop.lattice import plan
 
     seen: dict[str, float] = {}
     for p in points:
         r = dict(p.resolved or {})
-        if r.pop("model", None) not in ("rbc", "rbc-suspension") or p.key in seen:
-            continue
+        if (r.pop("model", None) not in ("rbc", "rbc-suspension") or p.key in seen
+                or r.get("engine", DEFAULT_ENGINE) not in FLUID_LATTICE_ENGINES):
+            continue  # not a lattice point (a Stokesian one, or a walled run on the slit engine)
         cfg = RbcLbmConfig(**{k: v for k, v in r.items() if k in RbcLbmConfig.model_fields})
         seen[p.key] = float(plan(cfg)["node_updates"])
     return len(seen), sum(seen.values())
@@ -192,6 +193,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
                 point_groups[p.key].append(n)
     all_pts = [p for n in names for p in pts[n]]
     if not quick:
+        from softprop.config import DEFAULT_ENGINE, FLUID_LATTICE_ENGINES
         from softprop.lattice import CPU_CORE_MLUPS
 
         n_lat, updates = lattice_updates(all_pts)
@@ -200,6 +202,14 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
                           f"updates: about {updates / (CPU_CORE_MLUPS * 1e6 * 3600):.0f} core-hours at "
                           f"{CPU_CORE_MLUPS} MLUPS (one CPU core, measured; docs/performance.md); the points are "
                           "cached, a killed run continues", stacklevel=2)
+        slit = {p.key: p.resolved for p in all_pts if (p.resolved or {}).get("model") == "rbc"
+                and p.resolved.get("engine", DEFAULT_ENGINE) not in FLUID_LATTICE_ENGINES}
+        if slit:
+            periods = sum(int(r["periods"]) for r in slit.values())
+            r0 = ", ".join(sorted({f"{float(r['r0']):g}" for r in slit.values()}))
+            warnings.warn(f"--full runs {len(slit)} walled slit-engine point(s) at r0 = {r0}, {periods} periods in "
+                          "all: at r0 = 9 about 6 minutes per period and point on one core (the walled study's "
+                          "runs, docs/slit.md); the points are cached, a killed run continues", stacklevel=2)
     unique = {p.key: p for p in all_pts}
     counts = {n: len({p.key for p in pts[n]}) for n in names}
     on_done, stop = _progress(counts, len(unique), progress, point_groups)

@@ -20,9 +20,12 @@ DESIGNS = [p for p in EXAMPLES if "design" in read_toml(p)]
 #: a lattice small enough for the default suite (seconds per RBC point); physics presets stay as configured
 TINY_LBM = {"Sx": 16, "ny": 12, "Sz": 16, "subdivisions": 1, "T1": 200, "periods": 2, "samples_per_period": 40,
             "snapshot_every": 5}
+#: the walled figures (slit engine unless their config says lbm) on the same tiny grid: the lattice preset quick
+#: takes lattice values (the slit quick preset, half, is set by its groups)
+TINY_WALLED = {"preset": "quick", **TINY_LBM}
 TINY_STOKES = {"subdivisions": 1, "periods": 1}
-TINY = {"fig1": TINY_LBM, "fig5": {**TINY_LBM, "factors": [0.5, 1.0]},
-        "sickle": {**TINY_LBM, "factors": [0.5, 1.0], "stokes": {**TINY_STOKES, "T1": 5000.0}},
+TINY = {"fig1": TINY_WALLED, "fig5": {**TINY_WALLED, "factors": [0.5, 1.0]},
+        "sickle": {**TINY_WALLED, "factors": [0.5, 1.0], "stokes": {**TINY_STOKES, "T1": 5000.0}},
         "fig5u": {**TINY_STOKES, "C1": [0.06, 0.2], "T1": 23000.0},
         "figS1": {**TINY_LBM, "Sx": 40}, "fig2": {"C": [0.49, 0.98]},
         "fig3": {"C1": {"minimal": [0.25, 0.75], "ring": [0.25, 0.75], "capsule": [0.75, 1.0]}}, "fig4": {"A": [1.0, 3.0]},

@@ -106,13 +106,33 @@ def test_full_reproduce_counts_each_lattice_point_once_with_its_node_updates():
     from softprop.lbm.run import resolve
     from softprop.reproduce import figure_points, lattice_updates
 
-    fig5 = figure_points("fig5", {"quick": False})
-    fig1 = figure_points("fig1", {"quick": False})
+    fig5 = figure_points("fig5", {"quick": False, "engine": "lbm"})
+    fig1 = figure_points("fig1", {"quick": False, "engine": "lbm"})
     n5, u5 = lattice_updates(fig5)
     assert n5 == len({p.key for p in fig5}) == 10
     assert lattice_updates(fig1 + fig5) == (n5, u5)
     one = resolve(fig5[0].kwargs["values"])
     assert lattice_updates(fig5[:1]) == (1, plan(one)["node_updates"])
     # the sickle example's Stokesian rows are not lattice points
-    sickle = figure_points("sickle", {"quick": False})
+    sickle = figure_points("sickle", {"quick": False, "engine": "lbm"})
     assert lattice_updates(sickle)[0] == len({p.key for p in sickle if p.resolved.get("model") == "rbc"})
+    # the slit engine's walled points (the walled figures' default engine) have no lattice
+    assert lattice_updates(figure_points("fig5", {"quick": False}))[0] == 0
+
+
+def test_full_reproduce_states_the_size_of_its_slit_points(monkeypatch, tmp_path):
+    """--full on the walled figures' default engine warns with the number of slit points and their periods
+    before it runs anything (the sweep is stopped here at its start)."""
+    import softprop.sweep
+    from softprop.reproduce import reproduce
+
+    class Stop(Exception):
+        pass
+
+    def stop(*a, **k):
+        raise Stop
+
+    monkeypatch.setattr(softprop.sweep, "run_points", stop)
+    with pytest.warns(UserWarning, match=r"--full runs 10 walled slit-engine point\(s\) at r0 = 9, 30 periods"):
+        with pytest.raises(Stop):
+            reproduce(quick=False, only=["fig1", "fig5"], out=tmp_path)

@@ -183,3 +183,58 @@ def test_a_long_runs_mean_counts_the_correlation_of_its_periods():
     naive = lg["std"] / np.sqrt(lg["averaged"])
     assert 2.0 < lg["error"] / naive < 4.5 and abs(lg["mean"] - 0.05) < 3 * lg["error"]
     assert walled.long_run({"dx_over_d0": out[:20]}) is None
+
+
+def test_a_long_run_quiet_only_at_its_end_is_not_settled():
+    """A 46-period run that wanders in sign through its later half but holds still for its last 8 periods (as
+    slit_r45_C2_long did) is not settled, and the report compares it on its long-run mean; a run that settles
+    after a long transient (slit_r45_C03_48: quiet from period ~26) stays settled."""
+    wander = [0.1 + 0.3 * np.sin(2 * np.pi * k / 20) for k in range(38)] + [0.16 + 0.01 * (-1) ** k for k in range(8)]
+    row = _row(wander)
+    assert walled.settled({**row, "dx_over_d0": wander[-12:]})["settled"]  # its last 12 alone would pass
+    assert not walled.settled(row)["settled"] and walled.long_run(row) is not None
+    transient = [0.03 * np.exp(-k / 8) * np.cos(k / 3) + 0.02 * (1 - np.exp(-k / 6)) for k in range(48)]
+    assert walled.settled(_row(transient))["settled"]
+
+
+def test_the_quick_fig5_points_are_the_walled_studys_cases():
+    """`reproduce --quick`'s Fig. 5 on the slit engine runs the walled study's own cases (the half preset at
+    C1 = 0.03, 0.06, the paper's 0.12 and 0.3, both chi), for three periods instead of 12-48: the study's
+    resolution table states the quick preset's error, and its first periods are the quick run's."""
+    from softprop.experiments import fig1, fig5
+    from softprop.lbm.run import resolve
+
+    pts = {p.label: p for p in fig5.points({"quick": True})}
+    assert all(p.resolved["engine"] == "slit" and p.resolved["r0"] == 4.5 for p in pts.values())
+    for label, case in (("RBC chi=0.38 C1=0.03 (slit)", "slit_r45_C03"), ("RBC chi=0.38 C1=0.06 (slit)", "slit_r45_C06"),
+                        ("RBC chi=0.38 C1=0.3 (slit)", "slit_f5_C3"), ("RBC chi=0.5 C1=0.03 (slit)", "slit_f5_chi05_C03")):
+        got = resolve(pts[label].kwargs["values"]).as_dict()
+        want = resolve({**params_of(case), "periods": 3}).as_dict()
+        assert {k: v for k, v in got.items() if k != "integrator"} == {k: v for k, v in want.items() if k != "integrator"}
+        assert got["integrator"] == "auto" and want["integrator"] == "heun"  # auto is heun at r0 = 4.5
+    # Fig. 1's run is Fig. 5's factor-1 point at chi = 0.38: one cache key
+    assert fig1.points({"quick": True})[0].key == pts["RBC chi=0.38 C1=0.12 (slit)"].key
+
+
+@pytest.mark.slow
+def test_the_quick_fig1_run_repeats_the_first_periods_of_the_study():
+    """Fig. 1's quick run (slit, half preset, C1 = 0.12, three periods; ~2 min) steps as the first three periods
+    of the packaged slit_r45_C12_long row: the same case, so integrator auto is the case's heun."""
+    from softprop.experiments import fig1
+
+    r = fig1.run({"quick": True})
+    got = [d / r["summary"]["d0"] for d in r["summary"]["dx"]]
+    want = walled.load()["rows"]["slit_r45_C12_long"]["dx_over_d0"][:3]
+    # 2e-6 apart (2026-12-22): the row was run by an earlier build (floating-point order), not another scheme
+    assert got == pytest.approx(want, rel=2e-5)
+
+
+def test_a_lattice_value_on_the_slit_figures_preset_is_refused_naming_the_group():
+    from softprop.errors import ParameterError
+    from softprop.experiments import fig5
+
+    with pytest.raises(ParameterError, match=r"^u1: .*set C1 instead.*engine = \"lbm\""):
+        fig5.points({"quick": True, "u1": 2e-3})
+    with pytest.raises(ParameterError, match=r"^T1: .*set T1_over_tR instead"):
+        fig5.points({"quick": True, "T1": 2000})
+    assert len(fig5.points({"quick": True, "engine": "lbm", "T1": 11600})) == 6  # the lattice takes them

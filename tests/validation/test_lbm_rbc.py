@@ -88,7 +88,9 @@ def test_gpu_backend_refused_without_gpu():
 def test_fig1_experiment_tiny(tmp_path):
     from softprop.experiments import fig1
 
-    r = fig1.run({**{k: v for k, v in TINY.items() if k != "preset"}, "periods": 2, "snapshot_every": 5})
+    # engine = "lbm": the walled figures run the slit engine unless told (decision 41)
+    r = fig1.run({**{k: v for k, v in TINY.items() if k != "preset"}, "engine": "lbm", "periods": 2,
+                  "snapshot_every": 5})
     assert len(r["minima_t_over_T"]) >= 1
     assert len(r["shape_forward"]) == 3
     paths = fig1.plot(r, tmp_path)
@@ -99,8 +101,8 @@ def test_fig5_experiment_tiny_with_cache(tmp_path):
     from softprop.experiments import fig5
 
     # two periods: the last-period step and the mean over the periods are different numbers
-    params = {**{k: v for k, v in TINY.items() if k not in ("preset", "u1", "A")}, "periods": 2, "C1": [0.1],
-              "cache_dir": tmp_path}
+    params = {**{k: v for k, v in TINY.items() if k not in ("preset", "u1", "A")}, "engine": "lbm", "periods": 2,
+              "C1": [0.1], "cache_dir": tmp_path}
     r = fig5.run(dict(params))
     assert set(r["series"]) == {"0.38", "0.5"}
     chis = [r["series"][k][0]["chi"] for k in ("0.38", "0.5")]

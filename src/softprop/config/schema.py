@@ -19,7 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_serializer
 from softprop.config.fields import (MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD, P, SoftpropWarning, Validated, coerce,
                                     short_value)
 from softprop.errors import ParameterError, did_you_mean
-from softprop.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups
+from softprop.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups, lattice_viscosity
 
 #: a fixed-step scheme's dt must give every section of the waveform at least this many steps (a dt beyond a
 #: section ran it in one truncated step: `run minimal --set periods=1 --set dt=5` reported v/u~ = -240)
@@ -432,6 +432,8 @@ SLIT_ONLY_KEYS = ("integrator", "dt_over_tR")
 ENGINE_KEYS = {"lbm": LATTICE_ONLY_KEYS, "slit": SLIT_ONLY_KEYS}
 WALLED_ENGINES = tuple(ENGINE_KEYS)
 DEFAULT_ENGINE = WALLED_ENGINES[0]
+#: the walled engines that step a fluid lattice: their runs are sized in node updates (softprop.lattice.plan)
+FLUID_LATTICE_ENGINES = ("lbm",)
 #: the default step of the slit engine's rkc2 scheme (t_R): accuracy-limited, docs/slit.md's accuracy table
 RKC_DT_OVER_TR = 0.25
 #: the largest wall shear strain 2 |u|max dt / w of one slit step (the step's accuracy limit from the flow; the
@@ -592,7 +594,8 @@ class RbcLbmConfig(Validated):
 
     @property
     def eta(self) -> float:
-        return (self.tau - 0.5) / 3.0
+        """Lattice dynamic viscosity (density 1): the lattice's kinematic viscosity."""
+        return lattice_viscosity(self.tau)
 
     @property
     def t_R(self) -> float:

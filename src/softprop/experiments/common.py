@@ -42,6 +42,52 @@ def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:
     return velocity_for_capillary(C1, p.r0, t_R, cfg.flow.w)
 
 
+#: the engine of the walled figures (Figs. 1 and 5, the sickle example's walled estimate) unless a figure's table
+#: sets ``engine``: the slit engine runs the paper's T1 = 87 t_R at r0 = 4.5 in minutes per point, where the
+#: lattice's quick preset affords only T1 = 10 t_R (decision 41)
+WALLED_FIGURE_ENGINE = "slit"
+#: the ``softprop run rbc`` preset of a walled figure per (engine, quick): slit quick is the paper's groups at half
+#: resolution (r0 = 4.5, 642 nodes, T1 = 87 t_R), full the paper's lattice (r0 = 9); the lattice keeps its quick
+#: preset (r0 = 4.5, 162 nodes, T1 = 10 t_R)
+WALLED_FIGURE_PRESETS = {("slit", True): "half", ("slit", False): "paper", ("lbm", True): "quick",
+                         ("lbm", False): "paper"}
+
+
+def walled_values(params: dict, drop: tuple = ()) -> dict:
+    """The ``softprop run rbc`` values of a walled figure's parameters: ``engine`` (default
+    :data:`WALLED_FIGURE_ENGINE`), the preset of (engine, quick) from :data:`WALLED_FIGURE_PRESETS` unless the
+    table names one, then the table's other keys except ``drop`` (the figure's own, not the run's)."""
+    from softprop.config import WALLED_ENGINES
+    from softprop.errors import ParameterError
+
+    engine = params.get("engine", WALLED_FIGURE_ENGINE)
+    if engine not in WALLED_ENGINES:
+        raise ParameterError("engine", f"must be one of {', '.join(WALLED_ENGINES)}, got {engine!r}")
+    preset = params.get("preset") or WALLED_FIGURE_PRESETS[(engine, bool(params.get("quick", True)))]
+    rest = {k: v for k, v in params.items() if k not in ("quick", "cache_dir", "engine", "preset", *drop)}
+    from softprop.config import RBC_LBM_GROUP_PRESETS
+    from softprop.lattice import GROUP_SETS
+
+    if preset in RBC_LBM_GROUP_PRESETS:
+        # a lattice value in an earlier lattice figure's table: say what to set on this preset instead
+        for group, key in GROUP_SETS.items():
+            if key == "u1":
+                group = "C1"  # the flow's strength over the membrane's (Re is the lattice's, not the slit's)
+            if key in rest:
+                raise ParameterError(key, f"the walled figures' {preset!r} preset ({engine} engine) is set by its "
+                                          f"groups: set {group} instead, or set preset = \"quick\" or engine = "
+                                          "\"lbm\" to give lattice values")
+    return {"preset": preset, "engine": engine, **rest}
+
+
+def walled_label(res_or_row: dict) -> str:
+    """'slit Stokes, r0 = 4.5, T1 = 87 t_R' for a walled run's row (its ``method``, ``params`` and groups)."""
+    names = {"lbm": "LBM", "slit": "slit Stokes"}
+    m = res_or_row.get("method", "lbm")
+    return (f"{names.get(m, m)}, r0 = {float(res_or_row['params']['r0']):g}, "
+            f"T1 = {float(res_or_row['T1_over_tR']):.0f} t_R")
+
+
 STYLE = {"capsule": ("tab:blue", "--", "o"), "ring": ("tab:red", ":", "s"), "minimal": ("k", "-.", "^")}
 
 

@@ -6,9 +6,11 @@ the checks computed from the current run's data.
 
 DEVIATIONS = {
     "fig1": [
-        "The quick preset halves every length (r0 = 4.5, 2w = 24, 162-node mesh, T1 = 10 t_R instead of 87 t_R) at "
-        "the paper's C1 and chi; the paper preset (3e6 steps of 770k nodes) is GPU-sized and was not run on this "
-        "CPU (docs/lbm.md).",
+        "The run is on the slit Stokes engine (steady Stokes in the walled slit on the lattice's grid, no fluid "
+        "lattice; docs/slit.md), not the paper's lattice Boltzmann: quick at the paper's groups (C1, chi, T1 = 87 "
+        "t_R) on half the paper's grid (r0 = 4.5, 642 nodes), full at r0 = 9. On the stiff side it agrees with the "
+        "lattice to 10-15% at equal grid; engine = \"lbm\" runs the lattice (quick: 162 nodes, T1 = 10 t_R; the "
+        "paper preset, 3e6 steps of 770k nodes, is GPU-sized) (decision 41).",
     ],
     "fig2": [
         "Both presets run the paper's 642-node capsule (the 162-node quick mesh gave Delta y'' < d0, a mesh "
@@ -34,8 +36,8 @@ DEVIATIONS = {
         "the standard sign is used (docs/membranes.md).",
         "The verdicts use the step of the last period (the first period carries the start-up from the biconcave "
         "rest shape); the paper's mean over three periods and q = Delta x/(u1 T1) are reported beside it.",
-        "The quick points (T1 = 10 t_R) are not quasi-static. At the paper's T1/t_R (87) three periods are not a "
-        "measurement: at C1 = 0.12 the step wanders in sign over 16 periods with a slow shape mode, as does the "
+        "The points run on the slit Stokes engine at the paper's T1 = 87 t_R (quick: r0 = 4.5; decision 41), three "
+        "periods as the paper. Three periods are not a measurement (on the lattice, the walled study): at C1 = 0.12 the step wanders in sign over 16 periods with a slow shape mode, as does the "
         "A = 1 control; at C1 <= 0.06 it settles within ~5 periods (half resolution: +0.023, +0.014, +0.003 d0 at "
         "C1 = 0.06, 0.03, 0.015, and +0.0013 at 0.01: no negative branch), and stops settling between C1 = 0.06 "
         "and 0.09; at C1 = 0.03 it is +0.007 (r0 = 3.4), +0.014 (r0 = 4.5) and +0.005 (r0 = 6.75, settled over 12 "
@@ -48,11 +50,13 @@ DEVIATIONS = {
     ],
     "fig5u": [
         "Not a figure of the paper: the RBC of Fig. 5 (the lattice run's moduli and curvature) in the unbounded "
-        "Stokesian flow at the paper's T1 = 87 t_R, to separate the effect of the walls from that of the quick "
-        "lattice preset's short T1.",
+        "Stokesian flow at the paper's T1 = 87 t_R, to separate the effect of the walls from that of the walled "
+        "run's numerics.",
     ],
     "figS1": [
-        "Quick preset: half the paper's lengths (Sx = 64, 2w = 24, r0 = 4.5) with the initial positions scaled.",
+        "Quick preset: the lattice at half the paper's lengths (Sx = 64, 2w = 24, r0 = 4.5, 162 nodes, T1 = 10 t_R) "
+        "with the initial positions scaled; Fig. S1 stays on the lattice (four cells in one fluid; the slit engine "
+        "runs one cell).",
         "The claim is judged on the progress per period, not on panel b's maxima (which include the forward "
         "stroke); the stiff cells share the soft cells' T1, i.e. they run at twice their T1/t_R (as in the paper).",
         "At the paper's T1/t_R the soft cell (C1 = 0.12) has no periodic step; on the stiff branch (half resolution, "
@@ -74,7 +78,8 @@ DEVIATIONS = {
         "v = q u1 / (1 + A), q = Delta x / (u1 T1), valid for T1 >> t_R (docs/sorting.md). The paper's numbers "
         "imply q = 1.5% (healthy) and 0.54% (sickle) of the forward stroke. The primary estimate simulates each cell "
         "at its own regime (T1 = 87 and 124 t_R) as an RBC membrane in the unbounded Stokesian flow (no walls); the "
-        "walled quick LBM points (T1 = 10 t_R) are not quasi-static and underestimate q (docs/sorting.md). At the "
+        "secondary one interpolates Fig. 5's walled chi = 0.38 points (slit engine, T1 = 87 t_R, three periods: "
+        "not settled steps on the soft side, where both cells are) (docs/sorting.md). At the "
         "example's own groups (C1, T1/t_R) the walled half-resolution runs drift backwards over periods 3-8 "
         "without settling, healthy about twice as fast as sickle (entry `walled`).",
     ],

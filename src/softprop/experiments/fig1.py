@@ -1,5 +1,8 @@
-"""Fig. 1c/d/e: x_c(t) of a red blood cell over three periods at A = 4 in the walled LBM channel, its local
-minima and net step Delta x, and the shapes at the end of the forward and backward sections."""
+"""Fig. 1c/d/e: x_c(t) of a red blood cell over three periods at A = 4 in the walled channel, its local minima and
+net step Delta x, and the shapes at the end of the forward and backward sections.
+
+The run is a ``softprop run rbc`` on the walled figures' engine (:func:`softprop.experiments.common.walled_values`:
+the slit engine at the paper's groups, r0 = 4.5 quick and r0 = 9 full, unless the table sets ``engine = "lbm"``)."""
 from __future__ import annotations
 
 import sys
@@ -7,29 +10,25 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments.common import check, run_figure, save
+from softprop.experiments.common import check, run_figure, save, walled_label, walled_values
 from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
-CAPTION = ("c) RBC position x_c(t)/d0 from a lattice-Boltzmann simulation for three asymmetric flow cycles with "
-           "A = 4; d) local minima of x_c(t) with the propulsion step Delta x; shapes in the forward and backward "
-           "sections.")
-
-
-def _quick(params: dict) -> bool:
-    return bool(params.get("quick", True))
+CAPTION = ("c) RBC position x_c(t)/d0 in the walled channel (the slit Stokes engine unless engine = lbm) for three "
+           "asymmetric flow cycles with A = 4; d) local minima of x_c(t) with the propulsion step Delta x; shapes in "
+           "the forward and backward sections.")
 
 
 def points(params: dict) -> list:
-    vals = {"preset": "quick" if _quick(params) else "paper",
-            **{k: v for k, v in params.items() if k not in ("quick", "cache_dir")}}
-    return [rbc_lbm_point(vals, "fig1", "RBC x_c(t), A = 4")]
+    vals = walled_values(params)
+    return [rbc_lbm_point(vals, "fig1", f"RBC x_c(t), A = 4 ({vals['engine']})")]
 
 
 def assemble(params: dict, results: list) -> dict:
     r = results[0]
     if r is None:
         return {"figure": "fig1", "caption": CAPTION, "summary": None}
-    return {"figure": "fig1", "caption": CAPTION, "summary": {k: r[k] for k in KEEP} | {"u1": r["u1"]},
+    return {"figure": "fig1", "caption": CAPTION, "engine": walled_label(r),
+            "summary": {k: r[k] for k in KEEP} | {"u1": r["u1"]},
             **{k: r[k] for k in ("t_over_T", "xc_over_d0", "minima_t_over_T", "minima_over_d0", "shape_forward",
                                  "shape_backward")}}
 
@@ -66,7 +65,8 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax[0].plot(res["minima_t_over_T"], res["minima_over_d0"], "o", color="tab:blue", ms=4, label="local minima")
     ax[0].set_xlabel("t / T")
     ax[0].set_ylabel(r"$x_c / d_0$")
-    ax[0].set_title(f"C1 = {s['C1']:.3g}, chi = {s['chi']:.2f}, A = {s['params']['A']:g}", fontsize=9)
+    ax[0].set_title(f"C1 = {s['C1']:.3g}, chi = {s['chi']:.2f}, A = {s['params']['A']:g} ({walled_label(s)})",
+                    fontsize=9)
     ax[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=7, frameon=False, ncol=2)
     ax[1].plot(np.concatenate([[0.0], res["minima_t_over_T"]]), np.concatenate([[0.0], res["minima_over_d0"]]),
                "o-", color="tab:blue")

@@ -1,6 +1,12 @@
-"""Fig. 5: net step Delta x / d0 of an RBC (walled LBM channel) against C1 at A = 4 for two confinements
+"""Fig. 5: net step Delta x / d0 of an RBC in the walled channel against C1 at A = 4 for two confinements
 chi = d0 / 2w (0.38 and 0.5). The paper finds Delta x < 0 at small C1 turning positive at larger C1, with
-|Delta x| larger at chi = 0.38. C1 is varied through u1 (Mach number stays below 0.02).
+|Delta x| larger at chi = 0.38.
+
+The runs are on the walled figures' engine (:func:`softprop.experiments.common.walled_values`): the slit Stokes
+engine by default, quick at the paper's groups on the half-resolution grid (r0 = 4.5, T1 = 87 t_R; C1 set as a
+group, i.e. through kS at fixed T1/t_R), full on the paper's lattice (r0 = 9, C1 through u1 as the paper); with
+``engine = "lbm"`` the lattice (quick: r0 = 4.5, T1 = 10 t_R; C1 through u1, Mach number below 0.02). Three
+periods, as the paper: the settled steps of long runs are the walled study's (softprop.experiments.walled).
 
 Both step definitions are reported: the last period's (after the start-up from the rest shape) and the mean over
 all periods (the paper's), each as Delta x / d0 and as the fraction of the forward stroke q = Delta x / (u1 T1):
@@ -12,47 +18,61 @@ import sys
 from pathlib import Path
 
 from softprop.analysis.observables import stroke_fraction, velocity_for_capillary
-from softprop.experiments.common import check, legend_outside, run_figure, save
+from softprop.experiments.common import check, legend_outside, run_figure, save, walled_label, walled_values
 from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
 CAPTION = ("Propulsion step Delta x of a red blood cell in units of d0 against the forward capillary number C1 "
-           "(LBM, bounded flow, A = 4) for chi = 0.38 and chi = 0.5.")
+           "(walled channel: the slit Stokes engine unless engine = lbm; A = 4) for chi = 0.38 and chi = 0.5.")
 
 
-#: C1 grid as multiples of the preset's own C1 (u1 = 1.6e-3 at chi = 0.38: C1 = 0.115 quick, 0.120 paper); the
-#: factor-1 point at chi = 0.38 is Fig. 1's run and is computed once
-FACTORS = {"quick": [0.5, 1.0, 2.6], "paper": [0.25, 0.5, 1.0, 2.0, 4.0]}
+#: C1 grid as multiples of the preset's own C1 (0.12 at chi = 0.38 for half and paper, 0.115 for the lattice's
+#: quick); the factor-1 point at chi = 0.38 is Fig. 1's run and is computed once. half (the slit quick preset)
+#: reaches down to C1 = 0.03, where the paper puts its negative branch
+FACTORS = {"quick": [0.5, 1.0, 2.6], "half": [0.25, 0.5, 1.0, 2.5], "paper": [0.25, 0.5, 1.0, 2.0, 4.0]}
 
 
 def _spec(params: dict):
+    from softprop.config import RBC_LBM_GROUP_PRESETS
     from softprop.lbm.run import resolve
 
-    quick = bool(params.get("quick", True))
-    preset = "quick" if quick else "paper"
-    base = {"preset": preset, "A": 4.0,
-            **{k: v for k, v in params.items() if k not in ("quick", "cache_dir", "C1", "factors", "chi")}}
+    base = {"A": 4.0, **walled_values(params, drop=("C1", "factors", "chi"))}
+    preset = base["preset"]
     ref = resolve(base)
     w_ref = 0.5 * ref.ny
     C_ref = 2 * ref.r0 * ref.t_R * ref.u1 / w_ref**2
+    # a group preset (half) is set by its groups: C1 and chi, not u1 and ny (the lattice values follow); its C1
+    # targets are the factors times the paper's 0.12 to 3 digits (0.03, 0.06, ...: the walled study's cases)
+    by_groups = preset in RBC_LBM_GROUP_PRESETS
     if params.get("C1"):
         targets = [(float(c), None) for c in params["C1"]]
     else:
-        targets = [(f * C_ref, f) for f in params.get("factors") or FACTORS[preset]]
+        # another preset (e.g. chi05) takes the grid of its quick or full run
+        grid = FACTORS.get(preset) or FACTORS["quick" if params.get("quick", True) else "paper"]
+        targets = [(float(f"{f * C_ref:.3g}") if by_groups else f * C_ref, f) for f in params.get("factors") or grid]
     rows = []
-    # chi = d0 / 2w: 0.38 (the preset's width) and 0.5 (a narrower channel)
-    for label, ny in (("0.38", ref.ny), ("0.5", int(round(2 * ref.r0 / 0.5)))):
+    # chi = d0 / 2w: the preset's width (0.38 for quick, half and paper) and 0.5 (a narrower channel); a preset
+    # already at 0.5 (chi05) has the one series
+    widths = {f"{2 * ref.r0 / ref.ny:.2g}": ref.ny}
+    widths.setdefault("0.5", int(round(2 * ref.r0 / 0.5)))
+    for label, ny in widths.items():
         if params.get("chi") and label not in [str(c) for c in params["chi"]]:
             continue
         w = 0.5 * ny
         for C1, f in targets:
-            u1 = ref.u1 * f if (f is not None and ny == ref.ny) else velocity_for_capillary(C1, ref.r0, ref.t_R, w)
-            vals = {**base, "u1": u1} if ny == ref.ny else {**base, "ny": ny, "u1": u1}
+            if by_groups:
+                # the factor-1 point at the preset's width is the preset itself (Fig. 1's run, one cache key)
+                vals = (base if f == 1.0 else {**base, "C1": C1}) if ny == ref.ny else {
+                    **base, "chi": 2 * ref.r0 / ny, "C1": C1}
+            else:
+                u1 = ref.u1 * f if (f is not None and ny == ref.ny) else velocity_for_capillary(C1, ref.r0, ref.t_R, w)
+                vals = {**base, "u1": u1} if ny == ref.ny else {**base, "ny": ny, "u1": u1}
             rows.append((label, vals, C1))
     return rows
 
 
 def points(params: dict) -> list:
-    return [rbc_lbm_point(vals, "fig5", f"RBC chi={label} C1={C1:.3g}") for label, vals, C1 in _spec(params)]
+    return [rbc_lbm_point(vals, "fig5", f"RBC chi={label} C1={C1:.3g} ({vals['engine']})")
+            for label, vals, C1 in _spec(params)]
 
 
 def assemble(params: dict, results: list) -> dict:
@@ -64,7 +84,9 @@ def assemble(params: dict, results: list) -> dict:
             series[label].append({k: r[k] for k in KEEP} | {
                 "u1": r["u1"], "q": stroke_fraction(r["dx"][-1], r["u1"], T1),
                 "q_mean": stroke_fraction(sum(r["dx"]) / len(r["dx"]), r["u1"], T1)})
-    return {"figure": "fig5", "caption": CAPTION, "series": series}
+    done = next((r for r in results if r is not None), None)
+    return {"figure": "fig5", "caption": CAPTION, "series": series,
+            "engine": walled_label(done) if done is not None else None}
 
 
 #: the step definitions compared: (key, name)
@@ -115,5 +137,7 @@ def plot(res: dict, out_dir) -> list[Path]:
         ax.axhline(0, color="gray", lw=0.5)
         ax.set_xlabel(r"$C_1$")
         ax.set_ylabel(ylabel)
+    if res.get("engine"):
+        fig.suptitle(res["engine"], fontsize=9)
     legend_outside(axes[1])
     return save(fig, out_dir, "fig5")

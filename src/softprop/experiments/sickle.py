@@ -5,8 +5,8 @@ Two estimates from the planner (softprop.sorting), q = Delta x / (u1 T1):
 
 * primary: each cell type simulated at its own regime (C1, chi, A and T1/t_R = 87 and 124) as an RBC membrane in
   the unbounded Stokesian flow (two points, about a minute each on the quick mesh);
-* secondary: q interpolated in C1 from Fig. 5's walled-channel chi = 0.38 LBM points (T1 = 10 t_R in the quick
-  preset), at no extra cost.
+* secondary: q interpolated in C1 from Fig. 5's walled-channel chi = 0.38 points, at no extra cost (the slit
+  engine at the paper's T1 = 87 t_R by default; the lattice's quick preset runs T1 = 10 t_R).
 """
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from softprop.experiments import fig5
-from softprop.experiments.common import check, legend_outside, run_figure, save
+from softprop.experiments.common import check, legend_outside, run_figure, save, walled_label
 from softprop.sorting import (PAPER_EXAMPLE, PAPER_EXAMPLE_PROGRESS_MM, Study, format_table, plan, regimes,
                               simulation_points, tables_from_records)
 
@@ -22,7 +22,7 @@ CAPTION = ("Net progress after 250 s of healthy (kS = 7 uN/m) and sickle-cell (1
            "u1 = 4.8 mm/s, A = 4, 2w = 21 um (paper: 3.6 mm and 1.3 mm).")
 
 
-def _lbm_points(params: dict) -> list:
+def _walled_points(params: dict) -> list:
     pts = fig5.points({k: v for k, v in params.items() if k != "stokes"} | {"chi": ["0.38"]})
     return [type(p)(p.fn, p.kwargs, p.resolved, p.label, "sickle") for p in pts]
 
@@ -34,12 +34,12 @@ def _stokes_points(params: dict) -> list:
 
 
 def points(params: dict) -> list:
-    return _stokes_points(params) + _lbm_points(params)
+    return _stokes_points(params) + _walled_points(params)
 
 
 def assemble(params: dict, results: list) -> dict:
     n = len(PAPER_EXAMPLE["cells"])  # points() puts one Stokesian point per cell type first
-    stokes, lbm = results[:n], results[n:]
+    stokes, walled = results[:n], results[n:]
     study = Study.from_inputs(**PAPER_EXAMPLE)
     res = {"figure": "sickle", "caption": CAPTION, "paper_progress_mm": PAPER_EXAMPLE_PROGRESS_MM}
     res["plan"] = None
@@ -49,14 +49,16 @@ def assemble(params: dict, results: list) -> dict:
         res["table"] = format_table(p)
         res["progress_mm"] = {c["name"]: c["progress_m"] * 1e3 for c in p.cells}
         res["progress_error_mm"] = {c["name"]: c["progress_error_m"] * 1e3 for c in p.cells}
-    tables = tables_from_records([r for r in lbm if r is not None], "lbm")
+    done = [r for r in walled if r is not None]
+    tables = tables_from_records(done, done[0].get("method", "lbm")) if done else []
     if tables:
         p2 = plan(study, tables=tables)
-        res["plan_lbm_interpolated"] = p2.as_dict()
-        res["table"] = (res.get("table", "") + "\n\nfrom the walled-channel LBM points (quick preset):\n"
+        res["plan_walled_interpolated"] = p2.as_dict()
+        res["walled"] = walled_label(done[0])
+        res["table"] = (res.get("table", "") + f"\n\nfrom Fig. 5's walled points ({res['walled']}):\n"
                         + format_table(p2)).strip()
-        res["progress_mm_lbm"] = {c["name"]: c["progress_m"] * 1e3 for c in p2.cells}
-        res["progress_error_mm_lbm"] = {c["name"]: c["progress_error_m"] * 1e3 for c in p2.cells}
+        res["progress_mm_walled"] = {c["name"]: c["progress_m"] * 1e3 for c in p2.cells}
+        res["progress_error_mm_walled"] = {c["name"]: c["progress_error_m"] * 1e3 for c in p2.cells}
     return res
 
 
@@ -68,7 +70,7 @@ def checks(res: dict) -> list:
     ref = res["paper_progress_mm"]
     out = []
     for key, label in (("progress_mm", "unbounded Stokesian RBC at each cell's T1/t_R"),
-                       ("progress_mm_lbm", "walled LBM points, quick preset (T1 = 10 t_R), interpolated")):
+                       ("progress_mm_walled", f"Fig. 5's walled points ({res.get('walled', 'none')}), interpolated")):
         got = res.get(key)
         if not got:
             out.append(check(f"healthy 3.6 mm, sickle 1.3 mm after 250 s ({label})", "no points", None))
@@ -90,8 +92,8 @@ def plot(res: dict, out_dir) -> list[Path]:
     bars = [("paper_progress_mm", None, "paper")]
     if res.get("progress_mm"):
         bars.append(("progress_mm", "progress_error_mm", "unbounded Stokesian RBC, own T1/t_R"))
-    if res.get("progress_mm_lbm"):
-        bars.append(("progress_mm_lbm", "progress_error_mm_lbm", "walled LBM, quick (T1 = 10 t_R)"))
+    if res.get("progress_mm_walled"):
+        bars.append(("progress_mm_walled", "progress_error_mm_walled", f"walled: {res.get('walled', '')}"))
     width = 0.8 / len(bars)
     allv = []
     for j, (key, err, lab) in enumerate(bars):

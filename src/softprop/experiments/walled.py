@@ -10,7 +10,9 @@ step of each run and tests the claims on it. It runs nothing.
 The settled step of a run is the mean of its last :data:`SETTLE` periods (the earlier ones carry the start-up from
 the rest shape), with their standard deviation and trend (the later half's mean minus the earlier half's); a run
 is *settled* when it has at least :data:`MIN_PERIODS` periods and those steps keep one sign with a spread and a
-trend below :data:`SPREAD` of their mean; its uncertainty counts the trend with the standard error. A run that
+trend below :data:`SPREAD` of their mean, and, for a long run (at least :data:`MODE_MIN_PERIODS` periods), when its
+whole later half keeps one sign with a spread below :data:`SPREAD` of its mean as well (a slow mode can hold still
+for eight periods: decision 40); its uncertainty counts the trend with the standard error. A run that
 does not settle (the soft side, C1 >= 0.09, where a slow shape mode makes the step wander in sign) is compared
 with another only where every averaged period of one lies beyond every averaged period of the other.
 """
@@ -70,6 +72,16 @@ def load(path=None) -> dict:
     return json.loads(text)
 
 
+#: periods a run needs for :func:`slow_mode` and :func:`long_run` (two cycles of a mode of ~20 periods, and its
+#: start), and past which :func:`settled` asks for a quiet later half
+MODE_MIN_PERIODS = 30
+
+
+def _one_sign_narrow(x: np.ndarray) -> bool:
+    """Do the steps ``x`` keep one sign with a standard deviation below :data:`SPREAD` of their mean?"""
+    return bool((np.all(x > 0) or np.all(x < 0)) and x.size > 1 and x.std(ddof=1) <= SPREAD * abs(x.mean()))
+
+
 def settled(row: dict) -> dict:
     """Settled step of a row (mean and spread of its last :data:`SETTLE` periods, in d0) and q = Delta x/(u1 T1)."""
     dx = np.asarray(row["dx_over_d0"], float)
@@ -80,17 +92,16 @@ def settled(row: dict) -> dict:
     half = len(last) // 2
     # a step still rising or falling within the averaged periods: the later half's mean minus the earlier half's
     trend = float(last[half:].mean() - last[:half].mean()) if half else math.nan
-    ok = (len(dx) >= MIN_PERIODS and (np.all(last > 0) or np.all(last < 0)) and std <= SPREAD * abs(mean)
-          and abs(trend) <= SPREAD * abs(mean))
+    ok = (len(dx) >= MIN_PERIODS and _one_sign_narrow(last) and abs(trend) <= SPREAD * abs(mean))
+    if len(dx) >= MODE_MIN_PERIODS:
+        # a wandering run can hold still for SETTLE periods (slit_r45_C2_long: +0.159 over its last 8, -0.15 ..
+        # +0.21 over its later half): a long run must be quiet over its later half too, else long_run speaks for it
+        ok = ok and _one_sign_narrow(dx[len(dx) // 2:])
     sem = std / math.sqrt(len(last))
     # the periods are correlated (a slow mode drifts them): the uncertainty of the mean counts the trend in full
     return {"mean": mean, "std": std, "sem": sem, "trend": trend, "error": math.hypot(sem, trend),
             "min": float(last.min()), "max": float(last.max()), "periods": len(dx), "averaged": len(last),
             "settled": bool(ok), "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
-
-
-#: periods a run needs for :func:`slow_mode` (two cycles of a mode of ~20 periods, and its start)
-MODE_MIN_PERIODS = 30
 
 
 def _autocorrelation(x: np.ndarray, max_lag: int) -> np.ndarray:
@@ -298,12 +309,15 @@ def _sickle(half: dict, keys: dict, f5_keys: set, engine: str = "lbm") -> dict |
         if not cand:
             return None
         found.append(_pick(cand))
-    results = [{"params": {"u1": s["u1"], "T1": s["T1"], "A": s["A"]}, "d0": s["d0"], "dx_over_d0": s["mean"],
+    # the step a cell's progress is planned on: settled, or a long run's mean over its wandering (decision 39)
+    steps = [(_long_or_settled(s) or s)["mean"] for s in found]
+    results = [{"params": {"u1": s["u1"], "T1": s["T1"], "A": s["A"]}, "d0": s["d0"], "dx_over_d0": step,
                 "dx": [d * s["d0"] for d in s["dx_over_d0"]], "chi": s["chi"], "T1_over_tR": s["T1_over_tR"],
-                "wall_s": s["wall_s"]} for s in found]
+                "wall_s": s["wall_s"]} for s, step in zip(found, steps)]
     p = plan(study, results=results, method=engine, preset="half")
     p = dataclasses.replace(p, source=f"walled study ({ENGINE_LABELS[engine]} engine, each cell at its own T1/t_R; the "
-                                      f"mean of its last {SETTLE} periods)")
+                                      f"mean of its last {SETTLE} periods, or of a long run's periods after its "
+                                      "start)")
     return {"runs": found, "progress_mm": {c["name"]: c["progress_m"] * 1e3 for c in p.cells},
             "paper_progress_mm": PAPER_EXAMPLE_PROGRESS_MM, "plan": p.as_dict()}
 
@@ -427,8 +441,12 @@ def _engine_checks(res: dict, label: str) -> list:
     else:
         h, s = sk["runs"]
         mm = sk["progress_mm"]
-        out.append(check(claim, f"{mm['healthy']:.2f} mm vs {mm['sickle']:.2f} mm after 250 s (steps {_step(h)} and "
-                                f"{_step(s)} d0 per period)", _ahead(h, s)))
+        def basis(r):  # what a cell's progress is planned on (_sickle)
+            return ("settled step" if r["settled"] else "long-run mean" if r.get("long")
+                    else f"last {r['averaged']} periods, not settled")
+        out.append(check(claim, f"{mm['healthy']:.2f} mm vs {mm['sickle']:.2f} mm after 250 s, planned on the "
+                                f"{basis(h)} and the {basis(s)} (steps {_step(h)} and {_step(s)} d0 per period)",
+                         _ahead(h, s)))
     for c in res["controls"]:
         a1, a4 = c["A1"], c["A4"]
         l1, l4 = _long_or_settled(a1) or a1, _long_or_settled(a4) or a4

@@ -45,6 +45,12 @@ CS = 1.0 / math.sqrt(3.0)
 MACH_MAX = 0.1
 
 
+def lattice_viscosity(tau: float) -> float:
+    """Kinematic viscosity nu = cs^2 (tau - 1/2) = (tau - 1/2)/3 of a D3Q19 lattice at relaxation time ``tau``
+    (lattice units dx^2/dt): the one definition (the channel, the lattice planner and the configs use it)."""
+    return (tau - 0.5) / 3.0
+
+
 def codegen_cache_dir() -> Path:
     """The compiled-kernel cache: ``$SOFTPROP_CODEGEN_CACHE`` or ``<tmp>/softprop-codegen-<uid>``.
 
@@ -214,7 +220,7 @@ class ChannelConfig:
 
     @property
     def nu(self) -> float:
-        return (self.tau - 0.5) / 3.0
+        return lattice_viscosity(self.tau)
 
     @property
     def eta(self) -> float:
