@@ -26,11 +26,12 @@ def capsule_rows(taus, t_R_steps_tau1=2400.0, C=0.5):
     t_R in viscous units (t_R in steps scales as 1/nu), BGK at tau = 1 and TRT at each tau: v/u~ and Delta y/d0
     after 6 t_R, beside the Stokesian value of the same capsule."""
     from softprop.experiments.validation import capsule_lbm_vs_stokes
+    from softprop.lattice import lattice_viscosity
 
     rows = []
-    nu1 = 1.0 / 6.0
+    nu1 = lattice_viscosity(1.0)
     for coll, tau in [("bgk", 1.0)] + [("trt", t) for t in taus]:
-        t_R = t_R_steps_tau1 * nu1 / ((tau - 0.5) / 3.0)
+        t_R = t_R_steps_tau1 * nu1 / lattice_viscosity(tau)
         t0 = time.perf_counter()
         try:
             r = capsule_lbm_vs_stokes(C=C, ny=32, Sx=32, Sz=32, t_R_steps=t_R, relax=6.0, subdivisions=2, r0=5.0,
