@@ -173,6 +173,10 @@ CASES = {
                        ("2", 0.2), ("3", 0.3))},
     "slit_S1_C06_T174": {"preset": "half", "C1": 0.06, "T1_over_tR": 174.0, "integrator": "heun", "periods": 16},
     "slit_sickle": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "integrator": "heun", "periods": 16},
+    # both wander over their 16 periods (2026-12-21): continued to 40 (their run folders copied), long enough for
+    # the long-run mean over the wandering (decision 39)
+    "slit_S1_C06_T174_40": {"preset": "half", "C1": 0.06, "T1_over_tR": 174.0, "integrator": "heun", "periods": 40},
+    "slit_sickle_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "integrator": "heun", "periods": 40},
 }
 #: the committed long studies (finished rows and resumable run states; studies/README.md)
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
