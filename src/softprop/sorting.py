@@ -396,6 +396,10 @@ def record_waveform(rec: dict) -> dict | None:
     return None
 
 
+#: the relative difference of T1/t_R within which two points belong to one table of :func:`tables_from_records`
+T1_TOLERANCE = 1e-3
+
+
 def tables_from_records(records: list[dict], method: str | None = None, waveform: dict | None = None) -> list[Table]:
     """Group finished RBC points (the sweep cache's records or results) into tables by (method, chi, A, T1/t_R);
     ``method`` ('lbm' or 'stokes') keeps only that method's points.
@@ -418,15 +422,26 @@ def tables_from_records(records: list[dict], method: str | None = None, waveform
         if record_waveform(rec) != want:
             continue  # another waveform's run (or one that does not say): never read as this one's
         try:
-            key = (r.get("method", "lbm"), round(r["chi"], 4), float(r["params"]["A"]), round(r["T1_over_tR"], 3))
-            row = (float(r["C1"]), float(q_of_record(r)))
+            key = (r.get("method", "lbm"), round(r["chi"], 4), float(r["params"]["A"]))
+            row = (float(r["T1_over_tR"]), float(r["C1"]), float(q_of_record(r)))
         except (KeyError, TypeError, ValueError, ZeroDivisionError):
             continue  # not an RBC point of this kind (a foreign or hand-made record)
         groups.setdefault(key, []).append(row)
     out = []
-    for (m, chi, A, tt), pts in sorted(groups.items()):
-        pts = sorted(set(pts))
-        out.append(Table(chi, A, tuple(p[0] for p in pts), tuple(p[1] for p in pts), tt, m))
+    for (m, chi, A), rows in sorted(groups.items()):
+        # one table per T1/t_R, equal within T1_TOLERANCE: a run set by its groups (the half preset: C1 through
+        # kS at fixed T1/t_R) rounds T1 to whole steps, so its T1/t_R differs from point to point by ~1e-4
+        rows.sort()
+        clusters = [[rows[0]]]
+        for row in rows[1:]:
+            if row[0] - clusters[-1][0][0] <= T1_TOLERANCE * clusters[-1][0][0]:
+                clusters[-1].append(row)
+            else:
+                clusters.append([row])
+        for cl in clusters:
+            pts = sorted({(c, q) for _, c, q in cl})
+            tt = round(float(np.mean([t for t, _, _ in cl])), 3)
+            out.append(Table(chi, A, tuple(p[0] for p in pts), tuple(p[1] for p in pts), tt, m))
     return out
 
 

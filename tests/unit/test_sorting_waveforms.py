@@ -116,3 +116,14 @@ def test_a_stokes_row_names_its_waveform():
     p = waveform_params(flow)
     assert p["waveform"] == "piecewise" and p["levels"] == [1.0, -0.25] and p["durations"] == [1.0, 4.0]
     assert record_waveform({"params": {**p, "u1": 1, "T1": 1, "A": 2}}) != RECTANGULAR
+
+
+def test_points_a_step_apart_in_T1_share_a_table_and_another_T1_does_not():
+    """A run set by its groups rounds T1 to whole lattice steps, so its T1/t_R differs from point to point by
+    ~1e-4 (86.911, 86.921 for the half preset's C1 = 0.03, 0.06): those points make one table; a point at twice
+    the T1/t_R makes its own."""
+    rows = [dict(result(c, q, method="slit", **RECT), T1_over_tR=t)
+            for c, q, t in ((0.03, 0.003, 86.911), (0.06, 0.004, 86.921), (0.12, 0.005, 86.916), (0.06, 0.009, 174.0))]
+    tables = tables_from_records(rows, "slit")
+    assert [t.C1 for t in tables] == [(0.03, 0.06, 0.12), (0.06,)]
+    assert tables[0].T1_over_tR == pytest.approx(86.916, abs=1e-3) and tables[1].T1_over_tR == 174.0

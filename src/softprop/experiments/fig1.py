@@ -70,6 +70,12 @@ def plot(res: dict, out_dir) -> list[Path]:
     ax[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=7, frameon=False, ncol=2)
     ax[1].plot(np.concatenate([[0.0], res["minima_t_over_T"]]), np.concatenate([[0.0], res["minima_over_d0"]]),
                "o-", color="tab:blue")
+    # the run ends at a minimum that has no later sample to make it local: drawn open, so the last period's step
+    # of the title shows as the last segment
+    ax[1].plot([res["minima_t_over_T"][-1] if len(res["minima_t_over_T"]) else 0.0, res["t_over_T"][-1]],
+               [res["minima_over_d0"][-1] if len(res["minima_over_d0"]) else 0.0, res["xc_over_d0"][-1]], "o--",
+               color="tab:blue", mfc="white", label="end of the run")
+    ax[1].legend(loc="upper left", fontsize=7, frameon=False)
     ax[1].set_xlabel("t / T")
     ax[1].set_ylabel(r"minima of $x_c / d_0$")
     ax[1].set_title(rf"$\Delta x / d_0$ = {s['dx_over_d0']:.3g} (last period)", fontsize=9)
