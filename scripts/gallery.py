@@ -37,22 +37,25 @@ RBC_CMD = ["run", "rbc", "--set", "engine=slit", "--set", "preset=half", "--set"
 #: per figure (the PNG's stem): its section title and the paragraph of what it shows and what to read off it
 TEXT = {
     "fig1": ("Fig. 1: a red blood cell in the walled channel",
-             "One red blood cell in the walled lattice-Boltzmann channel over three periods of the asymmetric flow "
-             "(A = 4: a short fast forward section, then a four times longer, four times slower backward one; zero "
-             "mean flow). Left: the centre x_c(t) in cell diameters d0, the first period (the start from the rest "
-             "shape) shaded; the dots are the local minima of x_c. Second panel: the minima alone, from the start; "
-             "their rise from one period to the next is the net step Delta x the paper is about (the title gives "
-             "the last period's). Right: the cell's outline at the end of the forward (purple) and the backward "
-             "(orange) section, cut by the mid-plane and seen along z. Read off: the minima climb, so the cell "
-             "steps forward although the flow has no mean; in these quick runs (T1 = 10 t_R, a coarse grid) most "
-             "of the climb is the start-up period and the step after it is small, and the two outlines differ "
-             "only slightly."),
-    "fig1_3d": ("Fig. 1e: the cell's shapes in 3-D (lattice)",
+             "One red blood cell in the walled channel over three periods of the asymmetric flow (A = 4: a short "
+             "fast forward section, then a four times longer, four times slower backward one; zero mean flow), on "
+             "the slit Stokes engine (steady Stokes flow between the two walls on the lattice's grid, "
+             "[docs/slit.md](slit.md)) at the paper's T1 = 87 t_R, on half the paper's grid (r0 = 4.5 grid "
+             "spacings, 642 membrane nodes). Left: the centre x_c(t) in cell diameters d0, the first period (the "
+             "start from the rest shape) shaded; the dots are the local minima of x_c. Second panel: the minima "
+             "from the start, and the run's end (open marker); their rise from one period to the next is the net "
+             "step Delta x the paper is about (the title gives the last period's). Right: the cell's outline at "
+             "the end of the forward (purple) and the backward (orange) section, cut by the mid-plane and seen "
+             "along z. Read off: the minima climb, so the cell steps forward although the flow has no mean; the "
+             "first period's step carries the start from rest, and the later ones are the step per period (three "
+             "periods are not yet a settled step: the walled study below has the long runs); the two outlines "
+             "differ, the cell bends one way in the forward flow and the other way in the backward flow."),
+    "fig1_3d": ("Fig. 1e: the cell's shapes in 3-D",
                 "The same run's membrane at the end of the forward (left) and the backward (right) section of the "
                 "last period, in d0 and centred on the cell. Read off: how differently the cell is shaped in the "
                 "two sections (the difference that makes its speed relative to the flow differ, hence the net "
-                "step); at the quick preset's short T1 = 10 t_R the cell has little time to deform and the two "
-                "shapes are close to the resting biconcave disc. The slit run below shows the paper's longer T1."),
+                "step): at the paper's T1 = 87 t_R the cell has time to take the shape each section's flow gives "
+                "it."),
     "fig2": ("Fig. 2: shape-dependent entrainment of a capsule in steady flow",
              "A capsule in steady Poiseuille flow. a) Its lateral extension Delta y (its size across the stream) "
              "after the flow is switched on at t = 0, at two capillary numbers C (flow strength over the capsule's "
@@ -76,22 +79,25 @@ TEXT = {
              "the forward and backward sections differ each particle steps, with the sign of Fig. 3, by more the "
              "more asymmetric the flow, levelling off towards large A."),
     "fig5": ("Fig. 5: the red blood cell's step in the walled channel",
-             "Net step of the red blood cell in the walled lattice channel against C1 at A = 4, for two "
-             "confinements chi = d0/2w (the cell's diameter over the channel's height; blue 0.38, orange 0.5), "
-             "left in d0, right as the fraction q = Delta x/(u1 T1) of the forward stroke; filled markers and "
-             "solid lines: the last period's step, open and dotted: the mean over all periods, which includes the "
-             "start from rest. Read off: in these quick runs the step is positive and grows with C1 at both "
-             "confinements, so the paper's negative branch at small C1 is not reproduced (see "
-             "[Deviations from the paper](deviations.md)); the gap between mean and last period is the start-up. "
-             "The walled study below has the longer, settled runs at the paper's T1."),
+             "Net step of the red blood cell in the walled channel (slit Stokes engine, the paper's T1 = 87 t_R, "
+             "r0 = 4.5, three periods as in the paper) against C1 at A = 4, for two confinements chi = d0/2w (the "
+             "cell's diameter over the channel's height; blue 0.38, orange 0.5), left in d0, right as the "
+             "fraction q = Delta x/(u1 T1) of the forward stroke; filled markers and solid lines: the last "
+             "period's step, open and dotted: the mean over the three periods, which includes the start from "
+             "rest. Read off: on the stiff side (C1 <= 0.12) the step is positive and grows with C1 at both "
+             "confinements, so the paper's negative branch at small C1 is not reproduced (see [Deviations from "
+             "the paper](deviations.md)); in d0 the two confinements step alike, and as a fraction of the stroke "
+             "the narrower channel (chi = 0.5) steps about twice as far, so |Delta x| is not larger at chi = "
+             "0.38. At C1 = 0.3 three periods do not give a step: on the soft side it wanders over tens of "
+             "periods (the walled study below)."),
     "fig5u": ("Fig. 5, unbounded: the red blood cell without walls",
               "The red blood cell in the unbounded Stokesian flow at the paper's regime (T1 = 87 t_R, A = 4): its "
               "net step in the last period against C1, in d0 (left) and as the fraction of the forward stroke "
               "q = Delta x/(u1 T1) (right, logarithmic axes). Read off: without walls the step is positive and "
-              "grows with C1, also as a fraction of the stroke: the paper's mechanism, here apart from the walls "
-              "and from the quick lattice preset's short T1."),
+              "grows with C1, also as a fraction of the stroke: the paper's mechanism, here apart from the walls."),
     "figS1": ("Fig. S1: four cells, two stiffnesses",
-              "Four red blood cells on the channel's axis in one walled lattice channel, 1 and 3 soft, 2 and 4 "
+              "Four red blood cells on the channel's axis in one walled lattice channel (the quick lattice preset, "
+              "T1 = 10 t_R of a soft cell), 1 and 3 soft, 2 and 4 "
               "twice as stiff (only the shear modulus kS differs). a) Each cell's x_c(t) minus its start x0: the "
               "four curves lie on top of each other; b) the maximum of x_c - x0 in each period, where the "
               "differences show (about 1e-3 d0). Read off: which cells get further and by how much; the report "
@@ -101,8 +107,8 @@ TEXT = {
                "The paper's sorting example: the net progress after 250 s of healthy (kS = 7 uN/m) and sickle-cell "
                "(10 uN/m) red blood cells, d0 = 8 um, u1 = 4.8 mm/s, A = 4, 2w = 21 um, on a logarithmic axis: "
                "the paper's numbers (blue, 3.6 mm and 1.3 mm), the planner's estimate from each cell simulated at "
-               "its own regime in the unbounded flow (orange), and the one interpolated from Fig. 5's quick "
-               "walled lattice points (green, the bar: their uncertainty). Read off: whether the healthy cells get "
+               "its own regime in the unbounded flow (orange), and the one interpolated in C1 from Fig. 5's walled "
+               "chi = 0.38 points (green; slit engine at T1 = 87 t_R, three periods each). Read off: whether the healthy cells get "
                "further than the sickle cells (the flow would sort them) and how far each estimate is from the "
                "paper's distances and ratio."),
     "walled": ("Walled study: the step per period, settled runs and the grid",
