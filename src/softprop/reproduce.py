@@ -110,18 +110,25 @@ def figure_points(name: str, params: dict) -> list:
         raise ParameterError(f"[{name}]", f"invalid parameters ({type(e).__name__}: {e})") from None
 
 
+def _on_fluid_lattice(resolved: dict) -> bool:
+    """Does a walled point (its resolved parameters) step a fluid lattice (not the slit engine)?"""
+    from softprop.config import DEFAULT_ENGINE, FLUID_LATTICE_ENGINES
+
+    return resolved.get("engine", DEFAULT_ENGINE) in FLUID_LATTICE_ENGINES
+
+
 def lattice_updates(points: list) -> tuple[int, float]:
     """(number, node updates) of the walled-lattice points among ``points``, each point counted once (Fig. 1's run
     is also a Fig. 5 point, the sickle example's lattice rows are Fig. 5's): the size of a run before it starts.
     A four-cell run (Fig. S1) counts its lattice once."""
-    from softprop.config import DEFAULT_ENGINE, FLUID_LATTICE_ENGINES, RbcLbmConfig
+    from softprop.config import RbcLbmConfig
     from softprop.lattice import plan
 
     seen: dict[str, float] = {}
     for p in points:
         r = dict(p.resolved or {})
         if (r.pop("model", None) not in ("rbc", "rbc-suspension") or p.key in seen
-                or r.get("engine", DEFAULT_ENGINE) not in FLUID_LATTICE_ENGINES):
+                or not _on_fluid_lattice(r)):
             continue  # not a lattice point (a Stokesian one, or a walled run on the slit engine)
         cfg = RbcLbmConfig(**{k: v for k, v in r.items() if k in RbcLbmConfig.model_fields})
         seen[p.key] = float(plan(cfg)["node_updates"])
@@ -193,7 +200,6 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
                 point_groups[p.key].append(n)
     all_pts = [p for n in names for p in pts[n]]
     if not quick:
-        from softprop.config import DEFAULT_ENGINE, FLUID_LATTICE_ENGINES
         from softprop.lattice import CPU_CORE_MLUPS
 
         n_lat, updates = lattice_updates(all_pts)
@@ -203,7 +209,7 @@ def reproduce(quick: bool = True, only: list[str] | None = None, scheduler: str 
                           f"{CPU_CORE_MLUPS} MLUPS (one CPU core, measured; docs/performance.md); the points are "
                           "cached, a killed run continues", stacklevel=2)
         slit = {p.key: p.resolved for p in all_pts if (p.resolved or {}).get("model") == "rbc"
-                and p.resolved.get("engine", DEFAULT_ENGINE) not in FLUID_LATTICE_ENGINES}
+                and not _on_fluid_lattice(p.resolved)}
         if slit:
             periods = sum(int(r["periods"]) for r in slit.values())
             r0 = ", ".join(sorted({f"{float(r['r0']):g}" for r in slit.values()}))

@@ -57,17 +57,15 @@ def walled_values(params: dict, drop: tuple = ()) -> dict:
     """The ``softprop run rbc`` values of a walled figure's parameters: ``engine`` (default
     :data:`WALLED_FIGURE_ENGINE`), the preset of (engine, quick) from :data:`WALLED_FIGURE_PRESETS` unless the
     table names one, then the table's other keys except ``drop`` (the figure's own, not the run's)."""
-    from softprop.config import WALLED_ENGINES
+    from softprop.config import RBC_LBM_GROUP_PRESETS, WALLED_ENGINES
     from softprop.errors import ParameterError
+    from softprop.lattice import GROUP_SETS
 
     engine = params.get("engine", WALLED_FIGURE_ENGINE)
     if engine not in WALLED_ENGINES:
         raise ParameterError("engine", f"must be one of {', '.join(WALLED_ENGINES)}, got {engine!r}")
     preset = params.get("preset") or WALLED_FIGURE_PRESETS[(engine, bool(params.get("quick", True)))]
     rest = {k: v for k, v in params.items() if k not in ("quick", "cache_dir", "engine", "preset", *drop)}
-    from softprop.config import RBC_LBM_GROUP_PRESETS
-    from softprop.lattice import GROUP_SETS
-
     if preset in RBC_LBM_GROUP_PRESETS:
         # a lattice value in an earlier lattice figure's table: say what to set on this preset instead
         for group, key in GROUP_SETS.items():
@@ -82,9 +80,10 @@ def walled_values(params: dict, drop: tuple = ()) -> dict:
 
 def walled_label(res_or_row: dict) -> str:
     """'slit Stokes, r0 = 4.5, T1 = 87 t_R' for a walled run's row (its ``method``, ``params`` and groups)."""
-    names = {"lbm": "LBM", "slit": "slit Stokes"}
+    from softprop.sorting import WALLED_METHODS
+
     m = res_or_row.get("method", "lbm")
-    return (f"{names.get(m, m)}, r0 = {float(res_or_row['params']['r0']):g}, "
+    return (f"{WALLED_METHODS.get(m, m)}, r0 = {float(res_or_row['params']['r0']):g}, "
             f"T1 = {float(res_or_row['T1_over_tR']):.0f} t_R")
 
 
