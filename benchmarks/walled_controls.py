@@ -143,6 +143,10 @@ CASES = {
     "slit_r45_C03_roma3": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "roma3", "periods": 12},
     "slit_r45_C03_hat2": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "hat2", "periods": 12},
     "slit_r45_C03_A1": {"preset": "half", "C1": 0.03, "integrator": "heun", "A": 1.0, "periods": 12},
+    # the integrator at one grid: r0 <= 6.75 runs heun, r0 >= 9 rkc2 (0.25 t_R): the 6.75 point on rkc2 says
+    # whether the change of scheme enters the resolution series
+    "slit_r675_C06_rkc2": {"preset": "half", "r0": 6.75, "C1": 0.06, "integrator": "rkc2", "periods": 12},
+    "slit_r45_C03_rkc2": {"preset": "half", "C1": 0.03, "integrator": "rkc2", "periods": 12},
     # does the stiff branch settle? slit_r45_C03's step peaks in period 5-6 and falls to half by period 12 (the
     # lattice run from rest stays at +0.0137): the same run continued to 24 periods (its run folder copied); there
     # (2026-12-21) the step oscillates (minimum +0.0072 at period 14, +0.0198 and rising at 24): continued again
@@ -332,22 +336,43 @@ def resolution_tables(path=None) -> str:
     the last periods at each r0 (642 nodes, peskin4, chi 0.375, A = 4, T1 = 87 t_R) with its uncertainty, the
     periods run and whether it settled, and the continuum estimate of the settled ones
     (:func:`softprop.experiments.walled.extrapolate`)."""
-    from softprop.experiments.walled import ENGINE_LABELS, assemble
+    from softprop.experiments.walled import ENGINE_LABELS, assemble, mesh_nodes, settled_steps
 
     res = assemble({}, [], path=path)
     out = []
     for eng, blk in res["engines"].items():
         for c1, ser in blk["resolution_by_C1"].items():
+            # every run over the shortest run's periods too: the series at one protocol (a long run's end is
+            # past a start transient that the short runs are still in)
+            n = min(s["periods"] for s in ser["runs"])
             out.append(f"**{ENGINE_LABELS[eng]}, C1 = {c1}**\n")
-            out.append("| r0 | grid | case | periods | step / d0 (mean of the last) | +- (sem, trend) | range | settled |")
-            out.append("| --- | --- | --- | --- | --- | --- | --- | --- |")
+            out.append("| r0 | grid | chi | case | periods | step / d0 (mean of the last) | +- (sem, trend) | range | "
+                       f"settled | its first {n} periods | +- |")
+            out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
             for s in ser["runs"]:
-                out.append(f"| {s['r0']:g} | {' x '.join(str(n) for n in s['grid'])} | `{s['case']}` | {s['periods']} | {s['mean']:+.4f} | {s['error']:.4f} "
-                           f"| {s['min']:+.4f} .. {s['max']:+.4f} | {'yes' if s['settled'] else 'no'} |")
+                cut = settled_steps(s["dx_over_d0"][:n], s)
+                out.append(f"| {s['r0']:g} | {' x '.join(str(n) for n in s['grid'])} | {s['chi']:.3f} | `{s['case']}` "
+                           f"| {s['periods']} | {s['mean']:+.4f} | {s['error']:.4f} | {s['min']:+.4f} .. "
+                           f"{s['max']:+.4f} | {'yes' if s['settled'] else 'no'} | {cut['mean']:+.4f} | "
+                           f"{cut['error']:.4f} |")
             cont = ser["continuum"]
             out.append("\ncontinuum (settled runs): " + (
                 f"{cont['value']:+.4f} +- {cont['error']:.4f} d0 ({cont['method']}, r0 = "
                 + ", ".join(f"{r:g}" for r in cont["r0"]) + ")" if cont else "fewer than two settled runs") + "\n")
+        if blk.get("variants"):
+            out.append(f"**{ENGINE_LABELS[eng]}, kernel, mesh and integrator at one grid** (the series run cut to the "
+                       "variant's periods)\n")
+            out.append("| C1 | r0 | case | kernel | nodes | integrator | periods | step / d0 | +- | series run, same "
+                       "periods | +- | change |")
+            out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+            for v in blk["variants"]:
+                a, b = v["variant"], v["base"]
+                out.append(f"| {a['C1']:g} | {a['r0']:g} | `{a['case']}` | {a.get('kernel') or 'peskin4'} | "
+                           f"{mesh_nodes(a)} | {a.get('integrator') or '-'} | {a['periods']} | {a['mean']:+.4f} | "
+                           f"{a['error']:.4f} | "
+                           f"`{b['case']}` {b['mean']:+.4f} | {b['error']:.4f} | "
+                           f"{100 * (a['mean'] - b['mean']) / abs(b['mean']):+.0f}% |")
+            out.append("")
     return "\n".join(out)
 
 

@@ -29,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.analysis.observables import membrane_relaxation_time, stroke_fraction, velocity_for_capillary
+from softprop.analysis.observables import (capillary_number, membrane_relaxation_time, stroke_fraction,
+                                         velocity_for_capillary)
 from softprop.errors import ParameterError, did_you_mean
 from softprop.units import UnitSystem, quantity, si_value
 
@@ -301,7 +302,7 @@ def regimes(study: Study) -> tuple[list[Regime], float]:
         t_R = membrane_relaxation_time(eta, r0, kS)
         if T1 is None:
             T1 = sim(study.T1_s, "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R
-        C1 = 2 * u1 * r0 * t_R / w**2
+        C1 = capillary_number(u1, r0, t_R, w)
         kB = c.kB_J / (c.kS_Npm * (0.5 * c.d0_m) ** 2) if c.kB_J is not None else None
         out.append(Regime(c.name, C1, C1 * study.backward_level, 2 * r0 / (2 * w), study.A, T1 / t_R,
                           float(u.to_si(t_R, "time").magnitude), kB,

@@ -238,3 +238,27 @@ def test_a_lattice_value_on_the_slit_figures_preset_is_refused_naming_the_group(
     with pytest.raises(ParameterError, match=r"^T1: .*set T1_over_tR instead"):
         fig5.points({"quick": True, "T1": 2000})
     assert len(fig5.points({"quick": True, "engine": "lbm", "T1": 11600})) == 6  # the lattice takes them
+
+
+def test_a_kernel_or_mesh_variant_is_judged_against_the_same_periods_of_its_grid_run(tmp_path):
+    """A 12-period run with another kernel (or mesh) is compared with the first 12 periods of the 48-period run at
+    its grid, not with that run's end (a start transient would otherwise pass for a kernel effect); the check can
+    fail."""
+    base = [0.01] * 12 + [0.03] * 36  # the transient: 0.01 for 12 periods, then 0.03
+    for variant, agrees in (([0.0102] * 12, True), ([0.02] * 12, False)):
+        rows = {"series": _row(base, tau=1.0), "other": _row(variant, tau=1.0, kernel="roma3"),
+                "mesh": _row(variant, tau=1.0, subdivisions=4), "tau": _row(variant, tau=0.8)}
+        for k in ("kernel", "subdivisions"):  # a run's table row records them with its lattice values
+            for r in rows.values():
+                if k in r["params"]:
+                    r["lattice"][k] = r["params"][k]
+        rows = {k: {**v, "case": k} for k, v in rows.items()}
+        res = walled.assemble({}, [], path=_table(tmp_path, rows))["engines"]["lbm"]
+        got = {v["variant"]["case"]: v for v in res["variants"]}
+        assert set(got) == {"other", "mesh"}  # tau is not a kernel or mesh change
+        assert got["other"]["base"]["mean"] == pytest.approx(0.01) and got["other"]["changed"] == ["kernel"]
+        assert got["mesh"]["changed"] == ["subdivisions"]
+        checks = [c for c in walled.checks({"engines": {"lbm": res}}) if "numerics at C1" in c["claim"]]
+        assert len(checks) == 2 and all(c["agrees"] is agrees for c in checks), checks
+        assert any("kernel roma3 instead of kernel peskin4" in c["claim"] for c in checks)
+        assert any("2562 membrane nodes instead of 642" in c["claim"] for c in checks)

@@ -84,11 +84,16 @@ def _one_sign_narrow(x: np.ndarray) -> bool:
 
 def settled(row: dict) -> dict:
     """Settled step of a row (mean and spread of its last :data:`SETTLE` periods, in d0) and q = Delta x/(u1 T1)."""
-    dx = np.asarray(row["dx_over_d0"], float)
+    return settled_steps(row["dx_over_d0"], {"d0": row["d0"], "u1": row["lattice"]["u1"], "T1": row["lattice"]["T1"]})
+
+
+def settled_steps(steps, run: dict) -> dict:
+    """:func:`settled` of the steps ``steps`` (Delta x / d0 per period) of a run with ``run``'s ``d0``, ``u1`` and
+    ``T1`` (lattice units; for q)."""
+    dx = np.asarray(steps, float)
     last = dx[-SETTLE:] if len(dx) >= MIN_PERIODS else dx[len(dx) // 2:]
     mean = float(last.mean())
     std = float(last.std(ddof=1)) if len(last) > 1 else math.inf
-    lat = row["lattice"]
     half = len(last) // 2
     # a step still rising or falling within the averaged periods: the later half's mean minus the earlier half's
     trend = float(last[half:].mean() - last[:half].mean()) if half else math.nan
@@ -101,7 +106,7 @@ def settled(row: dict) -> dict:
     # the periods are correlated (a slow mode drifts them): the uncertainty of the mean counts the trend in full
     return {"mean": mean, "std": std, "sem": sem, "trend": trend, "error": math.hypot(sem, trend),
             "min": float(last.min()), "max": float(last.max()), "periods": len(dx), "averaged": len(last),
-            "settled": bool(ok), "q": stroke_fraction(mean * row["d0"], lat["u1"], lat["T1"])}
+            "settled": bool(ok), "q": stroke_fraction(mean * run["d0"], run["u1"], run["T1"])}
 
 
 def _autocorrelation(x: np.ndarray, max_lag: int) -> np.ndarray:
@@ -165,7 +170,8 @@ def _summary(case: str, row: dict) -> dict:
     g, lat = row["groups"], row["lattice"]
     return {"case": case, "engine": engine_of(row), "C1": g["C1"], "chi": g["chi"], "T1_over_tR": g["T1_over_tR"],
             "Re": g.get("Re"), "A": lat["A"], "r0": lat["r0"], "tau": lat.get("tau"), "kernel": lat.get("kernel"),
-            "subdivisions": lat.get("subdivisions"), "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
+            "subdivisions": lat.get("subdivisions"), "integrator": lat.get("integrator"),
+            "box": [g["box_x"], g["box_z"]], "d0": row["d0"],
             "grid": [lat.get("Sx"), lat.get("ny"), lat.get("Sz")],
             "u1": lat["u1"], "T1": lat["T1"], "dx_over_d0": row["dx_over_d0"], "wall_s": row.get("wall_s"),
             "long": long_run(row), **settled(row)}
@@ -250,6 +256,22 @@ def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> 
                                     "continuum": extrapolate([s for s in picked if s["settled"]])}
     ref = resolution_by_c1.get(f"{REF_C1:.4g}", {"runs": []})["runs"]
     resolution = [s for s in ref if s["settled"]]
+    # the numerics at one grid: a run that changes only the kernel, the mesh (subdivisions) or the time integrator
+    # of a series point, beside that point's run cut to the same periods (the start transient lasts ~25 periods at
+    # C1 = 0.03: a 12-period variant is compared with the first 12 periods of a 48-period run, not with its end)
+    variants = []
+    for c, s in sorted(half.items()):
+        if not keys[c] <= f5_keys | {"r0", "kernel", "subdivisions"} or s["A"] != 4.0 \
+                or abs(s["chi"] - REF_CHI) >= 0.015:
+            continue
+        base_runs = [p for p in series.get(f"{s['C1']:.4g}", []) if p["r0"] == s["r0"]]
+        if not base_runs:
+            continue
+        b = _pick(base_runs)
+        changed = [k for k in NUMERICS_KEYS if _numerics_text(s, k) != _numerics_text(b, k)]
+        if changed:
+            cut = settled_steps(b["dx_over_d0"][:s["periods"]], b)
+            variants.append({"variant": s, "base": {**b, **cut}, "changed": changed})
     # Fig. S1 at one T1: the 2x stiffer cell (C1 / 2) at the soft cell's T1 (twice its own T1/t_R), same u1
     one_t1 = []
     for c, s in half.items():
@@ -272,7 +294,7 @@ def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> 
             if ref_pts:
                 controls.append({"A1": s, "A4": ref_pts[0]})
     return {"fig5": fig5, "resolution": resolution, "resolution_by_C1": resolution_by_c1, "figS1_one_T1": one_t1,
-            "figS1_own_T1": own_t1, "controls": controls, "sickle": _sickle(half, keys, f5_keys, engine)}
+            "figS1_own_T1": own_t1, "variants": variants, "controls": controls, "sickle": _sickle(half, keys, f5_keys, engine)}
 
 
 #: the engines of the table, in the order the report lists them, with their labels
@@ -328,7 +350,7 @@ def _table(runs: dict) -> str:
     lines = [head]
     for c, s in sorted(runs.items(), key=lambda kv: (kv[1]["engine"], kv[1]["chi"], kv[1]["A"], kv[1]["C1"],
                                                     kv[1]["r0"], kv[0])):
-        nodes = 10 * 4 ** s["subdivisions"] + 2 if s.get("subdivisions") is not None else 642
+        nodes = mesh_nodes(s)
         lines.append(f"{c:24s} {ENGINE_LABELS.get(s['engine'], s['engine']):7s} {s['C1']:6.3f} {s['chi']:5.3f} "
                      f"{s['A']:3g} {s['T1_over_tR']:5.0f} {s['r0']:5.3g} {s.get('kernel') or 'peskin4':>8s} "
                      f"{nodes:5d} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {s['trend']:+8.5f} "
@@ -388,6 +410,31 @@ def _ahead(a: dict, b: dict) -> bool | None:
     if a["max"] < b["min"]:
         return False
     return None
+
+
+#: largest relative change of the step that a change of kernel or mesh at one grid may make for the step to count
+#: as independent of it
+NUMERICS_TOLERANCE = 0.10
+
+
+#: the numerics a run may change at one grid (:func:`_block`'s variants), in the order they are named
+NUMERICS_KEYS = ("kernel", "subdivisions", "integrator")
+
+
+def _numerics_text(s: dict, key: str) -> str:
+    """A run's kernel, membrane mesh (``subdivisions``) or time integrator (lattice runs: none) in words."""
+    if key == "kernel":
+        return f"kernel {s.get('kernel') or 'peskin4'}"
+    if key == "integrator":
+        return f"integrator {s.get('integrator') or 'lattice'}"
+    return f"{mesh_nodes(s)} membrane nodes"
+
+
+def mesh_nodes(s: dict) -> int:
+    """Membrane nodes of a run summary's mesh: an icosphere of ``subdivisions`` (10 4^n + 2; the presets' 3, 642
+    nodes, where unset)."""
+    sub = s.get("subdivisions")
+    return 10 * 4 ** sub + 2 if sub is not None else 642
 
 
 #: largest relative uncertainty of a converged continuum step (the converged-walled-study issue's 5%)
@@ -453,6 +500,17 @@ def _engine_checks(res: dict, label: str) -> list:
         out.append(check(f"[{label}] A = 1 at C1 = {a4['C1']:.3g} (symmetric flow): no net step, |Delta x(A=1)| << "
                          "Delta x(A=4)", f"{_step(a1)} vs {_step(a4)}",
                          abs(l1["mean"]) + 2 * l1["error"] < 0.1 * abs(l4["mean"])))
+    for v in res.get("variants", []):
+        a, b = v["variant"], v["base"]
+        what = " and ".join(_numerics_text(a, k) for k in v["changed"])
+        was = " and ".join(_numerics_text(b, k) for k in v["changed"])
+        diff = a["mean"] - b["mean"]
+        out.append(check(f"[{label}] numerics at C1 = {a['C1']:.3g}, r0 = {a['r0']:g}: {what} instead of {was} "
+                         f"changes the step by less than {100 * NUMERICS_TOLERANCE:.0f}% or twice its error (the "
+                         "numerics, not a claim of the paper)",
+                         f"{_step(a)} vs {_step(b)} (`{b['case']}`) over the same {a['periods']} periods "
+                         f"({100 * diff / abs(b['mean']):+.0f}%)" if b["mean"] else f"{_step(a)} vs {_step(b)}",
+                         abs(diff) <= max(NUMERICS_TOLERANCE * abs(b["mean"]), 2 * math.hypot(a["error"], b["error"]))))
     for c1, ser in res["resolution_by_C1"].items():
         cont = ser["continuum"]
         obs = ", ".join(f"r0 {s['r0']:g}: {_step(s)}" for s in ser["runs"])
