@@ -334,8 +334,10 @@ def write_table(results: list[Path], path: Path) -> None:
 def resolution_tables(path=None) -> str:
     """Markdown: per engine and C1 of the study table at ``path`` (the packaged one by default), the mean step of
     the last periods at each r0 (642 nodes, peskin4, chi 0.375, A = 4, T1 = 87 t_R) with its uncertainty, the
-    periods run and whether it settled, and the continuum estimate of the settled ones
-    (:func:`softprop.experiments.walled.extrapolate`)."""
+    periods run and whether it settled, the run's confinement chi (the grid rounds the channel width) and its step
+    over the shortest run's periods (the series at one protocol), and the continuum estimate of the settled ones
+    (:func:`softprop.experiments.walled.extrapolate`); then the kernel, mesh and integrator variants at one grid
+    beside their series run over the same periods."""
     from softprop.experiments.walled import ENGINE_LABELS, assemble, mesh_nodes, settled_steps
 
     res = assemble({}, [], path=path)
@@ -344,13 +346,13 @@ def resolution_tables(path=None) -> str:
         for c1, ser in blk["resolution_by_C1"].items():
             # every run over the shortest run's periods too: the series at one protocol (a long run's end is
             # past a start transient that the short runs are still in)
-            n = min(s["periods"] for s in ser["runs"])
+            n_min = min(s["periods"] for s in ser["runs"])
             out.append(f"**{ENGINE_LABELS[eng]}, C1 = {c1}**\n")
             out.append("| r0 | grid | chi | case | periods | step / d0 (mean of the last) | +- (sem, trend) | range | "
-                       f"settled | its first {n} periods | +- |")
+                       f"settled | its first {n_min} periods | +- |")
             out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
             for s in ser["runs"]:
-                cut = settled_steps(s["dx_over_d0"][:n], s)
+                cut = settled_steps(s["dx_over_d0"][:n_min], s)
                 out.append(f"| {s['r0']:g} | {' x '.join(str(n) for n in s['grid'])} | {s['chi']:.3f} | `{s['case']}` "
                            f"| {s['periods']} | {s['mean']:+.4f} | {s['error']:.4f} | {s['min']:+.4f} .. "
                            f"{s['max']:+.4f} | {'yes' if s['settled'] else 'no'} | {cut['mean']:+.4f} | "
@@ -368,10 +370,10 @@ def resolution_tables(path=None) -> str:
             for v in blk["variants"]:
                 a, b = v["variant"], v["base"]
                 out.append(f"| {a['C1']:g} | {a['r0']:g} | `{a['case']}` | {a.get('kernel') or 'peskin4'} | "
-                           f"{mesh_nodes(a)} | {a.get('integrator') or '-'} | {a['periods']} | {a['mean']:+.4f} | "
-                           f"{a['error']:.4f} | "
+                           f"{mesh_nodes(a)} | {a.get('integrator') or 'none (lattice)'} | {v['periods']} | "
+                           f"{a['mean']:+.4f} | {a['error']:.4f} | "
                            f"`{b['case']}` {b['mean']:+.4f} | {b['error']:.4f} | "
-                           f"{100 * (a['mean'] - b['mean']) / abs(b['mean']):+.0f}% |")
+                           + (f"{100 * (a['mean'] - b['mean']) / abs(b['mean']):+.0f}% |" if b["mean"] else "- |"))
             out.append("")
     return "\n".join(out)
 

@@ -262,3 +262,44 @@ def test_a_kernel_or_mesh_variant_is_judged_against_the_same_periods_of_its_grid
         assert len(checks) == 2 and all(c["agrees"] is agrees for c in checks), checks
         assert any("kernel roma3 instead of kernel peskin4" in c["claim"] for c in checks)
         assert any("2562 membrane nodes instead of 642" in c["claim"] for c in checks)
+
+
+def _slit_row(dx, r0=4.5, **params):
+    row = _row(dx, **params)
+    row["params"] = {**SLIT_BASE, "preset": "half", "C1": row["params"]["C1"], "periods": len(dx), **params}
+    row["lattice"] = {**row["lattice"], "r0": r0, "engine": "slit", "integrator": params.get("integrator"),
+                      "subdivisions": params.get("subdivisions", 3), "kernel": params.get("kernel", "peskin4")}
+    if r0 != 4.5:
+        row["params"]["r0"] = r0
+    return row
+
+
+def test_the_integrator_is_a_variant_and_runs_are_compared_over_their_common_periods(tmp_path):
+    """On the slit engine the study's scheme (heun below r0 = 9) makes the series point; an rkc2 run at the same
+    grid is its variant, compared over the periods both have (the longer one cut, its long-run mean dropped); an
+    unsettled pair is decided only where the periods' ranges do not overlap."""
+    rng = np.random.default_rng(3)
+    series = list(0.02 + 0.01 * np.sin(np.arange(40) / 3.0))  # 40 periods, wandering: no settled mean
+    rows = {"heun": _slit_row(series, integrator="heun"),
+            "rkc2": _slit_row(list(np.array(series[:44]) + 1e-4 * rng.standard_normal(40)) + [0.5] * 4,
+                              integrator="rkc2"),  # longer than its base: the last four periods are not compared
+            "far": _slit_row([0.2] * 12, integrator="rkc2", subdivisions=4)}
+    rows = {k: {**v, "case": k} for k, v in rows.items()}
+    path = tmp_path / "study.json"
+    path.write_text(json.dumps({"source": "test", "base": BASE, "bases": {"lbm": BASE, "slit": SLIT_BASE},
+                                "rows": rows}))
+    res = walled.assemble({}, [], path=path)["engines"]["slit"]
+    assert [s["case"] for s in res["resolution_by_C1"].get("0.03", {"runs": []})["runs"]] == []  # one r0 only
+    got = {v["variant"]["case"]: v for v in res["variants"]}
+    assert set(got) == {"rkc2", "far"} and got["rkc2"]["changed"] == ["integrator"]
+    assert got["far"]["changed"] == ["subdivisions", "integrator"]
+    assert got["rkc2"]["periods"] == 40 and got["far"]["periods"] == 12
+    assert got["far"]["base"]["long"] is None and len(got["far"]["base"]["dx_over_d0"]) == 12
+    verdicts = {c["claim"].split(": ")[1].split(" instead")[0]: c for c in walled.checks({"engines": {"slit": res}})
+                if "numerics at C1" in c["claim"]}
+    # rkc2 over the 40 common periods: the same wandering, neither settled, ranges overlap: undecided
+    assert verdicts["integrator rkc2"]["agrees"] is None
+    assert "over the same 40 periods" in verdicts["integrator rkc2"]["observed"]
+    # 2562 nodes on rkc2 at 0.2 d0 per period, every period beyond the base's: it changes the step
+    far = verdicts["2562 membrane nodes and integrator rkc2"]
+    assert far["agrees"] is False and "long-run" not in far["observed"]

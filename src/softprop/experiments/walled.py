@@ -88,8 +88,21 @@ def settled(row: dict) -> dict:
 
 
 def settled_steps(steps, run: dict) -> dict:
-    """:func:`settled` of the steps ``steps`` (Delta x / d0 per period) of a run with ``run``'s ``d0``, ``u1`` and
-    ``T1`` (lattice units; for q)."""
+    """:func:`settled` of given steps.
+
+    Parameters
+    ----------
+    steps : array_like, shape (n,)
+        Delta x / d0 per period.
+    run : dict
+        ``d0``, ``u1`` and ``T1`` of the run (lattice units; for q).
+
+    Returns
+    -------
+    dict
+        ``mean``, ``std``, ``sem``, ``trend``, ``error``, ``min``, ``max`` (d0), ``periods``, ``averaged``,
+        ``settled`` and ``q`` (:func:`settled`).
+    """
     dx = np.asarray(steps, float)
     last = dx[-SETTLE:] if len(dx) >= MIN_PERIODS else dx[len(dx) // 2:]
     mean = float(last.mean())
@@ -109,6 +122,21 @@ def settled_steps(steps, run: dict) -> dict:
             "settled": bool(ok), "q": stroke_fraction(mean * run["d0"], run["u1"], run["T1"])}
 
 
+def _cut(s: dict, n: int) -> dict:
+    """A run summary over its first ``n`` periods (settled anew; no long-run mean, which needs the whole run)."""
+    if s["periods"] == n:
+        return s
+    dx = s["dx_over_d0"][:n]
+    return {**s, **settled_steps(dx, s), "dx_over_d0": dx, "long": None}
+
+
+def series_integrator(r0: float) -> str:
+    """The slit engine's time integrator in the walled study's resolution series at grid ``r0``: heun below
+    r0 = 9, rkc2 (0.25 t_R) from r0 = 9 (benchmarks/walled_controls.py; docs/slit.md "Time step"). A run on
+    the other scheme is a numerics variant of the series point, not a point of it."""
+    return "rkc2" if r0 >= 9.0 else "heun"
+
+
 def _autocorrelation(x: np.ndarray, max_lag: int) -> np.ndarray:
     """The autocorrelation of ``x`` about its mean at lags 1 .. ``max_lag`` (0 for a constant series)."""
     c = x - x.mean()
@@ -121,9 +149,9 @@ def slow_mode(row: dict) -> dict | None:
 
     The period P is the lag (in flow periods) of the largest autocorrelation of the steps after its first minimum
     (lags up to half the run); the mean is over the last ``k P`` periods (``k`` whole cycles, as many as the run
-    holds), with the spread of the ``k`` cycle means (the error bar of the mean over cycles) and the amplitude (half the range of the
-    steps in those periods). None for a run of fewer than :data:`MODE_MIN_PERIODS` periods, or one whose
-    autocorrelation has no minimum followed by a maximum within half its length (no cycle yet)."""
+    holds), with the spread of the ``k`` cycle means (the error bar of the mean over cycles) and the amplitude (half
+    the range of the steps in those periods). None for a run of fewer than :data:`MODE_MIN_PERIODS` periods, or one
+    whose autocorrelation has no minimum followed by a maximum within half its length (no cycle yet)."""
     dx = np.asarray(row["dx_over_d0"], float)
     n = dx.size
     if n < MODE_MIN_PERIODS:
@@ -220,9 +248,11 @@ def extrapolate(series: list[dict]) -> dict | None:
 
 
 def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> dict:
-    """Fig. 5, the resolution series, Fig. S1 (both ways), the A = 1 controls and the sickle example from the runs
-    ``runs`` (case -> summary) of one engine; ``params`` the cases' parameters, ``base`` the engine's base
-    parameters, ``numerics`` the keys a Fig. 5 point may set besides :data:`FIG5_KEYS` (the engine's numerics)."""
+    """Fig. 5, the resolution series, the numerics variants at one grid (kernel, mesh, integrator: ``variants``,
+    each beside its series run over their common periods), Fig. S1 (both ways), the A = 1 controls and the sickle
+    example from the runs ``runs`` (case -> summary) of one engine; ``params`` the cases' parameters, ``base`` the
+    engine's base parameters, ``numerics`` the keys a Fig. 5 point may set besides :data:`FIG5_KEYS` (the engine's
+    numerics)."""
     half = {c: s for c, s in runs.items() if params[c].get("preset") == "half"}
     preset = RBC_LBM_GROUP_PRESETS["half"]
     # what each case sets beyond its base parameters and the preset (by value: a case may override a base key,
@@ -243,7 +273,8 @@ def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> 
     # reference chi; the one at the reference C1 sets the error bars of the Fig. 5 steps
     series: dict[str, list] = {}
     for c, s in half.items():
-        if keys[c] <= f5_keys | {"r0"} and s["A"] == 4.0 and abs(s["chi"] - REF_CHI) < 0.015:
+        if keys[c] <= f5_keys | {"r0"} and s["A"] == 4.0 and abs(s["chi"] - REF_CHI) < 0.015 \
+                and s.get("integrator") in (None, series_integrator(s["r0"])):
             series.setdefault(f"{s['C1']:.4g}", []).append(s)
     resolution_by_c1 = {}
     for c1, pts in sorted(series.items(), key=lambda kv: float(kv[0])):
@@ -264,14 +295,18 @@ def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> 
         if not keys[c] <= f5_keys | {"r0", "kernel", "subdivisions"} or s["A"] != 4.0 \
                 or abs(s["chi"] - REF_CHI) >= 0.015:
             continue
-        base_runs = [p for p in series.get(f"{s['C1']:.4g}", []) if p["r0"] == s["r0"]]
+        # the series run at its C1 and r0 with every other setting (tau, dt, ...) equal: only the numerics of
+        # NUMERICS_KEYS may differ
+        rest = {k: params[c][k] for k in keys[c] - set(NUMERICS_KEYS) - {"periods"}}
+        base_runs = [p for p in series.get(f"{s['C1']:.4g}", []) if p["r0"] == s["r0"]
+                     and {k: params[p["case"]][k] for k in keys[p["case"]] - set(NUMERICS_KEYS) - {"periods"}} == rest]
         if not base_runs:
             continue
         b = _pick(base_runs)
         changed = [k for k in NUMERICS_KEYS if _numerics_text(s, k) != _numerics_text(b, k)]
         if changed:
-            cut = settled_steps(b["dx_over_d0"][:s["periods"]], b)
-            variants.append({"variant": s, "base": {**b, **cut}, "changed": changed})
+            n = min(s["periods"], b["periods"])
+            variants.append({"variant": _cut(s, n), "base": _cut(b, n), "changed": changed, "periods": n})
     # Fig. S1 at one T1: the 2x stiffer cell (C1 / 2) at the soft cell's T1 (twice its own T1/t_R), same u1
     one_t1 = []
     for c, s in half.items():
@@ -294,7 +329,8 @@ def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> 
             if ref_pts:
                 controls.append({"A1": s, "A4": ref_pts[0]})
     return {"fig5": fig5, "resolution": resolution, "resolution_by_C1": resolution_by_c1, "figS1_one_T1": one_t1,
-            "figS1_own_T1": own_t1, "variants": variants, "controls": controls, "sickle": _sickle(half, keys, f5_keys, engine)}
+            "figS1_own_T1": own_t1, "variants": variants, "controls": controls,
+            "sickle": _sickle(half, keys, f5_keys, engine)}
 
 
 #: the engines of the table, in the order the report lists them, with their labels
@@ -412,9 +448,20 @@ def _ahead(a: dict, b: dict) -> bool | None:
     return None
 
 
-#: largest relative change of the step that a change of kernel or mesh at one grid may make for the step to count
-#: as independent of it
+#: largest relative change of the step that a change of kernel, mesh or integrator at one grid may make for the
+#: step to count as independent of it
 NUMERICS_TOLERANCE = 0.10
+
+
+def _same_step(a: dict, b: dict) -> bool | None:
+    """Do two runs over the same periods step alike? Both settled: yes where they differ by at most
+    :data:`NUMERICS_TOLERANCE` of ``b`` or twice the combined uncertainty, else no. Otherwise no where the
+    averaged periods' ranges do not overlap, else undecided (None): a run in its start transient has a trend that
+    would pass any difference within twice its error."""
+    if a["settled"] and b["settled"]:
+        return abs(a["mean"] - b["mean"]) <= max(NUMERICS_TOLERANCE * abs(b["mean"]),
+                                                2 * math.hypot(a["error"], b["error"]))
+    return False if a["min"] > b["max"] or a["max"] < b["min"] else None
 
 
 #: the numerics a run may change at one grid (:func:`_block`'s variants), in the order they are named
@@ -426,7 +473,7 @@ def _numerics_text(s: dict, key: str) -> str:
     if key == "kernel":
         return f"kernel {s.get('kernel') or 'peskin4'}"
     if key == "integrator":
-        return f"integrator {s.get('integrator') or 'lattice'}"
+        return f"integrator {s.get('integrator') or 'none (lattice)'}"
     return f"{mesh_nodes(s)} membrane nodes"
 
 
@@ -505,12 +552,11 @@ def _engine_checks(res: dict, label: str) -> list:
         what = " and ".join(_numerics_text(a, k) for k in v["changed"])
         was = " and ".join(_numerics_text(b, k) for k in v["changed"])
         diff = a["mean"] - b["mean"]
+        obs = f"{_step(a)} vs {_step(b)} (`{b['case']}`) over the same {v['periods']} periods"
         out.append(check(f"[{label}] numerics at C1 = {a['C1']:.3g}, r0 = {a['r0']:g}: {what} instead of {was} "
-                         f"changes the step by less than {100 * NUMERICS_TOLERANCE:.0f}% or twice its error (the "
+                         f"changes the step by at most {100 * NUMERICS_TOLERANCE:.0f}% or twice its error (the "
                          "numerics, not a claim of the paper)",
-                         f"{_step(a)} vs {_step(b)} (`{b['case']}`) over the same {a['periods']} periods "
-                         f"({100 * diff / abs(b['mean']):+.0f}%)" if b["mean"] else f"{_step(a)} vs {_step(b)}",
-                         abs(diff) <= max(NUMERICS_TOLERANCE * abs(b["mean"]), 2 * math.hypot(a["error"], b["error"]))))
+                         obs + (f" ({100 * diff / abs(b['mean']):+.0f}%)" if b["mean"] else ""), _same_step(a, b)))
     for c1, ser in res["resolution_by_C1"].items():
         cont = ser["continuum"]
         obs = ", ".join(f"r0 {s['r0']:g}: {_step(s)}" for s in ser["runs"])
