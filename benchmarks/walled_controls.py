@@ -141,12 +141,19 @@ CASES = {
                           "periods": 12},
     "slit_r135_C03": {"preset": "half", "r0": 13.5, "C1": 0.03, "integrator": "rkc2", "periods": 12},
     "slit_r45_C03_roma3": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "roma3", "periods": 12},
+    # the dimple at r0 = 9 (1.8 dx thick): hat2's 1-dx half-support separates the two sheets there, as no kernel
+    # does at r0 = 4.5 (docs/slit.md "The stiff end at four grids")
+    "slit_r9_C03_hat2": {"preset": "half", "r0": 9.0, "C1": 0.03, "integrator": "rkc2", "kernel": "hat2",
+                         "periods": 12},
     "slit_r45_C03_hat2": {"preset": "half", "C1": 0.03, "integrator": "heun", "kernel": "hat2", "periods": 12},
     "slit_r45_C03_A1": {"preset": "half", "C1": 0.03, "integrator": "heun", "A": 1.0, "periods": 12},
     # the integrator at one grid: r0 <= 6.75 runs heun, r0 >= 9 rkc2 (0.25 t_R): the 6.75 point on rkc2 says
     # whether the change of scheme enters the resolution series
     "slit_r675_C06_rkc2": {"preset": "half", "r0": 6.75, "C1": 0.06, "integrator": "rkc2", "periods": 12},
     "slit_r45_C03_rkc2": {"preset": "half", "C1": 0.03, "integrator": "rkc2", "periods": 12},
+    # slit_r675_C015 steps backwards over its first 7 periods (-0.0017 .. -0.0008 d0, rising): continued to 24
+    # periods (its run folder copied) to see where it settles
+    "slit_r675_C015_24": {"preset": "half", "r0": 6.75, "C1": 0.015, "integrator": "heun", "periods": 24},
     # does the stiff branch settle? slit_r45_C03's step peaks in period 5-6 and falls to half by period 12 (the
     # lattice run from rest stays at +0.0137): the same run continued to 24 periods (its run folder copied); there
     # (2026-12-21) the step oscillates (minimum +0.0072 at period 14, +0.0198 and rising at 24): continued again
@@ -157,6 +164,9 @@ CASES = {
     # continued to 40 periods (their run folders copied)
     "slit_r9_C03_40": {"preset": "half", "r0": 9.0, "C1": 0.03, "integrator": "rkc2", "periods": 40},
     "slit_r9_C06_40": {"preset": "half", "r0": 9.0, "C1": 0.06, "integrator": "rkc2", "periods": 40},
+    # slit_r9_C03_40 at its period 20 (2026-12-22: +0.0047 d0 per period, flat from period 13): 24 periods as a
+    # table row while the 40 run on (its run folder copied)
+    "slit_r9_C03_24": {"preset": "half", "r0": 9.0, "C1": 0.03, "integrator": "rkc2", "periods": 24},
     # the slow shape mode (item 2): >= 2e4 t_R (46 periods of 435 t_R) on the soft side, A = 4 and A = 1
     "slit_r45_C12_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "periods": 46},
     "slit_r45_C12_A1_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "A": 1.0, "periods": 46},
