@@ -370,7 +370,9 @@ def resolution_tables(path=None) -> str:
             cont = ser["continuum"]
             out.append("\ncontinuum (settled runs): " + (
                 f"{cont['value']:+.4f} +- {cont['error']:.4f} d0 ({cont['method']}, r0 = "
-                + ", ".join(f"{r:g}" for r in cont["r0"]) + ")" if cont else "fewer than two settled runs") + "\n")
+                + ", ".join(f"{r:g}" for r in cont["r0"])
+                + ("" if cont["monotone"] else "; not monotonic in r0") + ")" if cont else
+                "fewer than two settled runs") + "\n")
         if blk.get("variants"):
             out.append(f"**{ENGINE_LABELS[eng]}, kernel, mesh and integrator at one grid** (the series run cut to the "
                        "variant's periods)\n")

@@ -59,6 +59,7 @@ def test_extrapolation_recovers_a_second_order_limit():
     bumpy = [{"r0": r, "mean": m} for r, m in ((3.375, 0.0074), (4.5, 0.0137), (6.75, 0.0045))]
     ex = walled.extrapolate(bumpy)
     assert ex["error"] > abs(ex["value"] - 0.0045) - 1e-12
+    assert not ex["monotone"] and walled.extrapolate(pts)["monotone"] and two["monotone"]
 
 
 def _row(dx, C1=0.03, chi=0.375, A=4.0, T1_over_tR=87.0, **params):

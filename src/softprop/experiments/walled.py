@@ -230,21 +230,29 @@ def extrapolate(series: list[dict]) -> dict | None:
     """The continuum value of a resolution series (settled steps at three or more r0, or two): a fit
     step = s_inf + b / r0^2 (second order, the order of both engines' grids) through every point, with the
     uncertainty the larger of the fit's standard error and the finest point's distance from s_inf; with two points
-    the finest value, its uncertainty the difference of the two. None below two points."""
+    the finest value, its uncertainty the difference of the two. ``monotone``: whether the steps rise or fall
+    steadily with r0 (if not, the grids are outside the asymptotic range and the estimate is a bracket, not an
+    extrapolation). None below two points."""
     pts = sorted(series, key=lambda s: s["r0"])
     if len(pts) < 2:
         return None
     r0 = np.array([s["r0"] for s in pts])
     y = np.array([s["mean"] for s in pts])
+    # a series that rises and falls with r0 is outside the asymptotic range, where no fit order is justified: said
+    # with the estimate (its error, at least the finest run's distance from the fit, stays conservative)
+    d = np.diff(y)
+    monotone = bool(np.all(d >= 0) or np.all(d <= 0))
     if len(pts) == 2:
-        return {"value": float(y[-1]), "error": float(abs(y[-1] - y[-2])), "r0": r0.tolist(), "method": "finest"}
+        return {"value": float(y[-1]), "error": float(abs(y[-1] - y[-2])), "r0": r0.tolist(), "method": "finest",
+                "monotone": monotone}
     X = np.vstack([np.ones_like(r0), r0**-2.0]).T
     coef, *_ = np.linalg.lstsq(X, y, rcond=None)
     resid = y - X @ coef
     dof = len(pts) - 2
     cov = np.linalg.inv(X.T @ X) * (float(resid @ resid) / dof if dof else 0.0)
     err = max(math.sqrt(cov[0, 0]), abs(y[-1] - coef[0]))
-    return {"value": float(coef[0]), "error": float(err), "r0": r0.tolist(), "method": "fit 1/r0^2"}
+    return {"value": float(coef[0]), "error": float(err), "r0": r0.tolist(), "method": "fit 1/r0^2",
+            "monotone": monotone}
 
 
 def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> dict:
@@ -562,7 +570,8 @@ def _engine_checks(res: dict, label: str) -> list:
         obs = ", ".join(f"r0 {s['r0']:g}: {_step(s)}" for s in ser["runs"])
         if cont is not None:
             obs += (f"; continuum {cont['value']:+.4f} +- {cont['error']:.4f} ({cont['method']}, "
-                    f"{100 * cont['error'] / abs(cont['value']):.0f}%)")
+                    f"{100 * cont['error'] / abs(cont['value']):.0f}%"
+                    + ("" if cont["monotone"] else "; not monotonic in r0: outside the asymptotic range") + ")")
         out.append(check(f"[{label}] resolution at C1 = {c1}: the settled step converged within "
                          f"{100 * CONVERGED:.0f}% (the numerics, not a claim of the paper)", obs,
                          cont["error"] <= CONVERGED * abs(cont["value"]) if cont is not None else None))
