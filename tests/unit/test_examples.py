@@ -92,7 +92,7 @@ def test_figure_example_quick(path, tmp_path, shared_cache):
     for c in entry["checks"]:
         assert c["claim"].strip() and str(c["observed"]).strip()
         assert c["agrees"] is True or c["agrees"] is False or c["agrees"] is None
-        row = [ln for ln in rows if ln.startswith("| " + c["claim"].replace("|", "\\|")[:40])]
+        row = [ln for ln in rows if ln.startswith("| " + c["claim"].replace("|", "\\|") + " |")]
         assert row and row[0].rstrip().endswith(f"| {mark[c['agrees']]} |"), (c, row)
     assert rows and all(len(re.findall(r"(?<!\\)\|", ln)) == 4 for ln in rows)  # 3 columns, pipes escaped
 
