@@ -2,6 +2,7 @@
 
     python scripts/gallery.py                                  # runs reproduce --quick and the slit RBC run first
     python scripts/gallery.py --reproduce DIR [--rbc-run DIR]  # reuses finished folders (no simulation)
+    python scripts/gallery.py --only walled --reproduce DIR    # one figure from `softprop reproduce --only walled`
 
 ``--reproduce DIR``: a finished ``softprop reproduce`` output folder (its ``figures/*.png`` and ``report.json``);
 without it the script runs ``softprop reproduce --quick --out WORK/reproduce`` (the point cache there makes a
@@ -19,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -133,6 +135,8 @@ TEXT = {
 
 #: the page's order: reproduce's figures in the report's order, then the slit RBC's shapes
 ORDER = ["fig1", "fig1_3d", "fig2", "fig3", "fig4", "fig5", "fig5u", "figS1", "sickle", "walled", RBC_SHAPES]
+#: the dpi at which reproduce draws its figures
+DRAWN_AT = 130.0
 _VERDICT = {True: "reproduced", False: "**not reproduced**", None: "undecided"}
 
 
@@ -153,7 +157,7 @@ def shrink(src: Path, dest: Path, factor: float = 1.0) -> None:
     img.quantize(colors=256, method=Image.Quantize.MEDIANCUT).save(dest, optimize=True)
 
 
-def copy_figures(figures: Path, dest: Path, dpi: float = 100.0, drawn_at: float = 130.0) -> list[str]:
+def copy_figures(figures: Path, dest: Path, dpi: float = 100.0, drawn_at: float = DRAWN_AT) -> list[str]:
     """Every PNG of ``figures`` into ``dest`` scaled by ``dpi / drawn_at`` (:func:`shrink`); the stems."""
     dest.mkdir(parents=True, exist_ok=True)
     names = []
@@ -249,15 +253,51 @@ def write_page(gallery: Path, page: Path, report: dict | None = None, source: st
         L += ["", source]
     L += [""]
     for stem in stems:
-        title, text = TEXT.get(stem, (stem, f"A figure of the reproduction, `{stem}.png`."))
-        more = (extra or {}).get(stem)
-        L += [f"## {title}", "", f"![{title}]({rel}/{stem}.png)", "", text + (f" {more}" if more else ""), ""]
-        claims = _claims(report, stem)
-        if claims:
-            L += claims + [""]
+        L += section(stem, rel, report, (extra or {}).get(stem))
     text = "\n".join(L)
     page.write_text(text)
     return text
+
+
+def section(stem: str, rel: str, report: dict | None = None, more: str | None = None) -> list[str]:
+    """The page's lines for the figure ``stem``: its title, the image (``rel``: the gallery folder relative to the
+    page), the paragraph of :data:`TEXT` (then ``more``) and the claims of ``report`` on it; ends with a blank."""
+    title, text = TEXT.get(stem, (stem, f"A figure of the reproduction, `{stem}.png`."))
+    L = [f"## {title}", "", f"![{title}]({rel}/{stem}.png)", "", text + (f" {more}" if more else ""), ""]
+    claims = _claims(report, stem)
+    return L + (claims + [""] if claims else [])
+
+
+def replace_section(page_text: str, stem: str, lines: list[str]) -> str:
+    """``page_text`` (a page of :func:`write_page`) with the section of ``stem`` (from its ``## `` title to the
+    next one) replaced by ``lines``; a page without that section is refused (ValueError)."""
+    title = TEXT.get(stem, (stem, ""))[0]
+    parts = re.split(r"(?m)^(?=## )", page_text)
+    hits = [i for i, p in enumerate(parts) if p.startswith(f"## {title}\n")]
+    if len(hits) != 1:
+        raise ValueError(f"the page has {len(hits)} sections titled {title!r} (expected one)")
+    new = "\n".join(lines)
+    parts[hits[0]] = new if new.endswith("\n") else new + "\n"
+    return "".join(parts)
+
+
+def update_one(stem: str, rep_dir: Path, docs: Path, dpi: float = 100.0) -> None:
+    """Replace one figure of the shipped gallery (its PNG and its section, claims included) by that of the
+    finished ``softprop reproduce --only`` folder ``rep_dir``, keeping every other section as it is."""
+    src = rep_dir / "figures" / f"{stem}.png"
+    if not src.is_file():
+        sys.exit(f"gallery: --only {stem}: {src} does not exist (run `softprop reproduce --only {stem}` first)")
+    page = docs / "gallery.md"
+    gallery = docs / "gallery"
+    rj = rep_dir / "report.json"
+    report = json.loads(rj.read_text()) if rj.is_file() else None
+    rel = gallery.resolve().relative_to(page.parent.resolve()).as_posix()
+    try:
+        text = replace_section(page.read_text(), stem, section(stem, rel, report))
+    except ValueError as e:
+        sys.exit(f"gallery: --only {stem}: {e}")
+    shrink(src, gallery / src.name, dpi / DRAWN_AT)
+    page.write_text(text)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -268,8 +308,17 @@ def main(argv: list[str] | None = None) -> int:
                     help="where the simulations run when no folder is given (default gallery-work)")
     ap.add_argument("--docs", type=Path, default=ROOT / "docs", metavar="DIR", help="the docs folder")
     ap.add_argument("--dpi", type=float, default=100.0)
+    ap.add_argument("--only", metavar="FIGURE",
+                    help="replace only this figure's image and section (with its claims) from --reproduce DIR, a "
+                         "`softprop reproduce --only FIGURE` folder; the rest of the page stays as shipped")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
+    if a.only:
+        if a.reproduce is None:
+            sys.exit("gallery: --only needs --reproduce DIR (a finished `softprop reproduce --only FIGURE` folder)")
+        update_one(a.only, a.reproduce, a.docs, a.dpi)
+        print(f"updated the {a.only} section of {a.docs / 'gallery.md'} in {time.perf_counter() - t0:.0f} s")
+        return 0
     rep_dir = a.reproduce
     if rep_dir is None:
         rep_dir = a.work / "reproduce"

@@ -28,7 +28,7 @@ import math
 import sys
 from fractions import Fraction
 
-from softprop.analysis.observables import capillary_number
+from softprop.analysis.observables import capillary_number, confinement
 from softprop.errors import ParameterError
 # the lattice speed of sound (D3Q19) and the largest Mach number a run accepts: the fluid kernel's own
 from softprop.lbm.channel import CS, MACH_MAX, lattice_viscosity  # noqa: F401 (re-exported: lbm.run, config)
@@ -52,7 +52,7 @@ def groups_of(cfg) -> dict[str, float]:
     w = 0.5 * cfg.ny
     t_R = cfg.t_R
     d0 = 2.0 * cfg.r0
-    return {"chi": d0 / cfg.ny, "Re": abs(cfg.u1) * cfg.ny / nu, "C1": capillary_number(cfg.u1, cfg.r0, t_R, w),
+    return {"chi": confinement(cfg.r0, w), "Re": abs(cfg.u1) * cfg.ny / nu, "C1": capillary_number(cfg.u1, cfg.r0, t_R, w),
             "T1_over_tR": cfg.T1 / t_R, "kalpha_over_kS": cfg.kalpha / cfg.kS,
             "kB_over_kS_r0sq": cfg.kB / (cfg.kS * cfg.r0**2), "kV_over_kS": cfg.kV / cfg.kS,
             "box_x": cfg.Sx / d0, "box_z": cfg.Sz / d0}

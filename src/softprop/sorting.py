@@ -29,8 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.analysis.observables import (capillary_number, membrane_relaxation_time, stroke_fraction,
-                                         velocity_for_capillary)
+from softprop.analysis.observables import (capillary_number, confinement, membrane_relaxation_time,
+                                         stroke_fraction, velocity_for_capillary)
 from softprop.errors import ParameterError, did_you_mean
 from softprop.units import UnitSystem, quantity, si_value
 
@@ -304,7 +304,7 @@ def regimes(study: Study) -> tuple[list[Regime], float]:
             T1 = sim(study.T1_s, "time") if study.T1_s is not None else PAPER_T1_OVER_TR * t_R
         C1 = capillary_number(u1, r0, t_R, w)
         kB = c.kB_J / (c.kS_Npm * (0.5 * c.d0_m) ** 2) if c.kB_J is not None else None
-        out.append(Regime(c.name, C1, C1 * study.backward_level, 2 * r0 / (2 * w), study.A, T1 / t_R,
+        out.append(Regime(c.name, C1, C1 * study.backward_level, confinement(r0, w), study.A, T1 / t_R,
                           float(u.to_si(t_R, "time").magnitude), kB,
                           sim={"eta": eta, "w": w, "u1": u1, "r0": r0, "kS": kS, "t_R": t_R, "T1": T1},
                           shape=study.shape))

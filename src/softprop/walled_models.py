@@ -73,7 +73,7 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
 def walled_config(rc: RunConfig, section: WalledSection, engine: str, passed: dict | None = None) -> RbcLbmConfig:
     """The walled config that runs the Stokesian config ``rc`` (a membrane model) at its groups on the lattice of
     ``section`` with ``engine``; ``passed``: walled keys given as they are (kernel, collision, ...)."""
-    from softprop.analysis.observables import capillary_number, membrane_relaxation_time
+    from softprop.analysis.observables import capillary_number, confinement, membrane_relaxation_time
     from softprop.lattice import lattice_values
 
     flow, p = rc.flow, rc.particle
@@ -91,7 +91,7 @@ def walled_config(rc: RunConfig, section: WalledSection, engine: str, passed: di
         raise ParameterError("w", f"must exceed the capsule's radius r0 = {r0:.4g} (it must fit the channel), "
                                   f"got {w!r}")
     t_R = membrane_relaxation_time(eta, r0, p.kS)
-    groups = {"chi": 2.0 * r0 / (2.0 * w), "Re": section.Re, "C1": capillary_number(u1, r0, t_R, w),
+    groups = {"chi": confinement(r0, w), "Re": section.Re, "C1": capillary_number(u1, r0, t_R, w),
               "T1_over_tR": flow.T1 / t_R, "kalpha_over_kS": 1.0,  # the capsule's strain has no area term
               "kB_over_kS_r0sq": max(p.kB, 1e-300) / (p.kS * r0**2),
               "kV_over_kS": max(p.kV, 1e-300) * r0 / p.kS / section.r0, "box_x": section.box, "box_z": section.box}

@@ -71,3 +71,23 @@ def test_shipped_gallery_page_lists_every_shipped_image():
     pngs = sorted(p.name for p in folder.glob("*.png"))
     assert pngs and sorted(re.findall(r"\]\(gallery/([^)]+\.png)\)", page)) == pngs
     assert sum((folder / p).stat().st_size for p in pngs) < 3e6  # small enough for the repository
+
+
+def test_one_figure_is_replaced_and_the_rest_of_the_page_kept(gallery, tmp_path):
+    """--only: the section of one figure (its claims included) is rebuilt from a new report; every other section
+    stays byte for byte, and a page without that section is refused."""
+    stems = ["fig1", "walled", gallery.RBC_SHAPES]
+    _fake_pngs(tmp_path / "gallery", stems)
+    old = {"figures": {"fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "+1", "agrees": True}]},
+                       "walled": {"checks": [{"claim": "walled: no branch", "observed": "old", "agrees": None}]}}}
+    page = tmp_path / "gallery.md"
+    text = gallery.write_page(tmp_path / "gallery", page, old)
+    new = {"figures": {"walled": {"checks": [{"claim": "walled: no branch", "observed": "new", "agrees": False}]}}}
+    out = gallery.replace_section(text, "walled", gallery.section("walled", "gallery", new))
+    assert "walled: no branch: **not reproduced** (new)" in out and "(old)" not in out
+    assert "0 reproduced, 1 not reproduced, 0 undecided" in out
+    before, after = (re.split(r"(?m)^(?=## )", t) for t in (text, out))
+    changed = [i for i, (a, b) in enumerate(zip(before, after)) if a != b]
+    assert len(before) == len(after) and changed == [2]  # the preamble, fig1, walled (changed), the shapes
+    with pytest.raises(ValueError, match="0 sections"):
+        gallery.replace_section("# Gallery\n", "walled", [])

@@ -41,6 +41,11 @@ def capillary_number(u: float, r0: float, t_R: float, w: float) -> float:
     return 2.0 * abs(u) * r0 * t_R / w**2
 
 
+def confinement(r0: float, w: float) -> float:
+    r"""chi = d0 / 2w = 2 r0 / 2w: the cell's diameter over the channel's height (the walls at y = +-w)."""
+    return (2.0 * r0) / (2.0 * w)
+
+
 def velocity_for_capillary(C: float, r0: float, t_R: float, w: float) -> float:
     r"""The centre-line speed u~ = C w^2 / (2 r0 t_R) at capillary number C (the inverse of :func:`capillary_number`)."""
     return C * w**2 / (2.0 * r0 * t_R)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from softprop.analysis.observables import capillary_number, net_steps_minima, net_steps_stroboscopic
+from softprop.analysis.observables import capillary_number, confinement, net_steps_minima, net_steps_stroboscopic
 from softprop.core.state import RunState
 
 #: version of the summary schema (3: ``units`` and ``provenance`` added; 2: one key set for all models; 1 was the
@@ -240,7 +240,7 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
         "t_R": r.t_R,
         "C1": capillary_number(r.u1, r.r0, r.t_R, r.w),
         "C2": capillary_number(r.u2, r.r0, r.t_R, r.w),
-        "chi": d0 / (2 * r.w),
+        "chi": confinement(0.5 * d0, r.w),
         "T1_over_tR": r.T1 / r.t_R,
         "period": r.period,
         "dx": dx.tolist(),

@@ -17,7 +17,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from softprop.analysis.observables import stroke_fraction, velocity_for_capillary
+from softprop.analysis.observables import confinement, stroke_fraction, velocity_for_capillary
 from softprop.experiments.common import check, legend_outside, run_figure, save, walled_label, walled_values
 from softprop.points import RBC_LBM_KEEP as KEEP, rbc_lbm_point
 
@@ -52,7 +52,7 @@ def _spec(params: dict):
     rows = []
     # chi = d0 / 2w: the preset's width (0.38 for quick, half and paper) and 0.5 (a narrower channel); a preset
     # already at 0.5 (chi05) has the one series
-    widths = {f"{2 * ref.r0 / ref.ny:.2g}": ref.ny}
+    widths = {f"{confinement(ref.r0, 0.5 * ref.ny):.2g}": ref.ny}
     widths.setdefault("0.5", int(round(2 * ref.r0 / 0.5)))
     for label, ny in widths.items():
         if params.get("chi") and label not in [str(c) for c in params["chi"]]:
@@ -62,7 +62,7 @@ def _spec(params: dict):
             if by_groups:
                 # the factor-1 point at the preset's width is the preset itself (Fig. 1's run, one cache key)
                 vals = (base if f == 1.0 else {**base, "C1": C1}) if ny == ref.ny else {
-                    **base, "chi": 2 * ref.r0 / ny, "C1": C1}
+                    **base, "chi": confinement(ref.r0, w), "C1": C1}
             else:
                 u1 = ref.u1 * f if (f is not None and ny == ref.ny) else velocity_for_capillary(C1, ref.r0, ref.t_R, w)
                 vals = {**base, "u1": u1} if ny == ref.ny else {**base, "ny": ny, "u1": u1}

@@ -10,7 +10,7 @@ from importlib import resources
 
 import numpy as np
 
-from softprop.analysis.observables import velocity_for_capillary
+from softprop.analysis.observables import confinement, velocity_for_capillary
 from softprop.analysis.shape import taylor_deformation
 from softprop.flows.profiles import SimpleShear
 from softprop.flows.waveforms import Steady
@@ -154,7 +154,7 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
               state=RunState(t=0.0, x=p.instance()))
     v = system.velocity(sst.x, u).mean(axis=1)[0]
     stokes = {"v_over_u": float(v / u), "dy_over_d0": float((sst.x[1].max() - sst.x[1].min()) / p.d0)}
-    return {"C": C, "chi": p.d0 / (2 * w), "u": u, "lbm": lbm, "stokes": stokes,
+    return {"C": C, "chi": confinement(0.5 * p.d0, w), "u": u, "lbm": lbm, "stokes": stokes,
             "volume_change_lbm": float(p.volume_change(st.x))}
 
 
