@@ -270,34 +270,62 @@ def section(stem: str, rel: str, report: dict | None = None, more: str | None = 
 
 def replace_section(page_text: str, stem: str, lines: list[str]) -> str:
     """``page_text`` (a page of :func:`write_page`) with the section of ``stem`` (from its ``## `` title to the
-    next one) replaced by ``lines``; a page without that section is refused (ValueError)."""
+    next one) replaced by ``lines``; the blank lines that separate it from the next section are kept, so replacing
+    a section by :func:`section` of the same report gives the page back byte for byte. A page without exactly one
+    section of that title is refused (ValueError)."""
     title = TEXT.get(stem, (stem, ""))[0]
     parts = re.split(r"(?m)^(?=## )", page_text)
     hits = [i for i, p in enumerate(parts) if p.startswith(f"## {title}\n")]
     if len(hits) != 1:
         raise ValueError(f"the page has {len(hits)} sections titled {title!r} (expected one)")
-    new = "\n".join(lines)
-    parts[hits[0]] = new if new.endswith("\n") else new + "\n"
+    old = parts[hits[0]]
+    parts[hits[0]] = "\n".join(lines).rstrip("\n") + old[len(old.rstrip("\n")):]
     return "".join(parts)
 
 
-def update_one(stem: str, rep_dir: Path, docs: Path, dpi: float = 100.0) -> None:
-    """Replace one figure of the shipped gallery (its PNG and its section, claims included) by that of the
-    finished ``softprop reproduce --only`` folder ``rep_dir``, keeping every other section as it is."""
-    src = rep_dir / "figures" / f"{stem}.png"
-    if not src.is_file():
-        sys.exit(f"gallery: --only {stem}: {src} does not exist (run `softprop reproduce --only {stem}` first)")
-    page = docs / "gallery.md"
-    gallery = docs / "gallery"
+def stems_of(figure: str, figures: Path) -> list[str]:
+    """The gallery's images that ``softprop reproduce --only figure`` draws into ``figures``: ``figure.png`` and
+    the known companions ``figure_*.png`` of :data:`ORDER` (fig1's 3-D shapes ``fig1_3d``), in page order."""
+    return [s for s in ORDER if (s == figure or s.startswith(f"{figure}_")) and (figures / f"{s}.png").is_file()]
+
+
+def update_one(figure: str, rep_dir: Path, docs: Path, dpi: float = 100.0) -> list[str]:
+    """Replace one figure of the shipped gallery (its PNGs and their sections, claims included) by that of the
+    finished ``softprop reproduce --only figure`` folder ``rep_dir``, keeping every other section as it is; each
+    replaced section says which folder it came from (the page's source line is the rest's). Returns the stems
+    replaced; exits with a one-line message (code 2) on a folder or page that does not fit."""
+    figures = rep_dir / "figures"
+    stems = stems_of(figure, figures)
     rj = rep_dir / "report.json"
-    report = json.loads(rj.read_text()) if rj.is_file() else None
+    if not stems or not rj.is_file():
+        _refuse(f"--reproduce: {rep_dir} has no figures/{figure}.png and report.json (run `softprop reproduce "
+                f"--only {figure} --out {rep_dir}` first)")
+    page, gallery = docs / "gallery.md", docs / "gallery"
+    if not page.is_file() or not gallery.is_dir():
+        _refuse(f"--docs: {docs} has no gallery.md and gallery/ (build the whole page first: python "
+                f"scripts/gallery.py)")
+    report = json.loads(rj.read_text())
+    made = time.strftime("%Y-%m-%d", time.gmtime(rj.stat().st_mtime))
+    cmd = f"softprop reproduce --only {figure}{' --quick' if report.get('quick') else ''}"
+    note = f"(This section: `{cmd}`, {made}; the rest of the page: the source above.)"
     rel = gallery.resolve().relative_to(page.parent.resolve()).as_posix()
+    text = page.read_text()
     try:
-        text = replace_section(page.read_text(), stem, section(stem, rel, report))
+        for s in stems:
+            text = replace_section(text, s, section(s, rel, report, note))
     except ValueError as e:
-        sys.exit(f"gallery: --only {stem}: {e}")
-    shrink(src, gallery / src.name, dpi / DRAWN_AT)
-    page.write_text(text)
+        _refuse(f"--only {figure}: {e}; a figure not yet on the page needs the whole page rebuilt")
+    for s in stems:
+        shrink(figures / f"{s}.png", gallery / f"{s}.png", dpi / DRAWN_AT)
+    from softprop.io.atomic import write_text
+
+    write_text(page, text)
+    return stems
+
+
+def _refuse(msg: str) -> None:
+    print(f"gallery: {msg}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -313,11 +341,16 @@ def main(argv: list[str] | None = None) -> int:
                          "`softprop reproduce --only FIGURE` folder; the rest of the page stays as shipped")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
-    if a.only:
+    if a.only is not None:
+        from softprop.errors import did_you_mean
+        from softprop.experiments import FIGURES
+
+        if a.only not in FIGURES:
+            ap.error(f"--only: must be one of {', '.join(FIGURES)}, got {a.only!r}" + did_you_mean(a.only, FIGURES))
         if a.reproduce is None:
-            sys.exit("gallery: --only needs --reproduce DIR (a finished `softprop reproduce --only FIGURE` folder)")
-        update_one(a.only, a.reproduce, a.docs, a.dpi)
-        print(f"updated the {a.only} section of {a.docs / 'gallery.md'} in {time.perf_counter() - t0:.0f} s")
+            ap.error("--only needs --reproduce DIR (a finished `softprop reproduce --only FIGURE` folder)")
+        stems = update_one(a.only, a.reproduce, a.docs, a.dpi)
+        print(f"updated {', '.join(stems)} in {a.docs / 'gallery.md'} in {time.perf_counter() - t0:.0f} s")
         return 0
     rep_dir = a.reproduce
     if rep_dir is None:

@@ -52,8 +52,8 @@ def groups_of(cfg) -> dict[str, float]:
     w = 0.5 * cfg.ny
     t_R = cfg.t_R
     d0 = 2.0 * cfg.r0
-    return {"chi": confinement(cfg.r0, w), "Re": abs(cfg.u1) * cfg.ny / nu, "C1": capillary_number(cfg.u1, cfg.r0, t_R, w),
-            "T1_over_tR": cfg.T1 / t_R, "kalpha_over_kS": cfg.kalpha / cfg.kS,
+    return {"chi": confinement(cfg.r0, w), "Re": abs(cfg.u1) * cfg.ny / nu,
+            "C1": capillary_number(cfg.u1, cfg.r0, t_R, w), "T1_over_tR": cfg.T1 / t_R, "kalpha_over_kS": cfg.kalpha / cfg.kS,
             "kB_over_kS_r0sq": cfg.kB / (cfg.kS * cfg.r0**2), "kV_over_kS": cfg.kV / cfg.kS,
             "box_x": cfg.Sx / d0, "box_z": cfg.Sz / d0}
 
@@ -101,7 +101,7 @@ def lattice_values(groups: dict[str, float], A: float, r0: float, tau: float, si
         if not n < MAX_AXIS:
             raise ParameterError(group, f"gives {n:.3g} nodes along an axis at r0 = {r0:g}, more than {MAX_AXIS}; "
                                         f"valid: {group} {'>' if group == 'chi' else '<'} "
-                                        f"{(d0 / MAX_AXIS) if group == 'chi' else (MAX_AXIS / d0):.3g}")
+                                        f"{confinement(r0, 0.5 * MAX_AXIS) if group == 'chi' else (MAX_AXIS / d0):.3g}")
         return int(round(n))
 
     def positive(group: str, name: str, v: float) -> float:

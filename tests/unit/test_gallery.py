@@ -91,3 +91,45 @@ def test_one_figure_is_replaced_and_the_rest_of_the_page_kept(gallery, tmp_path)
     assert len(before) == len(after) and changed == [2]  # the preamble, fig1, walled (changed), the shapes
     with pytest.raises(ValueError, match="0 sections"):
         gallery.replace_section("# Gallery\n", "walled", [])
+
+
+def test_replacing_a_section_by_the_same_report_gives_the_page_back(gallery, tmp_path):
+    """replace_section keeps the blank lines between sections: the page of write_page is its fixed point, for a
+    section in the middle and for the last one."""
+    stems = ["fig1", "fig1_3d", "walled", gallery.RBC_SHAPES]
+    _fake_pngs(tmp_path / "gallery", stems)
+    rep = {"figures": {"fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "+1", "agrees": True}]},
+                       "walled": {"checks": [{"claim": "walled: no branch", "observed": "x", "agrees": None}]}}}
+    text = gallery.write_page(tmp_path / "gallery", tmp_path / "gallery.md", rep)
+    for s in stems:
+        assert gallery.replace_section(text, s, gallery.section(s, "gallery", rep)) == text
+
+
+def test_only_replaces_a_figure_and_its_companions_and_refuses_bad_input(gallery, tmp_path, capsys):
+    """main(--only fig1): fig1.png and fig1_3d.png and their sections come from the reproduce folder, each saying
+    where it came from; the walled section stays byte for byte; an unknown figure, a missing --reproduce and a
+    folder without the figure exit 2 with one line naming the parameter."""
+    import json
+
+    docs = tmp_path / "docs"
+    _fake_pngs(docs / "gallery", ["fig1", "fig1_3d", "walled"])
+    old = {"figures": {"fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "old", "agrees": True}]}}}
+    text = gallery.write_page(docs / "gallery", docs / "gallery.md", old)
+    rep = tmp_path / "rep"
+    _fake_pngs(rep / "figures", ["fig1", "fig1_3d", "fig2"])
+    new = {"quick": True,
+           "figures": {"fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "new", "agrees": False}]}}}
+    (rep / "report.json").write_text(json.dumps(new))
+    assert gallery.main(["--only", "fig1", "--reproduce", str(rep), "--docs", str(docs)]) == 0
+    out = (docs / "gallery.md").read_text()
+    before, after = (re.split(r"(?m)^(?=## )", t) for t in (text, out))
+    assert [i for i, (a, b) in enumerate(zip(before, after)) if a != b] == [1, 2] and before[3] == after[3]
+    assert "RBC: Delta x > 0: **not reproduced** (new)" in after[1] and "(old)" not in out
+    assert all("`softprop reproduce --only fig1 --quick`" in p for p in after[1:3])
+    for args, name in [(["--only", "fig9", "--reproduce", str(rep)], "--only"),
+                       (["--only", "fig1"], "--reproduce"),
+                       (["--only", "fig5", "--reproduce", str(rep), "--docs", str(docs)], "--reproduce")]:
+        with pytest.raises(SystemExit) as e:
+            gallery.main(args)
+        err = capsys.readouterr().err.strip().splitlines()[-1]
+        assert e.value.code == 2 and name in err and "Traceback" not in err

@@ -42,7 +42,20 @@ def capillary_number(u: float, r0: float, t_R: float, w: float) -> float:
 
 
 def confinement(r0: float, w: float) -> float:
-    r"""chi = d0 / 2w = 2 r0 / 2w: the cell's diameter over the channel's height (the walls at y = +-w)."""
+    r"""The confinement chi = d0 / 2w = 2 r0 / 2w: the cell's diameter over the channel's height.
+
+    Parameters
+    ----------
+    r0 : float
+        The cell's reference radius (any length unit; d0 = 2 r0).
+    w : float
+        The channel's half-height, in the unit of ``r0`` (the walls at y = +-w).
+
+    Returns
+    -------
+    float
+        chi, dimensionless.
+    """
     return (2.0 * r0) / (2.0 * w)
 
 
