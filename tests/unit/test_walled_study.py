@@ -278,13 +278,17 @@ def _slit_row(dx, r0=4.5, **params):
 def test_the_integrator_is_a_variant_and_runs_are_compared_over_their_common_periods(tmp_path):
     """On the slit engine the study's scheme (heun below r0 = 9) makes the series point; an rkc2 run at the same
     grid is its variant, compared over the periods both have (the longer one cut, its long-run mean dropped); an
-    unsettled pair is decided only where the periods' ranges do not overlap."""
+    unsettled pair is the same step where it follows the base period by period (within 10% each), a change where
+    the periods' ranges do not overlap, and undecided otherwise."""
     rng = np.random.default_rng(3)
     series = list(0.02 + 0.01 * np.sin(np.arange(40) / 3.0))  # 40 periods, wandering: no settled mean
     rows = {"heun": _slit_row(series, integrator="heun"),
             "rkc2": _slit_row(list(np.array(series[:44]) + 1e-4 * rng.standard_normal(40)) + [0.5] * 4,
                               integrator="rkc2"),  # longer than its base: the last four periods are not compared
-            "far": _slit_row([0.2] * 12, integrator="rkc2", subdivisions=4)}
+            "far": _slit_row([0.2] * 12, integrator="rkc2", subdivisions=4),
+            # the same wandering, one period in twelve 30% off: neither the same trajectory nor a disjoint range
+            "roma3": _slit_row([v * (1.3 if i == 5 else 1.0) for i, v in enumerate(series[:12])],
+                               kernel="roma3", integrator="heun")}
     rows = {k: {**v, "case": k} for k, v in rows.items()}
     path = tmp_path / "study.json"
     path.write_text(json.dumps({"source": "test", "base": BASE, "bases": {"lbm": BASE, "slit": SLIT_BASE},
@@ -292,15 +296,17 @@ def test_the_integrator_is_a_variant_and_runs_are_compared_over_their_common_per
     res = walled.assemble({}, [], path=path)["engines"]["slit"]
     assert [s["case"] for s in res["resolution_by_C1"].get("0.03", {"runs": []})["runs"]] == []  # one r0 only
     got = {v["variant"]["case"]: v for v in res["variants"]}
-    assert set(got) == {"rkc2", "far"} and got["rkc2"]["changed"] == ["integrator"]
+    assert set(got) == {"rkc2", "far", "roma3"} and got["rkc2"]["changed"] == ["integrator"]
     assert got["far"]["changed"] == ["subdivisions", "integrator"]
     assert got["rkc2"]["periods"] == 40 and got["far"]["periods"] == 12
     assert got["far"]["base"]["long"] is None and len(got["far"]["base"]["dx_over_d0"]) == 12
     verdicts = {c["claim"].split(": ")[1].split(" instead")[0]: c for c in walled.checks({"engines": {"slit": res}})
                 if "numerics at C1" in c["claim"]}
-    # rkc2 over the 40 common periods: the same wandering, neither settled, ranges overlap: undecided
-    assert verdicts["integrator rkc2"]["agrees"] is None
+    # rkc2 over the 40 common periods: the same wandering to 1e-4 in every period, neither settled: the same step
+    assert verdicts["integrator rkc2"]["agrees"] is True
     assert "over the same 40 periods" in verdicts["integrator rkc2"]["observed"]
+    # one period off by 30%: the means agree within their trend-inflated errors, which decides nothing
+    assert verdicts["kernel roma3"]["agrees"] is None
     # 2562 nodes on rkc2 at 0.2 d0 per period, every period beyond the base's: it changes the step
     far = verdicts["2562 membrane nodes and integrator rkc2"]
     assert far["agrees"] is False and "long-run" not in far["observed"]
