@@ -26,6 +26,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -297,7 +298,7 @@ def update_one(figure: str, rep_dir: Path, docs: Path, dpi: float = 100.0) -> li
     figures = rep_dir / "figures"
     stems = stems_of(figure, figures)
     rj = rep_dir / "report.json"
-    if not stems or not rj.is_file():
+    if figure not in stems or not rj.is_file():
         _refuse(f"--reproduce: {rep_dir} has no figures/{figure}.png and report.json (run `softprop reproduce "
                 f"--only {figure} --out {rep_dir}` first)")
     page, gallery = docs / "gallery.md", docs / "gallery"
@@ -323,7 +324,7 @@ def update_one(figure: str, rep_dir: Path, docs: Path, dpi: float = 100.0) -> li
     return stems
 
 
-def _refuse(msg: str) -> None:
+def _refuse(msg: str) -> NoReturn:
     print(f"gallery: {msg}", file=sys.stderr)
     raise SystemExit(2)
 
@@ -346,9 +347,9 @@ def main(argv: list[str] | None = None) -> int:
         from softprop.experiments import FIGURES
 
         if a.only not in FIGURES:
-            ap.error(f"--only: must be one of {', '.join(FIGURES)}, got {a.only!r}" + did_you_mean(a.only, FIGURES))
+            _refuse(f"--only: must be one of {', '.join(FIGURES)}, got {a.only!r}" + did_you_mean(a.only, FIGURES))
         if a.reproduce is None:
-            ap.error("--only needs --reproduce DIR (a finished `softprop reproduce --only FIGURE` folder)")
+            _refuse("--reproduce: --only needs a finished `softprop reproduce --only FIGURE` folder")
         stems = update_one(a.only, a.reproduce, a.docs, a.dpi)
         print(f"updated {', '.join(stems)} in {a.docs / 'gallery.md'} in {time.perf_counter() - t0:.0f} s")
         return 0

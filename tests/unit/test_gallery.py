@@ -20,13 +20,13 @@ def gallery():
     return mod
 
 
-def _fake_pngs(folder: Path, stems) -> None:
+def _fake_pngs(folder: Path, stems, dpi: int = 20) -> None:
     from matplotlib.figure import Figure
 
     folder.mkdir(parents=True)
     for s in stems:
         fig = Figure(figsize=(1, 1))
-        fig.savefig(folder / f"{s}.png", dpi=20)
+        fig.savefig(folder / f"{s}.png", dpi=dpi)
 
 
 def test_page_has_one_section_per_figure(gallery, tmp_path):
@@ -116,7 +116,7 @@ def test_only_replaces_a_figure_and_its_companions_and_refuses_bad_input(gallery
     old = {"figures": {"fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "old", "agrees": True}]}}}
     text = gallery.write_page(docs / "gallery", docs / "gallery.md", old)
     rep = tmp_path / "rep"
-    _fake_pngs(rep / "figures", ["fig1", "fig1_3d", "fig2"])
+    _fake_pngs(rep / "figures", ["fig1", "fig1_3d", "fig2"], dpi=65)
     new = {"quick": True,
            "figures": {"fig1": {"checks": [{"claim": "RBC: Delta x > 0", "observed": "new", "agrees": False}]}}}
     (rep / "report.json").write_text(json.dumps(new))
@@ -126,10 +126,19 @@ def test_only_replaces_a_figure_and_its_companions_and_refuses_bad_input(gallery
     assert [i for i, (a, b) in enumerate(zip(before, after)) if a != b] == [1, 2] and before[3] == after[3]
     assert "RBC: Delta x > 0: **not reproduced** (new)" in after[1] and "(old)" not in out
     assert all("`softprop reproduce --only fig1 --quick`" in p for p in after[1:3])
+    # the images come from the reproduce folder: 65 px drawn at 130 dpi, copied at 100 dpi (the page's were 20 px)
+    from PIL import Image
+
+    assert all(Image.open(docs / "gallery" / f"{s}.png").size == (50, 50) for s in ("fig1", "fig1_3d"))
+    assert Image.open(docs / "gallery" / "walled.png").size == (20, 20)
+    (rep / "figures" / "fig1.png").unlink()  # a companion alone is not the figure
+    with pytest.raises(SystemExit) as e:
+        gallery.main(["--only", "fig1", "--reproduce", str(rep), "--docs", str(docs)])
+    assert e.value.code == 2 and "fig1.png" in capsys.readouterr().err
     for args, name in [(["--only", "fig9", "--reproduce", str(rep)], "--only"),
                        (["--only", "fig1"], "--reproduce"),
                        (["--only", "fig5", "--reproduce", str(rep), "--docs", str(docs)], "--reproduce")]:
         with pytest.raises(SystemExit) as e:
             gallery.main(args)
-        err = capsys.readouterr().err.strip().splitlines()[-1]
-        assert e.value.code == 2 and name in err and "Traceback" not in err
+        err = capsys.readouterr().err.strip().splitlines()
+        assert e.value.code == 2 and len(err) == 1 and name in err[0] and "Traceback" not in err[0]

@@ -288,7 +288,10 @@ def test_the_integrator_is_a_variant_and_runs_are_compared_over_their_common_per
             "far": _slit_row([0.2] * 12, integrator="rkc2", subdivisions=4),
             # the same wandering, one period in twelve 30% off: neither the same trajectory nor a disjoint range
             "roma3": _slit_row([v * (1.3 if i == 5 else 1.0) for i, v in enumerate(series[:12])],
-                               kernel="roma3", integrator="heun")}
+                               kernel="roma3", integrator="heun"),
+            # within 10% in every period but drifting away (gap 0 -> 9.9%): not one trajectory
+            "hat2": _slit_row([v * (1 + 0.099 * i / 11) for i, v in enumerate(series[:12])],
+                              kernel="hat2", integrator="heun")}
     rows = {k: {**v, "case": k} for k, v in rows.items()}
     path = tmp_path / "study.json"
     path.write_text(json.dumps({"source": "test", "base": BASE, "bases": {"lbm": BASE, "slit": SLIT_BASE},
@@ -296,7 +299,7 @@ def test_the_integrator_is_a_variant_and_runs_are_compared_over_their_common_per
     res = walled.assemble({}, [], path=path)["engines"]["slit"]
     assert [s["case"] for s in res["resolution_by_C1"].get("0.03", {"runs": []})["runs"]] == []  # one r0 only
     got = {v["variant"]["case"]: v for v in res["variants"]}
-    assert set(got) == {"rkc2", "far", "roma3"} and got["rkc2"]["changed"] == ["integrator"]
+    assert set(got) == {"rkc2", "far", "roma3", "hat2"} and got["rkc2"]["changed"] == ["integrator"]
     assert got["far"]["changed"] == ["subdivisions", "integrator"]
     assert got["rkc2"]["periods"] == 40 and got["far"]["periods"] == 12
     assert got["far"]["base"]["long"] is None and len(got["far"]["base"]["dx_over_d0"]) == 12
@@ -307,6 +310,22 @@ def test_the_integrator_is_a_variant_and_runs_are_compared_over_their_common_per
     assert "over the same 40 periods" in verdicts["integrator rkc2"]["observed"]
     # one period off by 30%: the means agree within their trend-inflated errors, which decides nothing
     assert verdicts["kernel roma3"]["agrees"] is None
+    assert verdicts["kernel hat2"]["agrees"] is None
     # 2562 nodes on rkc2 at 0.2 d0 per period, every period beyond the base's: it changes the step
     far = verdicts["2562 membrane nodes and integrator rkc2"]
     assert far["agrees"] is False and "long-run" not in far["observed"]
+
+
+def test_a_variant_that_follows_a_negative_or_sign_changing_series_is_judged_per_period():
+    """decision 42 on the step's sign: a variant tracking a negative series within 1% is the same step; across a
+    zero crossing the per-period test fails (10% of ~0) and the overlapping ranges leave it undecided."""
+    def summary(dx):
+        dx = list(dx)
+        return {**walled.settled_steps(dx, {"d0": 1.0, "u1": 1.0, "T1": 1.0}), "dx_over_d0": dx}
+
+    neg = -0.02 - 0.01 * np.sin(np.arange(12) / 3.0)
+    a, b = summary(neg * 1.01), summary(neg)
+    assert not a["settled"] and not b["settled"]
+    assert walled._same_step(a, b) is True
+    cross = 0.01 * np.cos(np.arange(12) / 2.0)
+    assert walled._same_step(summary(cross + 1e-4), summary(cross)) is None

@@ -464,15 +464,17 @@ NUMERICS_TOLERANCE = 0.10
 def _same_step(a: dict, b: dict) -> bool | None:
     """Do two runs over the same periods step alike? Both settled: yes where they differ by at most
     :data:`NUMERICS_TOLERANCE` of ``b`` or twice the combined uncertainty, else no. Otherwise yes where every
-    period's step of ``a`` is within :data:`NUMERICS_TOLERANCE` of ``b``'s (the two follow one trajectory, the
-    transient included, so the change cannot move what it settles at), no where the averaged periods' ranges do
-    not overlap, else undecided (None): a run in its start transient has a trend that would pass any difference
-    of means within twice its error."""
+    period's step of ``a`` is within :data:`NUMERICS_TOLERANCE` of ``b``'s and the relative gap does not grow
+    (its mean over the later half within half the tolerance): the two follow one trajectory over these periods,
+    the transient included; no where the averaged periods' ranges do not overlap, else undecided (None): a run
+    in its start transient has a trend that would pass any difference of means within twice its error."""
     if a["settled"] and b["settled"]:
         return abs(a["mean"] - b["mean"]) <= max(NUMERICS_TOLERANCE * abs(b["mean"]),
                                                 2 * math.hypot(a["error"], b["error"]))
     da, db = np.asarray(a["dx_over_d0"], float), np.asarray(b["dx_over_d0"], float)
-    if len(da) == len(db) and np.all(np.abs(da - db) <= NUMERICS_TOLERANCE * np.abs(db)):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        gap = np.abs(da - db) / np.abs(db)
+    if np.all(gap <= NUMERICS_TOLERANCE) and gap[len(gap) // 2:].mean() <= 0.5 * NUMERICS_TOLERANCE:
         return True
     return False if a["min"] > b["max"] or a["max"] < b["min"] else None
 
