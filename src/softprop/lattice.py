@@ -53,8 +53,8 @@ def groups_of(cfg) -> dict[str, float]:
     t_R = cfg.t_R
     d0 = 2.0 * cfg.r0
     return {"chi": confinement(cfg.r0, w), "Re": abs(cfg.u1) * cfg.ny / nu,
-            "C1": capillary_number(cfg.u1, cfg.r0, t_R, w), "T1_over_tR": cfg.T1 / t_R, "kalpha_over_kS": cfg.kalpha / cfg.kS,
-            "kB_over_kS_r0sq": cfg.kB / (cfg.kS * cfg.r0**2), "kV_over_kS": cfg.kV / cfg.kS,
+            "C1": capillary_number(cfg.u1, cfg.r0, t_R, w), "T1_over_tR": cfg.T1 / t_R,
+            "kalpha_over_kS": cfg.kalpha / cfg.kS, "kB_over_kS_r0sq": cfg.kB / (cfg.kS * cfg.r0**2), "kV_over_kS": cfg.kV / cfg.kS,
             "box_x": cfg.Sx / d0, "box_z": cfg.Sz / d0}
 
 
