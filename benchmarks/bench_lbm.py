@@ -65,7 +65,7 @@ def device_copy_bandwidth(nbytes=1 << 30, repeat=5) -> float:
 
 def measure(shape, steps, streaming, precision, threads, bw, target="cpu"):
     """One row: full step, bare kernel and coupled step MLUPS of one channel layout, against the roofline."""
-    from softprop.core.engines import LatticeEngine
+    from softprop.engines.lbm import LatticeEngine
     from softprop.core.loop import run
     from softprop.core.state import DriverOptions
     from softprop.flows.waveforms import RectangularPulse

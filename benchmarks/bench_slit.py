@@ -28,9 +28,10 @@ from benchmarks.common import best_of
 
 def breakdown(cfg, repeat: int) -> dict:
     from softprop.hydro.integrators import INTEGRATORS, RKC2
-    from softprop.lbm.run import build_slit_engine
+    from softprop.engines.slit import make
 
-    eng, wf = build_slit_engine(cfg)
+    eng = make(cfg)
+    wf = eng.system.waveform
     sysm, solver, ib = eng.system, eng.system.solver, eng.system.ib
     x = eng.initial_positions()
     F = np.zeros_like(x)
@@ -87,7 +88,7 @@ def main(argv=None) -> list:
                                    "periods": 1})
             row = breakdown(cfg, a.repeat)
             if a.lbm:
-                from softprop.lbm.run import measure_mlups
+                from softprop.engines.lbm import measure_mlups
 
                 lcfg = resolve_rbc_lbm({"preset": "half", "r0": r0, "precision": prec, "periods": 1})
                 mlups = measure_mlups(lcfg, steps=20)

@@ -99,10 +99,12 @@ def run_case(name: str, kind: str, params: dict, periods: int, relax_tR: float) 
 
 
 def _slit(params: dict):
-    from softprop.lbm.run import build_slit_engine, resolve
+    from softprop.config import resolve_rbc_lbm as resolve
+    from softprop.engines.slit import make
 
     cfg = resolve(params)
-    engine, wf = build_slit_engine(cfg)
+    engine = make(cfg)
+    wf = engine.system.waveform
     return cfg, engine, wf
 
 

@@ -20,7 +20,8 @@ def main(argv=None) -> dict:
     from softprop.core.execute import execute
     from softprop.core.state import DriverOptions
     from softprop.hydro.slit import SlitStokes
-    from softprop.lbm.run import walled_regime, build_slit_engine
+    from softprop.engines.common import walled_regime
+    from softprop.engines.slit import make
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--C1", type=float, default=0.06)
@@ -29,7 +30,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--out", default=None)
     a = ap.parse_args(argv)
     cfg = resolve_rbc_lbm({"engine": "slit", "preset": "half", "C1": a.C1, "periods": a.periods})
-    eng, wf = build_slit_engine(cfg)
+    eng = make(cfg)
+    wf = eng.system.waveform
     sysm = eng.system
     s = sysm.solver
     sysm.solver = SlitStokes(s.Sx, s.ny, s.Sz, s.eta, s.precision, s.workers, xz=a.xz)

@@ -208,6 +208,12 @@ CASES = {
     # the long-run mean over the wandering (decision 39)
     "slit_S1_C06_T174_40": {"preset": "half", "C1": 0.06, "T1_over_tR": 174.0, "integrator": "heun", "periods": 40},
     "slit_sickle_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "integrator": "heun", "periods": 40},
+    # the boundary-integral engine (issue 41: the walled membrane without a kernel length scale) on the slit
+    # engine's grid and groups at preset half, two meshes (642 nodes, and 162 nodes where a period costs minutes),
+    # its volume kept by projection (decision 54), rkc2 at 0.25 t_R as the slit rows
+    **{f"bim_r45_C{tag}{m}": {"engine": "bim", "preset": "half", "C1": c1, "integrator": "rkc2",
+                              **({"subdivisions": 2} if m else {}), "periods": 12}
+       for tag, c1 in (("015", 0.015), ("03", 0.03), ("06", 0.06), ("12", 0.12)) for m in ("", "_m162")},
 }
 #: the committed long studies (finished rows and resumable run states; studies/README.md)
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
@@ -216,9 +222,17 @@ SLIT_BASE = {"engine": "slit"}
 
 
 def params_of(name: str) -> dict:
-    """The ``softprop run rbc`` parameters of case ``name``: its own over its base (:data:`SLIT_BASE` for the
-    slit cases, :data:`BASE` for the lattice ones)."""
-    return {**(SLIT_BASE if name.startswith("slit_") else BASE), **CASES[name]}
+    """The ``softprop run rbc`` parameters of case ``name``: its own over its base. A case that names its
+    ``engine`` gets that engine's base (:data:`BASE` on a fluid-lattice engine, else the engine alone); the older
+    cases name it by their prefix (``slit_``: :data:`SLIT_BASE`; else the lattice's :data:`BASE`)."""
+    from softprop.engines import get
+
+    case = CASES[name]
+    if "engine" in case:
+        base = BASE if get(case["engine"]).fluid_lattice else {"engine": case["engine"]}
+    else:
+        base = SLIT_BASE if name.startswith("slit_") else BASE
+    return {**base, **case}
 
 
 def sections(p: dict) -> list[tuple[int, str, float, float, float]]:
@@ -367,7 +381,7 @@ def resolution_tables(path=None) -> str:
     over the shortest run's periods (the series at one protocol), and the continuum estimate of the settled ones
     (:func:`softprop.experiments.walled.extrapolate`); then the kernel, mesh and integrator variants at one grid
     beside their series run over the same periods."""
-    from softprop.experiments.walled import ENGINE_LABELS, assemble, mesh_nodes, settled_steps
+    from softprop.experiments.walled import assemble, engine_labels, mesh_nodes, settled_steps
 
     res = assemble({}, [], path=path)
     out = []
@@ -376,7 +390,7 @@ def resolution_tables(path=None) -> str:
             # every run over the shortest run's periods too: the series at one protocol (a long run's end is
             # past a start transient that the short runs are still in)
             n_min = min(s["periods"] for s in ser["runs"])
-            out.append(f"**{ENGINE_LABELS[eng]}, C1 = {c1}**\n")
+            out.append(f"**{engine_labels()[eng]}, C1 = {c1}**\n")
             out.append("| r0 | grid | chi | case | periods | step / d0 (mean of the last) | +- (sem, trend) | range | "
                        f"settled | its first {n_min} periods | +- |")
             out.append("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
@@ -393,7 +407,7 @@ def resolution_tables(path=None) -> str:
                 + ("" if cont["monotone"] else "; not monotonic in r0") + ")" if cont else
                 "fewer than two settled runs") + "\n")
         if blk.get("variants"):
-            out.append(f"**{ENGINE_LABELS[eng]}, kernel, mesh and integrator at one grid** (the series run cut to the "
+            out.append(f"**{engine_labels()[eng]}, kernel, mesh and integrator at one grid** (the series run cut to the "
                        "variant's periods)\n")
             out.append("| C1 | r0 | case | kernel | nodes | integrator | periods | step / d0 | +- | series run, same "
                        "periods | +- | change |")

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from softprop.config import WALLED_ENGINES, WALLED_MODELS, RunConfig, walled_keys
+from softprop.config import WALLED_MODELS, RunConfig, walled_keys
 from softprop.core.result import Result
-from softprop.engines import ENGINES
+from softprop.engines import DEFAULT_UNBOUNDED, model_aliases, walled_engines
 from softprop.errors import ParameterError
 
 #: the models of ``softprop run`` (``rbc`` is the walled lattice-Boltzmann channel, ``rbc_stokes`` the RBC in
@@ -26,23 +26,10 @@ from softprop.errors import ParameterError
 MODELS = ("minimal", "ring", "capsule", "rbc_stokes", "rbc")
 
 
-#: engines of a model that another model's config runs: ``softprop run rbc --set engine=stokes`` is the RBC
-#: membrane in unbounded Stokesian flow, i.e. ``softprop run rbc_stokes`` (its keys, its defaults)
-def engine_aliases() -> dict[str, dict[str, str]]:
-    """model -> {engine: the model it runs as}, merged over every registered engine's ``aliases``."""
-    out: dict[str, dict[str, str]] = {}
-    for name, spec in ENGINES.items():
-        for model, target in spec.aliases.items():
-            out.setdefault(model, {})[name] = target
-    return out
-
-
-ENGINE_ALIASES = engine_aliases()
-
-
 def resolve(model: str, params: dict | None = None):
-    """The validated config of ``model`` with ``params`` (flat keys) applied (an ``engine`` of
-    :data:`ENGINE_ALIASES` resolves as the model it names)."""
+    """The validated config of ``model`` with ``params`` (flat keys) applied (an ``engine`` whose registry entry
+    aliases the model, :func:`softprop.engines.model_aliases`, resolves as the model it names: ``softprop run rbc
+    --set engine=stokes`` is the RBC membrane in unbounded Stokesian flow, i.e. ``softprop run rbc_stokes``)."""
     if model not in MODELS:
         raise ParameterError("MODEL", f"must be one of {', '.join(MODELS)}, got {model!r}")
     from softprop.config import as_params
@@ -52,7 +39,7 @@ def resolve(model: str, params: dict | None = None):
         from softprop.config import coerce
 
         params["engine"] = coerce("engine", params["engine"], str)  # a list or a number: one line, not a crash
-    alias = ENGINE_ALIASES.get(model, {}).get(params.get("engine"))
+    alias = model_aliases().get(model, {}).get(params.get("engine"))
     if alias is not None:
         params.pop("engine")
         return resolve(alias, params)
@@ -63,10 +50,10 @@ def resolve(model: str, params: dict | None = None):
             return resolve_walled(model, params)
         for k in walled_keys():
             if k in params and k not in RunConfig.valid_keys(model):  # integrator is also the Stokesian scheme
-                raise ParameterError(k, f"belongs to the walled engines (engine={' or engine='.join(WALLED_ENGINES)}"
-                                        f"); this run has engine=stokes (remove {k}, or set engine)")
+                raise ParameterError(k, f"belongs to the walled engines (engine={' or engine='.join(walled_engines())}"
+                                        f"); this run has engine={DEFAULT_UNBOUNDED} (remove {k}, or set engine)")
     if model == "rbc":
-        from softprop.lbm.run import resolve as resolve_rbc
+        from softprop.config import resolve_rbc_lbm as resolve_rbc
 
         if params.pop("model", "rbc") != "rbc":
             raise ParameterError("model", "is 'rbc' for this run")
@@ -93,17 +80,10 @@ def run(model: str, params: dict | None = None, out_dir=None, progress=None, res
         Continue the folder's checkpoint of the same parameters with another ``periods`` (a finished run made
         longer): exactly the result of an uninterrupted run of ``periods``.
     """
-    from softprop.config import RbcLbmConfig
+    from softprop.core.execute import run_config
 
     cfg = resolve(model, params)
-    if isinstance(cfg, RbcLbmConfig):
-        from softprop.lbm.run import execute_rbc
-
-        state, summary = execute_rbc(cfg, out_dir=out_dir, progress=progress, restart=restart, extend=extend)
-    else:
-        from softprop.simulate import execute_config
-
-        state, summary = execute_config(cfg, out_dir=out_dir, progress=progress, restart=restart, extend=extend)
+    state, summary = run_config(cfg, out=out_dir, progress=progress, restart=restart, extend=extend)
     return Result(summary=summary, state=state, out_dir=Path(out_dir) if out_dir is not None else None)
 
 

@@ -388,7 +388,9 @@ def run(ctx: typer.Context,
         resolve(model, values)  # a configuration refused before the folder is made
         check_out_dir(out)
     # the bar is on stderr: with --json too (stdout holds only the result)
-    prog = LazyProgress(model if model != "rbc" else f"rbc ({values.get('engine', 'lbm')})",
+    from softprop.engines import DEFAULT_WALLED
+
+    prog = LazyProgress(model if model != "rbc" else f"rbc ({values.get('engine', DEFAULT_WALLED)})",
                         enabled=_stderr_is_terminal())
     try:
         summary = run_api(model, values, out_dir=out, progress=prog, restart=restart, extend=extend).summary
@@ -596,7 +598,7 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
     T1_over_tR, ...), its node updates and the estimated wall time at the measured MLUPS."""
     from softprop.api import resolve
     from softprop.lattice import plan
-    from softprop.lbm.run import measure_mlups
+    from softprop.engines.lbm import measure_mlups
 
     cfg = resolve("rbc", _gather(config, set_, "rbc"))
     p = plan(cfg, measure_mlups(cfg) if measure else None)
@@ -750,8 +752,10 @@ def quasistatic(model: Annotated[str, typer.Argument(metavar="MODEL", help="mini
     check_workers(workers)
     check_out_dir(cache, "--cache", create=False)  # the sweep makes it when the first point runs
     res = theory_check(model, values, tuple(T1_tR or (10.0, 30.0, 100.0)), cache_dir=cache, workers=workers)
+    failed = [r["T1_over_tR"] for r in res["rows"] if r["direct_dx_over_d0"] is None]
     if json_:
         _echo_json(res, "quasistatic")
+        _quasistatic_failed(failed, len(res["rows"]), cache)
         return
     typer.echo(f"{model}: g(C) = " + ", ".join(f"{k}: {v:.8g}" for k, v in res["g"].items())
                + f"; predicted q = dx/(u1 T1) = {res['q_predicted']:.6g}")
@@ -762,6 +766,15 @@ def quasistatic(model: Annotated[str, typer.Argument(metavar="MODEL", help="mini
             continue
         typer.echo(f"{r['T1_over_tR']:8.4g} {r['predicted_dx_over_d0']:16.6g} {r['direct_dx_over_d0']:14.6g} "
                    f"{r['rel_error']:11.3g} {r['lag_tR']:10.3g}")
+    _quasistatic_failed(failed, len(res["rows"]), cache)
+
+
+def _quasistatic_failed(failed: list, total: int, cache: Path) -> None:
+    """Exit 1 (after the result is printed) when a direct run failed: the check is incomplete, and a script must
+    not take it for a comparison at every T1/t_R."""
+    if failed:
+        _fail(f"quasistatic: {len(failed)} of {total} direct runs failed (T1/t_R = "
+              f"{', '.join(f'{t:g}' for t in failed)}); their records are in the cache {cache}", 1)
 
 
 @command(context_settings={"help_option_names": []})

@@ -35,8 +35,8 @@ import numpy as np
 from softprop.errors import ParameterError, did_you_mean
 from softprop.extras import require
 from softprop.quasistatic import GCurve, default_samples, fit_lag, g_curve, lagged_step, steady_point
-from softprop.sorting import (METHODS, PAPER_T1_OVER_TR, WALLED_METHODS, CellType, Study, check_height, regimes,
-                              stokes_values)
+from softprop.sorting import (DEFAULT_METHOD, PAPER_T1_OVER_TR, CellType, Study, check_height, methods, regimes,
+                              stokes_values, walled_methods)
 from softprop.units import si_value
 
 #: the keys of a ``[design]`` table (and their command-line twins)
@@ -144,7 +144,7 @@ class DesignJob:
     paper_u1_mps: float = 4.8e-3
     paper_A: float = 4.0
     paper_T1_s: float | None = None
-    method: str = "stokes"
+    method: str = DEFAULT_METHOD
     sections: int = 4
     budget: float = 2.0
     refine: int = 1
@@ -227,10 +227,10 @@ class DesignJob:
         if objective not in OBJECTIVES:
             raise ParameterError("objective", f"must be one of {', '.join(OBJECTIVES)}, got {objective!r}"
                                  + did_you_mean(objective, OBJECTIVES))
-        method = v.get("method", "stokes")
-        if method not in METHODS:
-            raise ParameterError("method", f"must be one of {', '.join(METHODS)}, got {method!r}"
-                                 + did_you_mean(str(method), METHODS))
+        method = v.get("method", DEFAULT_METHOD)
+        if method not in methods():
+            raise ParameterError("method", f"must be one of {', '.join(methods())}, got {method!r}"
+                                 + did_you_mean(str(method), methods()))
         check_height(height, cts)
         job = cls(cells=cts, pair=(pair[0], pair[1]), height_m=height, viscosity_pas=eta, constraints=c,
                   objective=objective, distance_m=opt("distance", "length", 100e-6), time_s=opt("time", "time"),
@@ -582,8 +582,8 @@ def sim_values(job: DesignJob, models: dict, cand: Candidate, name: str) -> dict
     levels and durations unchanged (walled: rounded to whole lattice steps, :func:`softprop.sorting.lattice_shape`;
     both walled engines share the lattice's time unit)."""
     m = models[name]
-    if job.method in WALLED_METHODS:
-        from softprop.lbm.run import resolve
+    if job.method in walled_methods():
+        from softprop.config import resolve_rbc_lbm as resolve
         from softprop.sorting import lattice_values
 
         # the walled methods are the walled run's engines (softprop run rbc --set engine=...), on one grid
@@ -606,7 +606,7 @@ def sim_values(job: DesignJob, models: dict, cand: Candidate, name: str) -> dict
 def sim_points(job: DesignJob, models: dict, cand: Candidate, tag: str) -> list:
     from softprop.points import rbc_lbm_point, rbc_stokes_point
 
-    point = rbc_lbm_point if job.method in WALLED_METHODS else rbc_stokes_point
+    point = rbc_lbm_point if job.method in walled_methods() else rbc_stokes_point
     return [point(sim_values(job, models, cand, n), "design", f"{tag}: {n}") for n in job.pair]
 
 

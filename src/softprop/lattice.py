@@ -31,7 +31,7 @@ from fractions import Fraction
 from softprop.analysis.observables import capillary_number, confinement
 from softprop.errors import ParameterError
 # the lattice speed of sound (D3Q19) and the largest Mach number a run accepts: the fluid kernel's own
-from softprop.lbm.channel import CS, MACH_MAX, lattice_viscosity  # noqa: F401 (re-exported: lbm.run, config)
+from softprop.lbm.channel import CS, MACH_MAX, lattice_viscosity  # noqa: F401 (re-exported: config)
 
 #: the groups, and the lattice key each one determines
 GROUP_SETS = {"chi": "ny", "Re": "u1", "C1": "kS", "T1_over_tR": "T1", "kalpha_over_kS": "kalpha",

@@ -158,7 +158,7 @@ def rbc_lbm_row(values: dict, work_dir: str | None = None) -> dict:
     """Run one RBC (``softprop run rbc`` parameters) and return its summary, x_c(t) and two shapes.
 
     Figs. 1 and 5 and the sorting estimate share it: a point is keyed by the complete resolved
-    :class:`~softprop.lbm.run.RbcLbmConfig`, so Fig. 1's run is the chi = 0.38 point of Fig. 5 at the preset's
+    :class:`~softprop.config.RbcLbmConfig`, so Fig. 1's run is the chi = 0.38 point of Fig. 5 at the preset's
     u1 and is computed once.
 
     Parameters
@@ -171,7 +171,8 @@ def rbc_lbm_row(values: dict, work_dir: str | None = None) -> dict:
         without ``--out``): the row is made from the run's state in memory.
     """
     from softprop.core.result import Result
-    from softprop.lbm.run import execute_rbc, resolve
+    from softprop.config import resolve_rbc_lbm as resolve
+    from softprop.core.walled import execute_rbc
 
     cfg = resolve(values)
     state, s = execute_rbc(cfg, out_dir=work_dir or None)
@@ -194,7 +195,7 @@ def rbc_lbm_row(values: dict, work_dir: str | None = None) -> dict:
 
 
 def _resolve_rbc_lbm(values: dict, work_dir: str | None = None) -> dict:
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     return {"model": "rbc", **resolve(values).as_dict()}
 

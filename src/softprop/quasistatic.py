@@ -66,7 +66,7 @@ def steady_row(model: str, values: dict, C: float, duration_tR: float | None = N
     """
     import time
 
-    from softprop.core.engines import StokesianEngine
+    from softprop.engines.stokes import StokesianEngine
     from softprop.core.loop import run as drive
     from softprop.core.state import DriverOptions
     from softprop.flows.waveforms import Steady

@@ -112,9 +112,10 @@ def figure_points(name: str, params: dict) -> list:
 
 def _on_fluid_lattice(resolved: dict) -> bool:
     """Does a walled point (its resolved parameters) step a fluid lattice (not the slit engine)?"""
-    from softprop.config import DEFAULT_ENGINE, FLUID_LATTICE_ENGINES
+    from softprop.config import DEFAULT_ENGINE
+    from softprop.engines import fluid_lattice_engines
 
-    return resolved.get("engine", DEFAULT_ENGINE) in FLUID_LATTICE_ENGINES
+    return resolved.get("engine", DEFAULT_ENGINE) in fluid_lattice_engines()
 
 
 def lattice_updates(points: list) -> tuple[int, float]:

@@ -31,7 +31,7 @@ import numpy as np
 
 from softprop.analysis.observables import (capillary_number, confinement, membrane_relaxation_time,
                                          stroke_fraction, velocity_for_capillary)
-from softprop.engines import DEFAULT_WALLED, ENGINES, walled_engines
+from softprop.engines import DEFAULT_UNBOUNDED, DEFAULT_WALLED, ENGINES, walled_engines
 from softprop.engines import canonical as engine_canonical
 from softprop.engines import get as engine_spec
 from softprop.errors import ParameterError, did_you_mean
@@ -529,7 +529,7 @@ def lattice_values(reg: Regime, preset: str = "quick", overrides: dict | None = 
     The lattice cell keeps the preset's r0 and moduli; the channel width gives chi, u1 gives C1. T1 stays the
     preset's (quick: 10 t_R) -- q does not depend on T1 in the quasi-static regime (module docstring).
     """
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     if "table_t" in reg.shape:
         raise ParameterError("method", "the walled lattice channel runs rectangular and piecewise waveforms; use "
@@ -597,13 +597,20 @@ def stokes_values(reg: Regime, preset: str = "quick", overrides: dict | None = N
     return vals
 
 
-#: the walled simulation methods (each a walled engine of ``softprop run rbc``, from the registry
-#: softprop.engines) and their names in point labels
-WALLED_METHODS = {n: engine_spec(n).method_label for n in walled_engines()}
-#: every simulation method of the planner: every registered engine (the unbounded Stokesian one first)
-METHODS = tuple(ENGINES)
+def walled_methods() -> dict[str, str]:
+    """The walled simulation methods (each a walled engine of ``softprop run rbc``, from the registry
+    softprop.engines, read at each call so that an engine registered at run time is one) and their names in
+    point labels."""
+    return {n: engine_spec(n).method_label for n in walled_engines()}
+
+
+def methods() -> tuple[str, ...]:
+    """Every simulation method of the planner: every registered engine (the unbounded Stokesian one first)."""
+    return tuple(ENGINES)
+
+
 #: the planner's default method: the unbounded Stokesian engine (the cell at its own T1/t_R)
-DEFAULT_METHOD = next(n for n, spec in ENGINES.items() if not spec.walls)
+DEFAULT_METHOD = DEFAULT_UNBOUNDED
 
 
 def simulation_points(regs: list[Regime], method: str = DEFAULT_METHOD, preset: str = "quick",
@@ -616,19 +623,18 @@ def simulation_points(regs: list[Regime], method: str = DEFAULT_METHOD, preset: 
 
         return [rbc_stokes_point(stokes_values(r, preset, overrides), group, f"{r.name} C1={r.C1:.3g} (Stokes)")
                 for r in regs]
-    if method in WALLED_METHODS:
-        from softprop.points import rbc_lbm_point
+    from softprop.points import rbc_lbm_point
 
-        # the walled methods are the walled run's engines (softprop run rbc --set engine=...)
-        over = {**(overrides or {}), "engine": method} if method != DEFAULT_WALLED else overrides
-        return [rbc_lbm_point(lattice_values(r, "quick" if preset == "quick" else "paper", over), group,
-                              f"{r.name} C1={r.C1:.3g} ({WALLED_METHODS[method]})") for r in regs]
-    raise ParameterError("method", f"must be one of {', '.join(METHODS)}, got {method!r}"
-                         + did_you_mean(method, METHODS))
+    # the walled methods are the walled run's engines (softprop run rbc --set engine=...)
+    over = {**(overrides or {}), "engine": spec.name} if spec.name != DEFAULT_WALLED else overrides
+    return [rbc_lbm_point(lattice_values(r, "quick" if preset == "quick" else "paper", over), group,
+                          f"{r.name} C1={r.C1:.3g} ({spec.method_label})") for r in regs]
 
 
-#: what each simulation method runs, in words (a simulated cell's basis; the registry's descriptions)
-METHOD_WORDS = {n: s.description for n, s in ENGINES.items()}
+def method_words(method: str) -> str:
+    """What a simulation method runs, in words (a simulated cell's basis; the registry's description)."""
+    spec = ENGINES.get(engine_canonical(method))
+    return spec.description if spec is not None else method
 
 
 def rows_from_results(regs: list[Regime], results: list[dict | None], method: str = DEFAULT_METHOD,
@@ -653,7 +659,7 @@ def rows_from_results(regs: list[Regime], results: list[dict | None], method: st
         last = bool(dx) and math.isclose(float(r["dx_over_d0"]) * float(r["d0"]), float(dx[-1]), rel_tol=1e-9,
                                          abs_tol=1e-300)
         basis = r.get("basis") or {"kind": "simulated here" if simulated_here else "simulated (results given)",
-                                   "engine": engine, "model": METHOD_WORDS.get(engine, engine), "preset": preset,
+                                   "engine": engine, "model": method_words(engine), "preset": preset,
                                    "mesh_nodes": nodes, "periods": st["periods"],
                                    "q_of": "the last period's step" if last else
                                    "the step given with the result (not the last period's: e.g. a mean)",
@@ -912,8 +918,9 @@ def _unsettled_warning(c: dict) -> str:
         return what + f" (C1 = {c['C1']:.3g} between {', '.join(f'{x:.3g}' for x in b.get('points_used', []))})"
     steps = c.get("sim_dx_over_d0_per_period") or []
     seen = (f"steps {', '.join(f'{x:.4g}' for x in steps[-3:])} d0 per period" if steps else "")
-    if c.get("engine") in WALLED_METHODS:
-        return (f"{c['name']}: the walled value ({WALLED_METHODS[c['engine']]} engine) is not settled after "
+    walled = walled_methods()
+    if c.get("engine") in walled:
+        return (f"{c['name']}: the walled value ({walled[c['engine']]} engine) is not settled after "
                 f"{c['periods']} period(s) ({seen}); {pm}. On the soft side (C1 >= 0.09) the walled step wanders "
                 "in sign over 1e4 t_R and no settled walled q exists for the paper's cells (docs/sorting.md, "
                 "'What we know about the remaining differences', 1)")
@@ -1111,9 +1118,9 @@ class SortJob:
             if not file_sweep.strip():
                 raise ParameterError("sweep", "must name a directory of cached points, got an empty name")
             sweep_dir = Path(file_sweep)
-        if method not in METHODS:
-            raise ParameterError("method", f"must be one of {', '.join(METHODS)}, got {method!r}"
-                                 + did_you_mean(method, METHODS))
+        if method not in methods():
+            raise ParameterError("method", f"must be one of {', '.join(methods())}, got {method!r}"
+                                 + did_you_mean(method, methods()))
         bad = set(v) - set(cls.KEYS)
         if bad:
             raise ParameterError(sorted(bad)[0], "unknown key in the sorting study; valid: " + ", ".join(sorted(cls.KEYS)))

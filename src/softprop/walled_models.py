@@ -21,8 +21,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from softprop.config import (CAPSULE_WALLED_DEFAULTS, ENGINE_KEYS, WALLED_ENGINES, WALLED_MODELS, NumericsConfig,
-                             RunConfig, WalledSection, coerce, foreign_keys, resolve_rbc_lbm, walled_keys)
+from softprop.config import (CAPSULE_WALLED_DEFAULTS, WALLED_MODELS, NumericsConfig, RunConfig, WalledSection, coerce,
+                             foreign_keys, resolve_rbc_lbm, walled_keys)
+from softprop.engines import DEFAULT_UNBOUNDED, engine_keys, walled_engines
 from softprop.errors import ParameterError
 
 __all__ = ["STOKES_ONLY_KEYS", "WALLED_WAVEFORMS", "resolve_walled", "walled_config"]
@@ -40,15 +41,16 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
         raise ParameterError("engine", f"model {model!r} has no walled engine (walled: rbc, {', '.join(WALLED_MODELS)})")
     values = dict(values)
     engine = coerce("engine", values.pop("engine"), str)
-    if engine not in WALLED_ENGINES:
-        raise ParameterError("engine", f"must be one of stokes, {', '.join(WALLED_ENGINES)}, got {engine!r}")
+    if engine not in walled_engines():
+        raise ParameterError("engine", f"must be one of {', '.join((DEFAULT_UNBOUNDED, *walled_engines()))}, got "
+                                       f"{engine!r}")
     defaults = RunConfig.from_flat(model, {}, check_steps=False).flat()
     for k in STOKES_ONLY_KEYS:
         if k in values and k != "integrator":
             given = coerce(k, values[k], type(defaults[k]))
             if given != defaults[k]:  # a complete template from `softprop config` names them all
-                raise ParameterError(k, f"belongs to engine=stokes; this run has engine={engine} (remove {k}, or "
-                                        "set engine=stokes)")
+                raise ParameterError(k, f"belongs to engine={DEFAULT_UNBOUNDED}; this run has engine={engine} "
+                                        f"(remove {k}, or set engine={DEFAULT_UNBOUNDED})")
             values.pop(k)
     from softprop.units import has_unit
 
@@ -63,7 +65,8 @@ def resolve_walled(model: str, values: dict) -> RbcLbmConfig:
     if "integrator" in passed and "integrator" in foreign:
         # the Stokesian scheme at its default (a template from `softprop config`) is no choice; another is refused
         if coerce("integrator", passed.pop("integrator"), str) != defaults["integrator"]:
-            owners = " or engine=".join(["stokes", *(o for o, keys in ENGINE_KEYS.items() if "integrator" in keys)])
+            owners = " or engine=".join([DEFAULT_UNBOUNDED, *(o for o, keys in engine_keys().items()
+                                                              if "integrator" in keys)])
             raise ParameterError("integrator", f"belongs to engine={owners}; this run has engine={engine} (remove "
                                                "integrator, or set engine)")
     rc = RunConfig.from_flat(model, values, check_steps=False)

@@ -57,7 +57,7 @@ def test_run_config_any_value_for_any_key(model, data):
 @FUZZ
 @given(data=st.data())
 def test_lattice_config_any_value_for_any_key(data):
-    from softprop.lbm.run import RbcLbmConfig, resolve
+    from softprop.config import RbcLbmConfig, resolve_rbc_lbm as resolve
 
     k = data.draw(st.sampled_from([*RbcLbmConfig.model_fields, "preset", "nope"]))
     v = data.draw(st.one_of(values, texts))
@@ -80,7 +80,7 @@ def test_lattice_config_any_value_for_any_key(data):
     {"waveform": "piecewise", "levels": "1,-0.5,0.5,-0.25", "durations": "1,2,1,2"}, {"y0": 1.0, "tilt": 5}])
 def test_accepted_lattice_values_are_a_run(values):
     """The accepted branch of the fuzz test on inputs known to be valid (the fuzzer's draws are mostly refused)."""
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     cfg = resolve({"preset": "quick", **values})
     assert_accepted_lattice_config(cfg)
@@ -91,7 +91,7 @@ def test_accepted_lattice_values_are_a_run(values):
 
 def assert_accepted_lattice_config(cfg):
     from softprop.lattice import plan
-    from softprop.lbm.run import MACH_MAX, RbcLbmConfig, resolve
+    from softprop.config import MACH_MAX, RbcLbmConfig, resolve_rbc_lbm as resolve
 
     params = cfg.as_dict()
     for name, x in params.items():

@@ -200,7 +200,7 @@ def test_int_and_float_spellings_are_one_configuration(tmp_path):
 def test_strict_types_in_direct_construction():
     from softprop.config import RbcStokesConfig
     from softprop.errors import ParameterError
-    from softprop.lbm.run import RbcLbmConfig
+    from softprop.config import RbcLbmConfig
 
     with pytest.raises(ParameterError, match="subdivisions"):
         RbcStokesConfig(subdivisions=2.5)

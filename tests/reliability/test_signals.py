@@ -74,13 +74,20 @@ def test_sigterm_before_any_period_and_without_out(tmp_path):
                           ([], "nothing was saved (no --out)")):
         p = subprocess.Popen([sys.executable, "-m", "softprop", *slow, *extra], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-        time.sleep(2.5)  # past start-up (the handler is installed), inside the first period
-        assert p.poll() is None
-        p.send_signal(signal.SIGTERM)
-        _, stderr = p.communicate(timeout=120)
+        try:
+            time.sleep(2.5)  # past start-up (the handler is installed), inside the first period
+            assert p.poll() is None
+            p.send_signal(signal.SIGTERM)
+            _, stderr = p.communicate(timeout=120)
+        finally:
+            if p.poll() is None:  # a failed assertion must not leave a run of 1.5e7 steps behind
+                p.kill()
+                p.communicate()
         assert p.returncode == 143, stderr
         assert stderr.strip() == f"softprop: interrupted (SIGTERM); {expect}"
-    assert temp_files(tmp_path / "d") == [] and not os.path.exists(tmp_path / "d" / "checkpoint.npz")
+    # on a loaded machine the signal may land before the folder is made: then there is nothing in it either
+    d = tmp_path / "d"
+    assert not d.exists() or (temp_files(d) == [] and not os.path.exists(d / "checkpoint.npz"))
 
 
 @pytest.mark.parametrize("site", ["checkpoint.npz", "trajectory.h5", "xc.png", "summary.json"])

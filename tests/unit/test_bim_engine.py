@@ -37,6 +37,15 @@ def test_bim_cell_lags_less_than_the_immersed_boundarys(pair):
     assert abs(bim["dy_over_d0"][0] - slit["dy_over_d0"][0]) < 0.02
 
 
+def test_bim_keeps_the_volume_without_the_penalty():
+    """Issue 41's check through the engine: with the volume penalty off (kV_over_kS = 1e-6) the volume changes
+    by <= 1e-4 in a period (the right-hand side's volume correction, hydro/bim_slit.volume_projection; without
+    it the raw collocation loses 1.7% here, tests/unit/test_bim_slit.py). Observed: 6.03e-5 (RKC2 at 0.25 t_R,
+    8 stages, 322 right-hand sides)."""
+    s = run("rbc", {**QUICK, "engine": "bim", "kV_over_kS": 1e-6}).summary
+    assert s["engine"] == "bim" and abs(s["volume_change"]) < 1e-4, s["volume_change"]
+
+
 def test_bim_keys_belong_to_bim():
     with pytest.raises(ParameterError, match="bim_alpha: belongs to engine=bim"):
         resolve("rbc", {"engine": "slit", "bim_alpha": 0.5})

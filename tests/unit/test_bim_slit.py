@@ -5,7 +5,9 @@ the split changes the velocity by 1.1e-4 / 2.7e-4 relative (alpha = 10 / 12 agai
 error at alpha = 8 falls with dx at order 1.96, 2.06 (successive differences); the wall velocity of the total
 field is < 1e-8 of the free-space field there; the far field of a small sphere follows the continuum slit's
 Green's function to 0.7%. The drags against Faxen's series and the free-space limit: the tests' docstrings and
-docs/bim.md.
+docs/bim.md. The flat local sum equals the cell-list sum to 5e-8. The engine's right-hand side (SlitBimSystem):
+its volume correction (zero for volume-keeping velocities; the penalty-off drift <= 1e-4 per period), the
+post-step volume restoration, and its mirror equivariance.
 """
 import math
 
@@ -84,15 +86,53 @@ def test_local_kernel_is_the_stokeslet_minus_the_smoothed_one():
 
 def test_local_quadrature_against_a_finer_rule():
     """The local part's quadrature (a = 0.5, 162 nodes, alpha = 8) against Duffy (8, 16), near faces refined 3
-    levels within 4 diameters: 6.9e-6 of its maximum with the default Duffy (4, 8); the free-space default
-    n_u = 2 is not enough here (1.5e-2), since G_local u varies along the Duffy ray (erfc(alpha r))."""
+    levels within 4 diameters (the cell-list sum). The cell-list sum with its default Duffy (4, 8) errs by 6.9e-6
+    of its maximum; with the free-space n_u = 2, 1.5e-2, since G_local u varies along the Duffy ray (erfc(alpha r)).
+    The flat sum (the default) applies the same rules to the same faces: the same errors (observed to 1e-8)."""
     v, x, faces = _sphere(2, 0.5, 6.0)
     f = _density(v, 0.5)
     args = (faces, 1.0, (6.0, 6.0), 1 / 16, 8.0)
-    ref = SlitSingleLayer(*args, duffy=(8, 16), near_levels=3, near_factor=4.0).local(x, f)
-    err = [np.abs(SlitSingleLayer(*args, **kw).local(x, f) - ref).max() / np.abs(ref).max()
-           for kw in ({}, {"duffy": (2, 8)})]
-    assert err[0] < 2e-5 and err[1] > 100 * err[0], err
+    ref = SlitSingleLayer(*args, duffy=(8, 16), near_levels=3, near_factor=4.0, local_method="cells").local(x, f)
+    err = {(m, d): np.abs(SlitSingleLayer(*args, duffy=d, local_method=m).local(x, f) - ref).max()
+           / np.abs(ref).max() for m in ("cells", "flat") for d in ((4, 8), (2, 8))}
+    assert err["cells", (4, 8)] < 2e-5 and err["cells", (2, 8)] > 100 * err["cells", (4, 8)], err
+    for d in ((4, 8), (2, 8)):
+        assert abs(err["flat", d] - err["cells", d]) < 1e-7, err
+
+
+def test_flat_local_sum_equals_the_cell_list_sum():
+    """The two local sums (the flat vectorised sum over every far point with polynomial radial factors, then the
+    near and singular faces' own rules; the cell list with tabulated factors and faces in range) agree to the
+    table's error and the truncation (the cells' faces within range + a diameter, the flat sum's points within
+    range): on preset half's RBC geometry (r0 = 4.5, alpha = 0.65, a deformed shape, its membrane forces)
+    5.6e-8 / 5.3e-8 of the maximum at 162 / 642 nodes. With the membrane's images in range (box 1.25, sphere
+    a = 0.4, alpha = 7: the gap 0.45 to the next image is within the range 0.57), the same. The radial
+    polynomials fit Q and R to 1.4e-11 of the Stokeslet at cutoff 4."""
+    from softprop.config import resolve_rbc_lbm
+    from softprop.hydro.bim_slit import default_alpha, radial_factors, radial_polynomials, radial_series
+
+    cq, cr, fit = radial_polynomials(4.0)
+    assert fit < 1e-10 and radial_polynomials(6.0)[2] > 1e-8  # the flat sum is refused beyond cutoff ~5
+    s = np.array([0.5, 0.99])
+    assert np.allclose(radial_series(s), radial_factors(s + 1e-12), rtol=1e-9)  # the series meets the closed form
+    errs = []
+    for sub in (2, 3):
+        cfg = resolve_rbc_lbm({"preset": "half", "engine": "bim", "subdivisions": sub})
+        particle = cfg.make_particle()
+        x = particle.instance(cfg.start_origin(), cfg.start_rotation())
+        x = np.ascontiguousarray(x + 0.2 * np.sin(x[[1, 2, 0]] / 3))
+        f = np.ascontiguousarray(particle.forces(x, np.zeros_like(x)) / nodal_areas(x, particle.faces))
+        u = [SlitSingleLayer(particle.faces, 0.5 * cfg.ny, (cfg.Sx, cfg.Sz), 1.0, default_alpha(0.5 * cfg.ny, cfg.r0),
+                             local_method=m).local(x, f) for m in ("flat", "cells")]
+        errs.append(np.abs(u[0] - u[1]).max() / np.abs(u[1]).max())
+    assert max(errs) < 3e-7, errs
+    v, faces = sphere_mesh(2, 0.4)
+    x = np.ascontiguousarray(v + np.array([[0.6], [0.0], [0.6]]))
+    f = _density(v, 0.4)
+    ops = [SlitSingleLayer(faces, 1.0, (1.25, 1.25), 1 / 16, 7.0, local_method=m) for m in ("flat", "cells")]
+    assert ops[0]._image_shifts(x, x, ops[0].rc).shape[0] > 1  # images in range
+    u = [op.local(x, f) for op in ops]
+    assert np.abs(u[0] - u[1]).max() < 3e-7 * np.abs(u[1]).max(), np.abs(u[0] - u[1]).max() / np.abs(u[1]).max()
 
 
 @pytest.fixture(scope="module")
@@ -277,3 +317,179 @@ def test_sphere_between_walls_converges_in_the_mesh(lam):
     ext = K[4, 0.5] - d2 / (2**p - 1) + (K[2, 0.25] - K[2, 0.5]) * 4 / 3
     err = ext / _faxen(lam) - 1
     assert abs(err) < (3e-3 if lam <= 0.25 else 4e-2), (K, ext, err)
+
+
+# -- the volume correction and the right-hand side of engine=bim (SlitBimSystem) --------------------------------
+
+def _quick_system(correction="area", sub=2, **over):
+    """Preset quick's walled RBC (r0 = 4.5, 48 x 24 x 48) on SlitBimSystem, the operator as engine=bim builds
+    it; the volume penalty off."""
+    from softprop.config import resolve_rbc_lbm
+    from softprop.hydro.bim_slit import SlitBimSystem, default_alpha
+
+    cfg = resolve_rbc_lbm({"preset": "quick", "engine": "bim", "subdivisions": sub, "kV_over_kS": 1e-6, **over})
+    particle = cfg.make_particle()
+    op = SlitSingleLayer(particle.faces, half_gap=0.5 * cfg.ny, box=(cfg.Sx, cfg.Sz), dx=1.0,
+                         alpha=default_alpha(0.5 * cfg.ny, cfg.r0), mu=cfg.eta)
+    x = np.ascontiguousarray(particle.instance(cfg.start_origin(), cfg.start_rotation()))
+    return cfg, SlitBimSystem(particle, op, cfg.make_waveform(), volume_correction=correction), x
+
+
+def test_volume_correction_vanishes_for_volume_keeping_velocities():
+    """The projection onto a zero discrete volume rate leaves alone the velocities that keep the mesh volume
+    exactly: rigid motions and linear divergence-free fields (V(X + t A X) = det(1 + t A) V), to round-off, on
+    any mesh (here a sphere under a smooth map without symmetries). A smooth nonlinear divergence-free field has
+    a discrete flux of the flat mesh's O(h^2), and so does its correction (observed ratios 4.6 and 4.2 over
+    162 / 642 / 2562 nodes). A dilation is corrected to a zero rate; the area metric's correction is a uniform
+    normal velocity (g_a / A_a is the mean area-weighted normal, of length ~1: the normal correction varies by
+    4.6% / 1.3% / 0.34% of its mean over the nodes)."""
+    from softprop.hydro.bim import nodal_normals, volume_gradient
+    from softprop.hydro.bim_slit import volume_projection
+    from softprop.particles.mesh import volume
+
+    rng = np.random.default_rng(3)
+    A = rng.standard_normal((3, 3))
+    A -= np.trace(A) / 3 * np.eye(3)
+    sizes = []
+    for sub in (2, 3):
+        v, faces = sphere_mesh(sub, 2.0)
+        x = np.ascontiguousarray(v + 0.3 * np.stack([np.sin(v[1] + 0.3), np.cos(v[2]), np.sin(v[0] * v[1])])
+                                 + np.array([[5.0], [0.3], [-1.0]]))
+        c = x.mean(axis=1, keepdims=True)
+        rigid = np.array([[0.3], [-0.7], [0.2]]) + np.cross(np.array([0.4, 1.1, -0.5]), (x - c).T).T
+        for u in (rigid, A @ (x - c) + rigid):
+            for metric in ("area", "nodes"):
+                w, rate = volume_projection(x, faces, u, metric)
+                assert np.abs(w - u).max() < 1e-13 * np.abs(u).max(), (sub, metric)
+        smooth = np.stack([np.sin(x[1]), np.sin(x[2]), np.sin(x[0])])  # divergence-free
+        w, rate = volume_projection(x, faces, smooth)
+        sizes.append(np.abs(w - smooth).max())
+        w, rate = volume_projection(x, faces, x - c)  # a dilation: the volume rate 3 V
+        assert rate == pytest.approx(3 * volume(x, faces), rel=1e-12)
+        assert abs((volume_gradient(x, faces) * w).sum()) < 1e-12 * rate
+        dn = ((w - (x - c)) * nodal_normals(x, faces)).sum(0)
+        assert np.ptp(dn) < 0.1 * np.abs(dn).mean()
+    assert sizes[0] / sizes[1] > 3.0, sizes
+
+
+def test_volume_correction_keeps_the_volume_without_the_penalty():
+    """Issue 41's check: with the volume penalty off (kV_over_kS = 1e-6) the volume changes by <= 1e-4 per
+    period. Preset quick at 162 nodes, one period at T1 = 2 t_R (RKC2 at 0.25 t_R, the engine's step; 8
+    stages): with the correction, observed 6.0e-5 (the scheme's own error on V; the projected rate is zero);
+    without it the raw collocation loses 1.7% (the check can fail). The forward v/u~ is the same to 1e-4
+    (observed 1e-6)."""
+    import numba
+
+    from softprop.hydro.integrators import RKC2
+    from softprop.particles.mesh import volume
+
+    def one_period(corr):
+        cfg, system, x = _quick_system(corr, T1_over_tR=2.0)
+        rate = system.max_rate(x)
+        V0 = volume(x, system.op.faces)
+        for sec in system.waveform.sections():
+            n = int(math.ceil((sec.t1 - sec.t0) / (0.25 * cfg.t_R) - 1e-9))
+            h = (sec.t1 - sec.t0) / n
+            scheme = RKC2.for_rate(h, rate)
+            xc = x[0].mean()
+            for k in range(n):
+                x = np.ascontiguousarray(scheme.step(lambda t, y: system.velocity(y, sec.amplitude), 0.0, x, h)[0])
+            if sec.index == 0:
+                vu = (x[0].mean() - xc) / (sec.amplitude * (sec.t1 - sec.t0))
+        return volume(x, system.op.faces) / V0 - 1, vu
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # ~3x faster than two threads on a loaded 2-core machine (small mesh)
+    try:
+        out = {corr: one_period(corr) for corr in ("area", None)}
+    finally:
+        numba.set_num_threads(threads)
+    assert abs(out["area"][0]) < 1e-4 and abs(out[None][0]) > 1e-2, out
+    assert abs(out["area"][1] - out[None][1]) < 1e-4 * out[None][1], out
+
+
+def test_bim_right_hand_side_is_mirror_equivariant():
+    """y -> -y (the walls' mid-plane) maps the velocities accordingly: the node velocities of the mirrored shape
+    are the mirrored velocities (to round-off: the Gaussians, the grid in y, the stencils and the walls are
+    symmetric about the mid-plane; the volume correction is a mirror-covariant projection). The mesh maps onto
+    itself under the mirror as a relabelling of its nodes. The same shape unmirrored moves otherwise (the check
+    can fail)."""
+    from scipy.spatial import cKDTree
+
+    cfg, system, x0 = _quick_system()
+    m0 = x0 * np.array([[1.0], [-1.0], [1.0]])
+    dist, perm = cKDTree(x0.T).query(m0.T)
+    assert dist.max() < 1e-9 and np.array_equal(np.sort(perm), np.arange(x0.shape[1]))
+    X = x0 + 0.2 * np.random.default_rng(0).standard_normal(x0.shape)  # a shape without the symmetry
+    Y = np.empty_like(X)
+    Y[:, perm] = X * np.array([[1.0], [-1.0], [1.0]])
+    amp = cfg.u1
+    v = system.velocity(np.ascontiguousarray(X), amp).copy()
+    w = system.velocity(np.ascontiguousarray(Y), amp)[:, perm]
+    mirror = np.array([[1.0], [-1.0], [1.0]])
+    assert np.abs(w - v * mirror).max() < 1e-10 * np.abs(v).max(), np.abs(w - v * mirror).max() / np.abs(v).max()
+    assert system.last_correction > 0
+    u = system.velocity(np.ascontiguousarray(X), amp)
+    assert np.abs(u[:, perm] - v * mirror).max() > 1e-3 * np.abs(v).max()
+
+
+def test_restore_volume_projects_positions_onto_a_volume():
+    """The post-step projection (restore_volume: Newton steps along the volume gradient) returns the target volume
+    to round-off from a 3e-4 error in two steps (one leaves the square of it, ~3e-8), by a displacement normal to
+    the surface and uniform in the area metric, and leaves a mesh of the target volume in place."""
+    from softprop.hydro.bim import nodal_normals
+    from softprop.hydro.bim_slit import restore_volume
+    from softprop.particles.mesh import volume
+
+    v, faces = sphere_mesh(3, 2.0)
+    x = np.ascontiguousarray(v + 0.3 * np.stack([np.sin(v[1] + 0.3), np.cos(v[2]), np.sin(v[0] * v[1])]))
+    V0 = volume(x, faces)
+    y = x + 1e-4 * (x - x.mean(axis=1, keepdims=True))
+    assert abs(volume(restore_volume(y, faces, V0), faces) / V0 - 1) < 1e-14
+    one = abs(volume(restore_volume(y, faces, V0, iterations=1), faces) / V0 - 1)
+    assert 1e-12 < one < 1e-6  # Newton: ~ the square of the 3e-4
+    d = restore_volume(y, faces, V0) - y
+    n = nodal_normals(y, faces)
+    dn = (d * n).sum(0)
+    assert np.abs(d - dn * n).max() < 0.05 * np.abs(dn).max() and np.ptp(dn) < 0.1 * np.abs(dn).mean()
+    assert np.abs(restore_volume(x, faces, V0) - x).max() < 1e-14
+
+
+def test_volume_correction_refuses_an_unknown_metric():
+    from softprop.hydro.bim_slit import SlitBimSystem, volume_projection
+
+    with pytest.raises(ParameterError, match="volume_correction"):
+        SlitBimSystem(None, None, None, volume_correction="mean")
+    v, faces = sphere_mesh(1)
+    with pytest.raises(ParameterError, match="metric"):
+        volume_projection(v, faces, v, "x")
+
+
+def test_docs_tables_are_generated_from_the_benchmark_json():
+    """docs/bim.md's volume and cost tables are benchmarks/bim_slit.py's and benchmarks/bim_cost.py's tables of
+    their JSON (regenerate with ``python -m benchmarks.bim_slit --docs`` and ``python -m benchmarks.bim_cost
+    --docs``), and the JSON holds what the docs claim: the penalty-off check passes at 162 and 642 nodes with the
+    correction and fails without it, and the flat local sum is the faster."""
+    import json
+    import re
+    from pathlib import Path
+
+    from benchmarks.bim_cost import JSON as COST, table
+    from benchmarks.bim_slit import JSON_VOLUME, volume_tables
+
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "bim.md").read_text()
+
+    def block(mark):
+        m = re.search(rf"<!-- {mark} -->\n(.*?)\n<!-- /{mark} -->", doc, re.S)
+        return None if m is None else m.group(1).strip()
+
+    vol = json.loads(JSON_VOLUME.read_text())
+    fine = json.loads(JSON_VOLUME.with_name("bim_volume_2562.json").read_text())
+    static, runs = volume_tables(vol, fine)
+    cost = json.loads(COST.read_text())
+    assert block("bim-volume-static") == static.strip() and block("bim-volume-runs") == runs.strip()
+    assert block("bim-cost") == table(cost).strip()
+    for r in vol["rows"]:
+        if r["sections"] == 2:
+            assert (abs(r["volume_change"]) <= 1e-4) == (r["correction"] is not None), r
+    assert all(r["ratio_cells_over_flat"] > 1 for r in cost["rows"])

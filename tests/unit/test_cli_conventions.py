@@ -160,3 +160,29 @@ def test_every_json_has_schema_version_and_whole_counts(monkeypatch):
     monkeypatch.setattr(quasistatic, "theory_check", lambda *a, **kw: {"rows": []})
     assert _json("quasistatic", "minimal")["schema_version"] == JSON_SCHEMA_VERSIONS["quasistatic"]
     assert set(JSON_SCHEMA_VERSIONS) == {"theory", "lattice", "sort", "design", "quasistatic", "orbit"}
+
+
+def test_quasistatic_exits_1_when_a_direct_run_failed(monkeypatch, tmp_path):
+    """The comparison is printed (and its JSON written) with the failed rows marked, then the command exits 1 in
+    one line naming the T1/t_R whose direct run failed: a script must not take a partial check for a complete one."""
+    import json
+
+    from softprop import quasistatic
+
+    rows = [{"T1_over_tR": 10.0, "predicted_dx_over_d0": 0.01, "direct_dx_over_d0": 0.011, "rel_error": 0.1,
+             "lag_tR": 0.5},
+            {"T1_over_tR": 30.0, "predicted_dx_over_d0": 0.02, "direct_dx_over_d0": None}]
+    res = {"g": {"C1": 0.9}, "q_predicted": 0.1, "rows": rows}
+    monkeypatch.setattr(quasistatic, "theory_check", lambda *a, **kw: res)
+    for extra in ([], ["--json"]):
+        r = runner.invoke(app, ["quasistatic", "minimal", "--cache", str(tmp_path / "c"), *extra])
+        assert r.exit_code == 1, r.output
+        assert r.stderr.strip().splitlines() == [
+            f"softprop: error: quasistatic: 1 of 2 direct runs failed (T1/t_R = 30); their records are in the cache "
+            f"{tmp_path / 'c'}"]
+        if extra:
+            assert json.loads(r.stdout)["rows"][1]["direct_dx_over_d0"] is None
+        else:
+            assert "(direct run failed)" in r.stdout
+    rows[1]["direct_dx_over_d0"], rows[1]["rel_error"], rows[1]["lag_tR"] = 0.021, 0.05, 0.4
+    assert runner.invoke(app, ["quasistatic", "minimal", "--cache", str(tmp_path / "c")]).exit_code == 0

@@ -70,7 +70,7 @@ def test_each_error_is_one_line_and_its_exit_status(monkeypatch, tmp_path, comma
         raise error
 
     import softprop.experiments as experiments
-    import softprop.lbm.run as lbm_run
+    import softprop.engines.lbm as lbm_engine
     import softprop.quasistatic as quasistatic
     import softprop.reproduce as reproduce
     import softprop.sorting as sorting
@@ -82,7 +82,7 @@ def test_each_error_is_one_line_and_its_exit_status(monkeypatch, tmp_path, comma
     monkeypatch.setattr(cli, "check_workers", raise_it)
     monkeypatch.setattr(cli, "check_out_dir", raise_it)
     monkeypatch.setattr(quasistatic, "theory_check", raise_it)
-    monkeypatch.setattr(lbm_run, "measure_mlups", raise_it)
+    monkeypatch.setattr(lbm_engine, "measure_mlups", raise_it)
     args = {"figure": ["figure", "fig1"], "quasistatic": ["quasistatic", "minimal"], "lattice": ["lattice"]}
     r = runner.invoke(cli.app, args.get(command, [command]))
     assert r.exit_code == code, (r.output, r.exception)

@@ -154,7 +154,7 @@ def test_job_key_changes_with_the_question_not_with_refine():
 def test_walled_verification_points_keep_each_cells_regime(method):
     """A walled method (each engine of the walled run): the run of each cell at its C (of u_s) and T1/t_R, on
     that engine, the shape on whole steps."""
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     job = DesignJob.from_inputs({"design": {**BASE, "method": method}})
     models = synthetic_models(job, quadratic)

@@ -274,7 +274,7 @@ def test_the_domain_keys_leave_every_slit_hash_unchanged():
     """At the slit (the default) neither key is in a run's parameters; a duct's are, its width Sz = aspect * ny,
     and its parameters resolve back to the same run."""
     from softprop.config import DUCT_DOMAINS, RbcLbmConfig
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     assert DUCT_DOMAINS == DOMAINS
     base = resolve(dict(TINY, Sz=24))
@@ -301,7 +301,7 @@ def test_the_domain_keys_leave_every_slit_hash_unchanged():
     (dict(domain="duct", aspect=0.0), "aspect", "must be in"),
 ])
 def test_bad_duct_input_is_one_line_naming_the_key(values, key, text):
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     with pytest.raises(ParameterError) as e:
         resolve({**TINY, **values})

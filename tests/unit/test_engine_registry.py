@@ -16,54 +16,50 @@ PKG = Path(__file__).resolve().parents[2] / "src" / "softprop"
 
 
 @pytest.mark.parametrize("name", list(ENGINES))
-def test_every_engine_has_a_runner_and_a_step_class_of_its_name(name):
-    from softprop.core import engines as core_engines
-    from softprop.lbm.run import ENGINES as RUNNERS
+def test_every_engine_is_one_module_with_a_builder_and_a_step_class_of_its_name(name):
+    """Each built-in engine is a module softprop.engines.NAME: its spec's builder is that module's build, and the
+    module's step class reports the engine's key as the summary's engine and method."""
+    import importlib
 
     spec = get(name)
-    classes = {c.name: c for c in (core_engines.StokesianEngine, core_engines.LatticeEngine,
-                                   core_engines.SlitEngine, core_engines.BimEngine)}
-    assert name in classes, f"no step class reports engine {name!r} in its summary"
-    assert classes[name].method == name
-    if spec.walls:
-        assert name in RUNNERS, f"walled engine {name!r} has no runner in softprop.lbm.run.ENGINES"
+    assert spec.builder == f"softprop.engines.{name}:build"
+    mod = importlib.import_module(f"softprop.engines.{name}")
+    assert callable(mod.build)
+    classes = [c for c in vars(mod).values() if isinstance(c, type) and c.__module__ == mod.__name__
+               and hasattr(c, "step") and hasattr(c, "initial_positions")]
+    assert [c.name for c in classes] == [name] and classes[0].method == name
     assert spec.quasi_steady is (not spec.fluid_lattice)
 
 
-def test_the_runners_are_the_registered_walled_engines():
-    from softprop.lbm.run import ENGINES as RUNNERS
-
-    assert tuple(RUNNERS) == walled_engines()
-
-
 def test_config_tables_come_from_the_registry():
-    from softprop.config import DEFAULT_ENGINE, ENGINE_KEYS, FLUID_LATTICE_ENGINES, WALLED_ENGINES
+    from softprop.config import DEFAULT_ENGINE, RbcLbmConfig, choices_of, field_meta, foreign_keys
+    from softprop.engines import engine_keys, fluid_lattice_engines
 
-    assert WALLED_ENGINES == walled_engines() and DEFAULT_ENGINE == WALLED_ENGINES[0]
-    assert ENGINE_KEYS == {n: get(n).own_keys for n in WALLED_ENGINES}
-    assert FLUID_LATTICE_ENGINES == tuple(n for n in WALLED_ENGINES if get(n).fluid_lattice)
-    from softprop.config import foreign_keys
-
-    for n in WALLED_ENGINES:
+    assert DEFAULT_ENGINE == walled_engines()[0]
+    assert choices_of(field_meta(RbcLbmConfig.model_fields["engine"])) == walled_engines()
+    table = engine_keys()
+    assert table == {n: get(n).own_keys for n in walled_engines()}
+    assert fluid_lattice_engines() == tuple(n for n in walled_engines() if get(n).fluid_lattice)
+    for n in walled_engines():
         # a run takes its own keys, and every other engine's key is foreign to it, named with an engine that reads it
         foreign = foreign_keys(n)
-        assert not set(foreign) & set(ENGINE_KEYS[n])
-        assert all(k in ENGINE_KEYS[owner] for k, owner in foreign.items())
-        assert set(foreign) | set(ENGINE_KEYS[n]) == {k for keys in ENGINE_KEYS.values() for k in keys}
+        assert not set(foreign) & set(table[n])
+        assert all(k in table[owner] for k, owner in foreign.items())
+        assert set(foreign) | set(table[n]) == {k for keys in table.values() for k in keys}
 
 
 def test_planner_and_report_tables_come_from_the_registry():
-    from softprop.api import ENGINE_ALIASES
-    from softprop.experiments.common import WALLED_FIGURE_PRESETS
-    from softprop.experiments.walled import ENGINE_LABELS, MARKERS
-    from softprop.sorting import METHODS, WALLED_METHODS
+    from softprop.engines import model_aliases
+    from softprop.experiments.common import walled_figure_preset
+    from softprop.experiments.walled import engine_labels, markers
+    from softprop.sorting import methods, walled_methods
 
-    assert METHODS == tuple(ENGINES)
-    assert WALLED_METHODS == {n: get(n).method_label for n in walled_engines()}
-    assert ENGINE_LABELS == {n: get(n).label for n in walled_engines()}
-    assert set(MARKERS) == set(walled_engines())
-    assert {e for e, _ in WALLED_FIGURE_PRESETS} == set(walled_engines())
-    assert ENGINE_ALIASES["rbc"] == {"stokes": "rbc_stokes"}
+    assert methods() == tuple(ENGINES)
+    assert walled_methods() == {n: get(n).method_label for n in walled_engines()}
+    assert engine_labels() == {n: get(n).label for n in walled_engines()}
+    assert set(markers()) == set(walled_engines())
+    assert all(walled_figure_preset(n, q) in get(n).figure_presets for n in walled_engines() for q in (True, False))
+    assert model_aliases()["rbc"] == {"stokes": "rbc_stokes"}
 
 
 def test_unknown_engine_is_a_one_line_error_with_a_suggestion():
@@ -110,15 +106,13 @@ def test_a_run_reports_the_engine_key():
     assert r.summary["engine"] == "stokes" and r.summary["method"] == "stokes"
 
 
-#: engine-name string literals (not docstrings) per module outside softprop/engines/: the debt of issue 39, which
-#: may only shrink. core/engines.py holds the step classes' names, two per engine, and lbm/run.py the runners' and
-#: builders' tables (both move into engines/ with the redesign; until then a new engine adds its own there); extras.py names the pip extra [lbm], not the engine; sickle.py's "stokes" is a
-#: figure parameter (its Stokesian overrides' table); validation.py's are result keys
-ALLOWED = {"softprop/core/engines.py": 8, "softprop/lbm/run.py": 5, "softprop/extras.py": 2,
-           "softprop/experiments/sickle.py": 2, "softprop/experiments/validation.py": 2, "softprop/design.py": 2,
-           "softprop/cli.py": 1, "softprop/config/rendering.py": 1,
-           "softprop/lbm/channel.py": 2, "softprop/orbit.py": 1, "softprop/walled_models.py": 1,
-           "softprop/flows/domain.py": 1}  # its DOMAINS ("slit", "duct"): the geometry's name, not the engine's
+#: engine-name string literals (not docstrings) per module outside softprop/engines/, which may only shrink; the
+#: engines' step classes, builders and keys live in their modules under engines/ (issue 39). What is left is not an
+#: engine's name: extras.py and lbm/channel.py name the pip extra [lbm]; sickle.py's "stokes" is a figure parameter
+#: (its Stokesian overrides' table), validation.py's are result keys, flows/domain.py's DOMAINS ("slit", "duct") the
+#: geometry's name
+ALLOWED = {"softprop/extras.py": 2, "softprop/lbm/channel.py": 2, "softprop/experiments/sickle.py": 2,
+           "softprop/experiments/validation.py": 2, "softprop/flows/domain.py": 1}
 NAMES = {"lbm", "slit", "stokes", "stokesian", "bim"}
 
 

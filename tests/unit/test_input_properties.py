@@ -34,7 +34,8 @@ from typer.testing import CliRunner
 
 from softprop import api
 from softprop.cli import app
-from softprop.config import (CONCERNS, PARTICLE_CONFIGS, WALLED_ENGINES, WALLED_MODELS, RbcLbmConfig, RunConfig,
+from softprop.engines import walled_engines
+from softprop.config import (CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, RbcLbmConfig, RunConfig,
                              base_type, field_meta, walled_keys)
 from softprop.errors import ParameterError
 
@@ -126,7 +127,7 @@ def float_keys(model: str) -> list[tuple[str | None, str, object]]:
     the walled engines, the walled keys on each of them."""
     out = []
     if model == "rbc":
-        for engine in WALLED_ENGINES:
+        for engine in walled_engines():
             out += [(engine, k, i) for k, i in RbcLbmConfig.model_fields.items()
                     if base_type(i.annotation)[0] is float]
         return out
@@ -136,7 +137,7 @@ def float_keys(model: str) -> list[tuple[str | None, str, object]]:
     assert set(fields) == set(RunConfig.valid_keys(model))
     out += [(None, k, i) for k, i in fields.items() if base_type(i.annotation)[0] is float]
     if model in WALLED_MODELS:
-        for engine in WALLED_ENGINES:
+        for engine in walled_engines():
             out += [(engine, k, i) for k, i in walled_keys().items() if base_type(i.annotation)[0] is float]
     return out
 
@@ -155,7 +156,7 @@ def validate(model: str, params: dict):
         return [*derived(cfg, system).values(), *vars(reg).values()]
     p = plan(cfg)
     if cfg.engine == "lbm":
-        from softprop.lbm.run import check_step_cap
+        from softprop.engines.common import check_step_cap
 
         check_step_cap(cfg, cfg.make_waveform(), 1.0, "T1")  # what the lattice engine checks first
     return [*p["groups"].values(), p["mach"], p["t_R_steps"], p["steps"], p["node_updates"], p["field_bytes"]]

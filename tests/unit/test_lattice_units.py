@@ -103,7 +103,7 @@ def test_full_reproduce_counts_each_lattice_point_once_with_its_node_updates():
     """The size of `reproduce --full` before it starts: Fig. 1's run is a Fig. 5 point, counted once, and each
     point's node updates are those `softprop lattice` reports for it."""
     from softprop.lattice import plan
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
     from softprop.reproduce import figure_points, lattice_updates
 
     fig5 = figure_points("fig5", {"quick": False, "engine": "lbm"})

@@ -15,9 +15,11 @@ PKG = SRC / "softprop"
 
 LAYERS = {
     0: ("softprop", "softprop.errors", "softprop.hashing", "softprop.units", "softprop.progress", "softprop.data"),
-    1: ("softprop.engines", "softprop.flows", "softprop.particles", "softprop.mechanics", "softprop.hydro", "softprop.lbm.channel",
+    1: ("softprop.engines.registry", "softprop.engines.protocol", "softprop.flows", "softprop.particles", "softprop.mechanics", "softprop.hydro", "softprop.lbm.channel",
         "softprop.lbm.ibm", "softprop.lbm.drive", "softprop.lbm", "softprop.analysis", "softprop.theory"),
-    2: ("softprop.core", "softprop.io", "softprop.config", "softprop.simulate", "softprop.lbm.run", "softprop.sweep",
+    # the engines' modules (step class + build) sit with the run core: they read the config and the loop's
+    # settings; the registry and the protocol types below them are what the kernels' layer may see
+    2: ("softprop.engines", "softprop.core", "softprop.io", "softprop.config", "softprop.simulate", "softprop.lbm.run", "softprop.sweep",
         "softprop.points", "softprop.api", "softprop.lattice", "softprop.walled_models"),
     3: ("softprop.experiments", "softprop.sorting", "softprop.quasistatic", "softprop.design", "softprop.reproduce",
         "softprop.orbit"),
@@ -133,19 +135,18 @@ def test_the_graph_walk_sees_module_and_lazy_imports():
     """The checks above are not vacuous: the walk finds top-level, lazy and from-imports."""
     deps = {d for d, _, _ in GRAPH["softprop.simulate"]}
     assert {"softprop.core.execute", "softprop.config"} <= deps
-    assert any(n == "StokesianSystem" for _, n, _ in GRAPH["softprop.simulate"])
+    assert any(n == "StokesianSystem" for _, n, _ in GRAPH["softprop.engines.stokes"])
     # lazy (function-level) imports count too
-    assert "softprop.lbm.run" in {d for d, _, _ in GRAPH["softprop.api"]}
+    assert "softprop.core.execute" in {d for d, _, _ in GRAPH["softprop.api"]}
 
 
 def test_no_engine_name_compared_outside_the_registry():
     """A new engine touches its module, its config keys and its registry entry only: no code compares an
-    engine's name (``engine.name == "lbm"``, ``cfg.engine == "slit"``), except the registry of the walled run's
-    engines (softprop.lbm.run) and the config's default-engine rule (a constant, not a literal)."""
-    names = {"lbm", "slit", "stokes", "stokesian"}
+    engine's name (``engine.name == "lbm"``, ``cfg.engine == "slit"``) outside the engines' own modules."""
+    names = {"lbm", "slit", "stokes", "stokesian", "bim"}
     bad = []
     for mod, path in MODULES.items():
-        if mod == "softprop.lbm.run":
+        if mod.startswith("softprop.engines."):
             continue
         tree = ast.parse(path.read_text())
         for node in ast.walk(tree):

@@ -83,7 +83,7 @@ def test_trajectory_is_h5md(tmp_path):
 
 def test_writers_fire_on_their_triggers():
     from softprop.config import RunConfig
-    from softprop.core.engines import StokesianEngine
+    from softprop.engines.stokes import StokesianEngine
     from softprop.core.loop import run as loop
     from softprop.core.writers import AtEnd, Periodic
     from softprop.simulate import build_system, driver_options

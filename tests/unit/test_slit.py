@@ -176,12 +176,12 @@ def test_walled_runs_have_the_stokesian_sample_guard(engine):
 def test_auto_integrator_takes_heun_where_its_step_resolves_the_relaxation():
     """integrator = auto: heun at r0 = 4.5 (its stable step 0.11 t_R), rkc2 at r0 = 9 (heun's would be 0.048 t_R),
     from the membrane's largest rate measured at the start (14.3/t_R and 33.6/t_R, docs/slit.md)."""
-    from softprop.lbm.run import build_slit_engine
+    from softprop.engines.slit import make
 
-    half, _ = build_slit_engine(resolve_rbc_lbm({"preset": "half", "engine": "slit"}))
+    half = make(resolve_rbc_lbm({"preset": "half", "engine": "slit"}))
     assert half.scheme.name == "heun" and 0.1 < half.dt / resolve_rbc_lbm({"preset": "half"}).t_R < 0.13
     cfg = resolve_rbc_lbm({"preset": "half", "engine": "slit", "r0": 9})
-    fine, _ = build_slit_engine(cfg)
+    fine = make(cfg)
     assert fine.scheme.name == "rkc2" and fine.dt == pytest.approx(0.25 * cfg.t_R)
     assert fine.scheme.beta >= 0.25 * 30  # stable for the measured rate (33.6/t_R) at 0.25 t_R
 
@@ -225,10 +225,10 @@ def test_a_runs_own_parameters_resolve_to_the_same_run():
 
 def test_auto_with_a_step_given_takes_a_scheme_stable_at_it():
     """integrator = auto with dt_over_tR beyond heun's stability limit takes rkc2 (was heun, which blew up)."""
-    from softprop.lbm.run import build_slit_engine
+    from softprop.engines.slit import make
 
-    eng, _ = build_slit_engine(resolve_rbc_lbm({**TINY, "dt_over_tR": 0.5}))
-    slow, _ = build_slit_engine(resolve_rbc_lbm({**TINY, "dt_over_tR": 0.01}))
+    eng = make(resolve_rbc_lbm({**TINY, "dt_over_tR": 0.5}))
+    slow = make(resolve_rbc_lbm({**TINY, "dt_over_tR": 0.01}))
     assert eng.scheme.name == "rkc2" and slow.scheme.name == "heun"
 
 
@@ -239,9 +239,9 @@ def test_the_engine_is_mirror_equivariant():
     (a flow with the same symmetry) is the periodic state's, not the engine's (docs/slit.md)."""
     from scipy.spatial import cKDTree
 
-    from softprop.lbm.run import build_slit_engine
+    from softprop.engines.slit import make
 
-    eng, _ = build_slit_engine(resolve_rbc_lbm({**TINY, "integrator": "heun"}))
+    eng = make(resolve_rbc_lbm({**TINY, "integrator": "heun"}))
     sysm = eng.system
     x0 = eng.initial_positions()
     xc = x0[0].mean()

@@ -87,7 +87,7 @@ def test_plan_drift_independent_of_the_period_and_pairs():
 
 
 def test_lattice_values_put_the_cell_at_its_regime():
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     regs, _ = regimes(Study.from_inputs(**PAPER_EXAMPLE))
     for reg in regs:

@@ -203,7 +203,7 @@ def test_the_quick_fig5_points_are_the_walled_studys_cases():
     C1 = 0.03, 0.06, the paper's 0.12 and 0.3, both chi), for three periods instead of 12-48: the study's
     resolution table states the quick preset's error, and its first periods are the quick run's."""
     from softprop.experiments import fig1, fig5
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     pts = {p.label: p for p in fig5.points({"quick": True})}
     assert all(p.resolved["engine"] == "slit" and p.resolved["r0"] == 4.5 for p in pts.values())

@@ -88,7 +88,7 @@ def test_sort_with_a_piecewise_waveform():
     assert cfg.flow.make_waveform().sections() == ref.flow.make_waveform().sections()
     with pytest.raises(ParameterError, match="^A"):
         Study.from_inputs(CELLS, "21 um", "4.8 mm/s", A=3.0, levels=[1.0, -0.25], durations=[1.0, 4.0], time="1 s")
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     lat = resolve(simulation_points(r2, "lbm")[0].kwargs["values"])
     assert lat.waveform == "piecewise" and lat.levels == (1.0, -0.25) and lat.durations == (1.0, 4.0)

@@ -8,7 +8,8 @@ from typer.testing import CliRunner
 
 from softprop.cli import app
 from softprop.errors import ParameterError, SimulationError
-from softprop.lbm.run import resolve, simulate_rbc
+from softprop.config import resolve_rbc_lbm as resolve
+from softprop.core.walled import simulate_rbc
 
 TINY = dict(preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=300, periods=1, A=2.0, u1=4e-3)
 
@@ -54,10 +55,10 @@ def test_bad_rbc_input(kv, name):
 
 
 def test_offset_and_tilted_start_places_a_stress_free_cell():
-    from softprop.lbm.run import build_engine
+    from softprop.engines.lbm import make
 
     cfg = resolve(dict(TINY, y0=1.5, tilt=30.0))
-    eng, _ = build_engine(cfg)
+    eng = make(cfg)
     x = eng.initial_positions()
     ref = eng.particle.instance((0.0, 0.0, 0.0))
     # the centre is offset along the wall normal, the shape turned by 30 degrees about z
@@ -76,7 +77,7 @@ def test_offset_and_tilted_start_places_a_stress_free_cell():
     assert np.allclose(eng.particle.forces(np.ascontiguousarray(x)), R @ f0, atol=1e-12 * np.abs(f0).max())
     assert eng.particle.energy(x) == pytest.approx(eng.particle.energy(ref), rel=1e-12)
     # the default start is the mirror-symmetric one on the mid-plane
-    eng0, _ = build_engine(resolve(TINY))
+    eng0 = make(resolve(TINY))
     assert np.allclose(eng0.initial_positions().mean(axis=1), (0.5 * cfg.Sx, 0.0, 0.5 * cfg.Sz), atol=1e-12)
 
 

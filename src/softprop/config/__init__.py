@@ -30,11 +30,12 @@ from softprop.config.fields import (CHOICES, MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD
                                     base_type, choices_of, coerce, field_meta, range_text, short_value)
 from softprop.config.parsing import as_params, load_toml, parse_set, read_toml, table_keys
 from softprop.config.rendering import describe, help_table, template_toml, toml_value, unit_text
-from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, CONCERNS, CS, DEFAULT_ENGINE, DUCT_DOMAINS, ENGINE_KEYS, foreign_keys,
-                                    FLUID_LATTICE_ENGINES, HEUN_MIN_DT_OVER_TR, LATTICE_ONLY_KEYS, MACH_MAX, MIN_STEPS_PER_SECTION,
+from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, CONCERNS, CS, DEFAULT_ENGINE, DUCT_DOMAINS, foreign_keys,
+                                    walled_passed_keys,
+                                    HEUN_MIN_DT_OVER_TR, LATTICE_ONLY_KEYS, MACH_MAX, MIN_STEPS_PER_SECTION,
                                     MODEL_DEFAULTS, PARTICLE_CONFIGS, RBC_LBM_GROUP_PRESETS, RBC_LBM_PRESETS,
                                     RKC_DT_OVER_TR, SLIT_INTEGRATORS, SLIT_MAX_WALL_STRAIN, SLIT_ONLY_KEYS,
-                                    WALLED_ENGINES, WALLED_MODELS, WALLED_PARTICLES, WALLED_PASSED_KEYS,
+                                    WALLED_MODELS, WALLED_PARTICLES,
                                     CapsuleConfig, FlowConfig, FluidConfig, MinimalConfig, NumericsConfig,
                                     OutputConfig, RbcLbmConfig, RbcStokesConfig, RingConfig, RunConfig,
                                     WalledSection, check_dt, check_step_cap, expand_table, resolve_rbc_lbm,
@@ -45,11 +46,12 @@ __all__ = [
     "CHOICES", "MAX_SAMPLES", "MAX_SAMPLES_PER_PERIOD", "P", "SoftpropWarning", "Validated", "base_type",
     "choices_of", "coerce", "field_meta", "range_text", "short_value",
     # schema
-    "CAPSULE_WALLED_DEFAULTS", "CONCERNS", "CS", "DEFAULT_ENGINE", "DUCT_DOMAINS", "ENGINE_KEYS", "foreign_keys", "FLUID_LATTICE_ENGINES",
+    "CAPSULE_WALLED_DEFAULTS", "CONCERNS", "CS", "DEFAULT_ENGINE", "DUCT_DOMAINS", "foreign_keys",
+    "walled_passed_keys",
     "HEUN_MIN_DT_OVER_TR",
     "LATTICE_ONLY_KEYS", "MACH_MAX", "MIN_STEPS_PER_SECTION", "MODEL_DEFAULTS", "PARTICLE_CONFIGS",
     "RBC_LBM_GROUP_PRESETS", "RBC_LBM_PRESETS", "RKC_DT_OVER_TR", "SLIT_INTEGRATORS", "SLIT_MAX_WALL_STRAIN",
-    "SLIT_ONLY_KEYS", "WALLED_ENGINES", "WALLED_MODELS", "WALLED_PARTICLES", "WALLED_PASSED_KEYS", "CapsuleConfig",
+    "SLIT_ONLY_KEYS", "WALLED_MODELS", "WALLED_PARTICLES", "CapsuleConfig",
     "FlowConfig", "FluidConfig", "MinimalConfig", "NumericsConfig", "OutputConfig", "RbcLbmConfig",
     "RbcStokesConfig", "RingConfig", "RunConfig", "WalledSection", "check_dt", "check_step_cap", "expand_table",
     "resolve_rbc_lbm",

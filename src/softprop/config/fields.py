@@ -225,8 +225,14 @@ def _integrators():
     return sorted(INTEGRATORS)
 
 
+def _walled_engines():
+    from softprop.engines import walled_engines
+    return walled_engines()
+
+
 #: the registries a field's ``choices`` may name
-CHOICES = {"mobilities": _mobilities, "integrators": _integrators, "waveforms": _periodic_waveforms}
+CHOICES = {"mobilities": _mobilities, "integrators": _integrators, "waveforms": _periodic_waveforms,
+           "walled_engines": _walled_engines}
 
 
 def coerce(name: str, value: Any, typ) -> Any:

@@ -7,8 +7,9 @@ import typing
 from typing import Any
 
 from softprop.config.fields import base_type, field_meta, range_text
-from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, WALLED_ENGINES, WALLED_MODELS, RunConfig, WalledSection,
+from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, WALLED_MODELS, RunConfig, WalledSection,
                                     resolve_rbc_lbm, walled_keys)
+from softprop.engines import DEFAULT_UNBOUNDED, walled_engines
 from softprop.lattice import GROUP_SETS
 
 
@@ -52,8 +53,8 @@ def describe(model: str, walled: bool = False) -> list[dict[str, Any]]:
                          "default": getattr(part, name), "unit": m.get("unit", "-"),
                          "range": range_text(m) if m else "true or false", "doc": info.description or ""})
     if walled and model in WALLED_MODELS:
-        rows.append({"table": "walled", "key": "engine", "type": "str", "default": "stokes", "unit": "-",
-                     "range": "one of stokes, " + ", ".join(WALLED_ENGINES),
+        rows.append({"table": "walled", "key": "engine", "type": "str", "default": DEFAULT_UNBOUNDED, "unit": "-",
+                     "range": "one of " + ", ".join((DEFAULT_UNBOUNDED, *walled_engines())),
                      "doc": "hydrodynamic engine: stokes (unbounded Stokesian beads) or a walled one, the model at "
                             "its groups on a lattice (the keys below; docs/lbm.md 'the walled capsule')"})
         defaults = {**WalledSection().model_dump(), **CAPSULE_WALLED_DEFAULTS}

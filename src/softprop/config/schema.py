@@ -18,11 +18,11 @@ from pydantic import BaseModel, ConfigDict, Field, field_serializer, model_valid
 
 from softprop.config.fields import (MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD, P, SoftpropWarning, Validated, coerce,
                                     number_text, short_value)
-from softprop.engines import DEFAULT_WALLED, walled_engines
+from softprop.engines import DEFAULT_WALLED, engine_keys, walled_engines
+from softprop.engines import get as engine_spec
 from softprop.engines.registry import BIM_ONLY_KEYS as BIM_KEYS
 from softprop.engines.registry import LATTICE_ONLY_KEYS as LATTICE_KEYS
 from softprop.engines.registry import SLIT_ONLY_KEYS as QUASI_STEADY_KEYS
-from softprop.engines import get as engine_spec
 from softprop.errors import ParameterError, did_you_mean
 from softprop.flows.domain import DOMAINS
 from softprop.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups, lattice_viscosity
@@ -387,6 +387,18 @@ class RunConfig(BaseModel):
         return {name: info for part in (self.fluid, self.flow, self.particle, self.numerics, self.output)
                 for name, info in type(part).model_fields.items()}
 
+    @property
+    def engine(self) -> str:
+        """The engine of every Stokesian model's run (the registry's unbounded one)."""
+        from softprop.engines import DEFAULT_UNBOUNDED
+
+        return DEFAULT_UNBOUNDED
+
+    def run_identity(self) -> tuple[str, dict[str, Any], int]:
+        """(model, parameters, periods) of the run: the summary's ``model``, the parameters that key its checkpoint,
+        and its length (the run core's :func:`softprop.core.execute.run_config`)."""
+        return self.model, self.flat(), self.numerics.periods
+
     def flat(self) -> dict[str, Any]:
         out: dict[str, Any] = {"model": self.model}
         for part in (self.fluid, self.flow, self.particle, self.numerics, self.output):
@@ -477,28 +489,25 @@ def check_dt(numerics: "NumericsConfig", flow: "FlowConfig", given=()) -> None:
 
 #: the fixed-step schemes of the slit engine (their stability radii are in softprop.hydro.slit)
 SLIT_INTEGRATORS = ("auto", "euler", "heun", "rk4", "rkc2")
-#: the hydrodynamic engines of the walled RBC run (``engine = ...``; the registry softprop.engines, whose
-#: softprop.lbm.run.ENGINES runs them) and the keys only each one reads (a user who sets one with another engine is
-#: refused, naming its engine); the first is the default, whose parameters leave out the others' keys
-ENGINE_KEYS = {n: engine_spec(n).own_keys for n in walled_engines()}
-WALLED_ENGINES = walled_engines()
+#: the walled runs' default engine (the registry's first walled one), whose parameters leave out the others' keys
+#: and ``engine`` itself; the engines and the keys only each one reads are the registry's, read when a config is
+#: checked (softprop.engines.walled_engines, engine_keys), so an engine registered at run time is one too
 DEFAULT_ENGINE = DEFAULT_WALLED
 #: keys of the lattice engine, of the quasi-steady ones (slit, bim) and of bim alone (the registry's)
 LATTICE_ONLY_KEYS, SLIT_ONLY_KEYS, BIM_ONLY_KEYS = LATTICE_KEYS, QUASI_STEADY_KEYS, BIM_KEYS
 
 
 def foreign_keys(engine: str) -> dict[str, str]:
-    """The keys that ``engine`` does not read, each with the first engine that does (:data:`ENGINE_KEYS`; two
-    engines may share a key, as slit and bim share the time scheme)."""
-    own = set(ENGINE_KEYS.get(engine, ()))
+    """The keys that ``engine`` does not read, each with the first engine that does (the registry's
+    :func:`~softprop.engines.engine_keys`; two engines may share a key, as slit and bim share the time scheme)."""
+    table = engine_keys()
+    own = set(table.get(engine, ()))
     out: dict[str, str] = {}
-    for owner, keys in ENGINE_KEYS.items():
+    for owner, keys in table.items():
         for k in keys:
             if owner != engine and k not in own:
                 out.setdefault(k, owner)
     return out
-#: the walled engines that step a fluid lattice: their runs are sized in node updates (softprop.lattice.plan)
-FLUID_LATTICE_ENGINES = tuple(n for n in WALLED_ENGINES if engine_spec(n).fluid_lattice)
 #: the default step of the slit engine's rkc2 scheme (t_R): accuracy-limited, docs/slit.md's accuracy table
 RKC_DT_OVER_TR = 0.25
 #: the largest wall shear strain 2 |u|max dt / w of one slit step (the step's accuracy limit from the flow; the
@@ -588,7 +597,7 @@ class RbcLbmConfig(Validated):
                       "`softprop run capsule --set engine=...`", choices=WALLED_PARTICLES)
     engine: str = P(DEFAULT_WALLED, "-", "hydrodynamic engine: lbm (lattice Boltzmann, the paper's), slit (steady "
                     "slit Stokes on the same grid, no fluid lattice: docs/slit.md) or bim (the slit walls by the "
-                    "boundary-integral method, no kernel: docs/bim.md)", choices=WALLED_ENGINES)
+                    "boundary-integral method, no kernel: docs/bim.md)", choices="walled_engines")
     integrator: str = P("auto", "-", "engine=slit or bim: time-integration scheme of the node positions (auto: heun "
                         "where its stable step is >= 0.1 t_R, else rkc2; docs/slit.md)", choices=SLIT_INTEGRATORS)
     dt_over_tR: float = P(0.0, "t_R", "engine=slit or bim: time step in units of t_R (0: heun/euler/rk4 at 80% of the "
@@ -607,8 +616,13 @@ class RbcLbmConfig(Validated):
     modulus: float = P(7.0, "energy/area", "SI scale: the membrane's strain modulus, which the lattice kS stands for "
                        "(sets dt; default the paper's healthy cell)", lo=0)
 
+    def run_identity(self) -> tuple[str, dict[str, Any], int]:
+        """(model, parameters, periods) of the run (as :meth:`RunConfig.run_identity`): the particle's model
+        name, :meth:`as_dict` and ``periods``."""
+        return self.particle, self.as_dict(), self.periods
+
     def as_dict(self) -> dict[str, Any]:
-        """The fields as a plain dict, without the keys of the other engines (:data:`ENGINE_KEYS`); a lattice
+        """The fields as a plain dict, without the keys of the other engines (:func:`foreign_keys`); a lattice
         run also without ``engine`` (so that its hash, and every checkpoint and cache key made before the slit
         engine existed, stays the same)."""
         d = self.model_dump()
@@ -747,7 +761,7 @@ class RbcLbmConfig(Validated):
                                            "(1: square)")
         if self.domain not in engine_spec(self.engine).domains:
             # the slit engine's steady solve is periodic in z (hydro/slit.py: Fourier in x and z)
-            able = " or ".join(f"engine={n}" for n in WALLED_ENGINES if self.domain in engine_spec(n).domains)
+            able = " or ".join(f"engine={n}" for n in walled_engines() if self.domain in engine_spec(n).domains)
             raise ParameterError("domain", f"{self.domain} needs {able} (walls in z by bounce-back); "
                                            f"engine={self.engine} is periodic in z (remove domain, or change engine)")
         if self.backend == "gpu":
@@ -826,18 +840,22 @@ class WalledSection(Validated):
                    lo_open=False, hi=100, hi_open=False)
 
 
-#: keys of the walled config that a walled capsule run takes as given (the engine's own; defaults of the
-#: capsule's lattice: TRT, whose wall sits at +-w for every tau)
-WALLED_PASSED_KEYS = ("kernel", "precision", "tilt",
-                      *dict.fromkeys(k for keys in ENGINE_KEYS.values() for k in keys if k != "Re"))
+#: defaults of the walled capsule's lattice: TRT, whose wall sits at +-w for every tau
 CAPSULE_WALLED_DEFAULTS = {"collision": "trt"}
+
+
+def walled_passed_keys() -> tuple[str, ...]:
+    """Keys of the walled config that a walled capsule run takes as given: kernel, precision, tilt and every walled
+    engine's own keys (the registry's, read now: an engine registered at run time passes its keys too) but Re."""
+    return ("kernel", "precision", "tilt", *dict.fromkeys(k for keys in engine_keys().values() for k in keys
+                                                          if k != "Re"))
 
 
 def walled_keys() -> dict[str, Any]:
     """The keys a walled run of a Stokesian model (:data:`WALLED_MODELS`) takes besides the model's:
     ``{key: field info}`` (softprop.walled_models maps the model onto the walled config)."""
     fields = dict(WalledSection.model_fields)
-    fields.update({k: RbcLbmConfig.model_fields[k] for k in WALLED_PASSED_KEYS})
+    fields.update({k: RbcLbmConfig.model_fields[k] for k in walled_passed_keys()})
     return fields
 
 
@@ -873,9 +891,13 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
         raise ParameterError("particle", "is rbc for model rbc (the walled capsule: softprop run capsule --set "
                                          "engine=lbm or engine=slit)")
     engine = coerce("engine", values.get("engine", DEFAULT_ENGINE), str)
-    if engine not in ENGINE_KEYS:
-        raise ParameterError("engine", f"must be one of {', '.join(WALLED_ENGINES)} (or stokes: the RBC in "
-                                       f"unbounded Stokesian flow, model rbc_stokes), got {short_value(engine)}")
+    if engine not in walled_engines():
+        from softprop.engines import DEFAULT_UNBOUNDED, model_aliases
+
+        unbounded = model_aliases().get("rbc", {}).get(DEFAULT_UNBOUNDED, "rbc_stokes")
+        raise ParameterError("engine", f"must be one of {', '.join(walled_engines())} (or {DEFAULT_UNBOUNDED}: the "
+                                       f"RBC in unbounded Stokesian flow, model {unbounded}), got "
+                                       f"{short_value(engine)}")
     fields = RbcLbmConfig.model_fields
     foreign = {k: owner for k, owner in foreign_keys(engine).items() if k in values}
     if foreign:

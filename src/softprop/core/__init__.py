@@ -3,7 +3,7 @@
 - :mod:`~softprop.core.state` -- :class:`RunState` (everything needed to resume), :class:`DriverOptions`
 - :mod:`~softprop.core.loop` -- :func:`run`, the section-by-section loop (sampling, minima, fast-forward,
   blow-up checks, period writers, progress)
-- :mod:`~softprop.core.engines` -- :class:`StokesianEngine`, :class:`LatticeEngine` (one step each)
+- :mod:`~softprop.core.walled` -- the walled runs (:func:`execute_rbc`); the engines are :mod:`softprop.engines`
 - :mod:`~softprop.core.writers` -- triggers and writers (checkpoint, summary, H5MD trajectory, VTK, plot)
 - :mod:`~softprop.core.summary` -- the one summary schema (``schema_version``)
 - :mod:`~softprop.core.execute` -- checkpoint -> run -> summary -> files, the resume path of every model

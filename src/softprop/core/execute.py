@@ -55,7 +55,7 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
 
     Parameters
     ----------
-    engine : engine of :mod:`softprop.core.engines`
+    engine : an engine (:mod:`softprop.engines`; the protocol of :mod:`softprop.core.loop`)
     waveform : Waveform
     periods : int
     opts : DriverOptions
@@ -145,3 +145,25 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
             if w.trigger(state.period, True):
                 w.write(state, engine, summary)
         return state, summary
+
+
+def run_config(cfg, out=None, restart: bool = False, extend: bool = False, progress=None, writers=None):
+    """Run a resolved config on its engine: ``cfg.engine``'s registry entry builds it (:meth:`EngineSpec.build
+    <softprop.engines.EngineSpec.build>`), ``cfg.run_identity()`` gives the summary's model, the parameters that
+    key the checkpoint and the periods; ``(state, summary)`` as :func:`execute`. Every model and engine runs
+    through here (``softprop run``, :func:`softprop.api.run`)."""
+    from softprop.engines import get
+
+    built = get(cfg.engine).build(cfg)
+    model, params, periods = cfg.run_identity()
+    return execute_built(built, periods, model=model, params=params, out=out, restart=restart, extend=extend,
+                         progress=progress, writers=writers)
+
+
+def execute_built(built, periods: int, *, model: str, params: dict, out=None, restart: bool = False,
+                  extend: bool = False, progress=None, writers=None):
+    """:func:`execute` of a run assembled by an engine's ``build`` (:class:`softprop.engines.protocol.Built`):
+    its engine, waveform, loop settings, regime, summary extras, units and SI scale."""
+    return execute(built.engine, built.waveform, periods, built.options, model=model, params=params,
+                   regime=built.regime, out=out, restart=restart, extend=extend, progress=progress, writers=writers,
+                   extras=built.extras, units=built.units, scale=built.scale)

@@ -1,10 +1,10 @@
 """The one section-by-section loop that drives every engine.
 
-An *engine* (:mod:`softprop.core.engines`) knows how to advance its particle by one step; this loop owns
-everything else, identically for all engines: the flow protocol (periods and sections; no step crosses a
-switch of the waveform), the uniform centre samples and snapshots, the minima of x_c(t), the phase
-fast-forward, the blow-up checks, the period book-keeping, the writers with period triggers (checkpoints)
-and progress.
+An *engine* (one module per engine in :mod:`softprop.engines`) knows how to advance its particle by one step; this
+loop owns everything else, identically for all engines: the flow protocol (periods and sections; no step crosses
+a switch of the waveform), the uniform centre samples and snapshots, the minima of x_c(t), the phase
+fast-forward, the blow-up checks, the period book-keeping, the writers with period triggers (checkpoints) and
+progress.
 
 Engine protocol
 ---------------
@@ -49,54 +49,12 @@ constant section), :func:`run_section` (one section, step by step) and :class:`P
 from __future__ import annotations
 
 import time
-from typing import NamedTuple
 
-import numpy as np
 
 from softprop.core.state import (DriverOptions, LoopOptions, RunState, close_period, close_section, record_samples,
                                  steady_jump)
+from softprop.engines.protocol import StepFailure
 from softprop.errors import SimulationError
-
-
-class Step(NamedTuple):
-    """What an engine's ``step`` returns (see the module docstring)."""
-
-    h: float
-    x: np.ndarray
-    xc: float
-    vcx: float
-    rejected: int = 0
-    evaluations: int = 0
-
-
-class SectionEnd(NamedTuple):
-    """What an engine's ``end_section`` returns: the centre x-velocity at the section end and the rhs
-    evaluations since the engine's previous report (no step is taken: ``rejected`` is 0)."""
-
-    v_end: float
-    evaluations: int = 0
-    rejected: int = 0
-
-
-class StepFailure(Exception):
-    """Raised by an engine's ``step``: the run cannot go on.
-
-    Parameters
-    ----------
-    why : str
-        What went wrong (one line).
-    last_good : bool
-        Write the last checked state (True) or the state at the start of the failed step (False).
-    rejected, evaluations : int
-        The failed step's counts, as in :class:`Step` (a failed run reports its trials too).
-    """
-
-    def __init__(self, why: str, last_good: bool = False, rejected: int = 0, evaluations: int = 0):
-        super().__init__(why)
-        self.why = why
-        self.last_good = last_good
-        self.rejected = rejected
-        self.evaluations = evaluations
 
 
 def count(state: RunState, step) -> None:

@@ -105,7 +105,7 @@ class LoopOptions:
 
 @dataclass(frozen=True, kw_only=True)
 class StokesianOptions:
-    """The settings only the Stokesian engines read (:class:`softprop.core.engines.StokesianEngine`)."""
+    """The settings only the Stokesian engines read (:class:`softprop.engines.stokes.StokesianEngine`)."""
 
     integrator: str = "euler"
     dt: float = 1e-3

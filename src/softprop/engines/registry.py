@@ -2,12 +2,13 @@
 
 An engine is the solver that turns a membrane's forces into its node velocities (the Stokesian mobility of the
 unbounded flow, the walled lattice-Boltzmann channel, the steady slit Stokes solver). Code elsewhere asks the
-registry (``get(name).walls``, ``walled_engines()``, ``get(name).label``) instead of comparing names. The config's
-and the planner's engine tables are read from the registry when they are imported, so a built-in engine is
-registered here, in this module (issue 39; a :func:`register` call at run time reaches the registry's own functions
-but not those tables: making them dynamic is the rest of issue 39's schema redesign). The runners that build and step each engine stay in the run core
-(:data:`softprop.lbm.run.ENGINES` for the walled ones, :mod:`softprop.simulate` for the Stokesian one); a test checks
-that every registered walled engine has one.
+registry (``get(name).walls``, ``walled_engines()``, ``get(name).label``) instead of comparing names. The config's,
+the planner's, the report's and the figures' engine tables are functions of the registry, read at each use: a
+built-in engine is registered here, in this module, and an engine added at run time (:func:`register`, a test's
+toy engine) is seen by every one of them (issue 39). Each engine is one module of this package
+(:mod:`~softprop.engines.stokes`, :mod:`~softprop.engines.lbm`, :mod:`~softprop.engines.slit`,
+:mod:`~softprop.engines.bim`): its step class and its ``build(cfg)``, which the spec's ``builder`` names and
+:meth:`EngineSpec.build` imports on first use (the registry imports no solver).
 
 >>> from softprop.engines import get, walled_engines
 >>> walled_engines()
@@ -17,7 +18,9 @@ that every registered walled engine has one.
 """
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass, field
+from typing import Callable
 
 from softprop.errors import ParameterError, did_you_mean
 
@@ -64,6 +67,11 @@ class EngineSpec:
         The walled geometries it runs (softprop.flows.domain: ``slit``, walls in y; ``duct``, walls in y and z).
     experimental : str
         Empty for a validated engine; else why its numbers are not yet trusted (the planner warns with it).
+    builder : str or callable
+        ``"module:function"`` (imported on first use) or the function itself: ``build(cfg) ->``
+        :class:`softprop.engines.protocol.Built`, the engine, waveform, loop settings, regime and summary
+        quantities of a config (an :class:`~softprop.config.RbcLbmConfig` for a walled engine, a
+        :class:`~softprop.config.RunConfig` for the Stokesian one).
     """
 
     name: str
@@ -82,6 +90,17 @@ class EngineSpec:
     legacy_names: tuple[str, ...] = ()
     domains: tuple[str, ...] = ()
     experimental: str = ""
+    builder: str | Callable | None = None
+
+    def build(self, cfg):
+        """The run of ``cfg`` on this engine (:attr:`builder`)."""
+        fn = self.builder
+        if fn is None:
+            raise ValueError(f"engine {self.name!r} has no builder")
+        if isinstance(fn, str):
+            mod, _, attr = fn.partition(":")
+            fn = getattr(importlib.import_module(mod), attr or "build")
+        return fn(cfg)
 
 
 #: keys that only the lattice engine reads (tau is not one: it is the viscosity of the lattice units both walled
@@ -140,37 +159,61 @@ def walled_engines() -> tuple[str, ...]:
     return tuple(n for n, s in ENGINES.items() if s.walls)
 
 
+def engine_keys() -> dict[str, tuple[str, ...]]:
+    """Each walled engine's own config keys (``{name: own_keys}``, registry order): a key set with another engine
+    is refused naming one that reads it (:func:`softprop.config.foreign_keys`)."""
+    return {n: s.own_keys for n, s in ENGINES.items() if s.walls}
+
+
+def fluid_lattice_engines() -> tuple[str, ...]:
+    """The walled engines that step a fluid lattice (their runs are sized in node updates)."""
+    return tuple(n for n, s in ENGINES.items() if s.walls and s.fluid_lattice)
+
+
+def model_aliases() -> dict[str, dict[str, str]]:
+    """model -> {engine: the model it runs as}, merged over every engine's ``aliases`` (``run rbc --set
+    engine=stokes`` is the run of ``rbc_stokes``)."""
+    out: dict[str, dict[str, str]] = {}
+    for name, spec in ENGINES.items():
+        for model, target in spec.aliases.items():
+            out.setdefault(model, {})[name] = target
+    return out
+
+
 register(EngineSpec(
-    name="stokes", label="Stokesian", method_label="Stokes",
+    name="stokes", builder="softprop.engines.stokes:build", label="Stokesian", method_label="Stokes",
     description="RBC membrane in the unbounded Stokesian flow at the cell's own T1/t_R", walls=False,
     aliases={"rbc": "rbc_stokes", "capsule": "capsule"}, legacy_names=("stokesian",)))
 register(EngineSpec(
-    name="lbm", label="lattice", method_label="LBM",
+    name="lbm", builder="softprop.engines.lbm:build", label="lattice", method_label="LBM",
     description="RBC in the walled lattice-Boltzmann channel at the preset's T1", walls=True, fluid_lattice=True,
     quasi_steady=False, own_keys=LATTICE_ONLY_KEYS, figure_presets=("quick", "paper"), domains=("slit", "duct"),
     markers={"0.375": ("tab:red", "o"), "0.500": ("tab:blue", "s")}))
 register(EngineSpec(
-    name="slit", label="slit", method_label="slit Stokes",
+    name="slit", builder="softprop.engines.slit:build", label="slit", method_label="slit Stokes",
     description="RBC in the walled slit (steady Stokes) channel at the preset's T1", walls=True,
     own_keys=SLIT_ONLY_KEYS, numerics_keys=("integrator", "dt_over_tR"), figure_presets=("half", "paper"),
     domains=("slit",),
     markers={"0.375": ("darkred", "^"), "0.500": ("navy", "v")}, filled=True))
 register(EngineSpec(
-    name="bim", label="boundary integral", method_label="BIM",
+    name="bim", builder="softprop.engines.bim:build", label="boundary integral", method_label="BIM",
     description="RBC between the slit walls by the boundary-integral method at the preset's T1", walls=True,
     own_keys=SLIT_ONLY_KEYS + BIM_ONLY_KEYS, numerics_keys=("integrator", "dt_over_tR", "bim_alpha"),
     figure_presets=("half", "paper"), markers={"0.375": ("darkgreen", "D"), "0.500": ("olive", "d")}, filled=True,
     domains=("slit",),
-    experimental="its volume drifts without the penalty and its mesh convergence is not measured yet (docs/bim.md "
-                 "'The engine')"))
+    experimental="no walled-study rows yet (a period at 2562 nodes costs hours), and its mesh convergence is "
+                 "measured on the first forward section only (docs/bim.md 'Mesh convergence of v/u~ and Dy')"))
 
 #: the walled runs' default engine (the paper's): its parameters leave out the others' keys and ``engine`` itself,
 #: so every hash made before a second walled engine existed stays the same
 DEFAULT_WALLED = walled_engines()[0]
+#: the engine of the unbounded Stokesian models (every model's run without walls; the planner's default method)
+DEFAULT_UNBOUNDED = next(n for n, s in ENGINES.items() if not s.walls)
 #: the engine of the walled figures (Figs. 1 and 5, the sickle example's walled estimate) unless a figure's table
 #: sets ``engine``: the slit engine runs the paper's T1 = 87 t_R at r0 = 4.5 in minutes per point (decision 41)
 FIGURE_ENGINE = "slit"
 
-__all__ = ["BIM_ONLY_KEYS", "DEFAULT_WALLED", "ENGINES", "FIGURE_ENGINE", "LATTICE_ONLY_KEYS", "SLIT_ONLY_KEYS",
-           "EngineSpec",
-           "canonical", "get", "register", "unregister", "walled_engines"]
+__all__ = ["BIM_ONLY_KEYS", "DEFAULT_UNBOUNDED", "DEFAULT_WALLED", "ENGINES", "FIGURE_ENGINE", "LATTICE_ONLY_KEYS",
+           "SLIT_ONLY_KEYS",
+           "EngineSpec", "canonical", "engine_keys", "fluid_lattice_engines", "get", "model_aliases", "register",
+           "unregister", "walled_engines"]

@@ -48,25 +48,31 @@ def u1_for_C1(model: str, C1: float, preset: str = "quick", **kw) -> float:
 #: sets ``engine``: the slit engine runs the paper's T1 = 87 t_R at r0 = 4.5 in minutes per point, where the
 #: lattice's quick preset affords only T1 = 10 t_R (decision 41)
 WALLED_FIGURE_ENGINE = FIGURE_ENGINE
-#: the ``softprop run rbc`` preset of a walled figure per (engine, quick): slit quick is the paper's groups at half
-#: resolution (r0 = 4.5, 642 nodes, T1 = 87 t_R), full the paper's lattice (r0 = 9); the lattice keeps its quick
-#: preset (r0 = 4.5, 162 nodes, T1 = 10 t_R)
-WALLED_FIGURE_PRESETS = {(n, quick): engine_spec(n).figure_presets[0 if quick else 1] for n in walled_engines()
-                         for quick in (True, False)}
+def walled_figure_preset(engine: str, quick: bool) -> str:
+    """The ``softprop run rbc`` preset of a walled figure on ``engine`` (its registry entry's ``figure_presets``):
+    slit quick is the paper's groups at half resolution (r0 = 4.5, 642 nodes, T1 = 87 t_R), full the paper's
+    lattice (r0 = 9); the lattice keeps its quick preset (r0 = 4.5, 162 nodes, T1 = 10 t_R)."""
+    from softprop.errors import ParameterError
+
+    presets = engine_spec(engine).figure_presets
+    if presets is None:
+        raise ParameterError("engine", f"{engine} has no walled figure presets (its registry entry's "
+                                       "figure_presets); set preset")
+    return presets[0 if quick else 1]
 
 
 def walled_values(params: dict, drop: tuple = ()) -> dict:
     """The ``softprop run rbc`` values of a walled figure's parameters: ``engine`` (default
-    :data:`WALLED_FIGURE_ENGINE`), the preset of (engine, quick) from :data:`WALLED_FIGURE_PRESETS` unless the
+    :data:`WALLED_FIGURE_ENGINE`), the preset of (engine, quick) from :func:`walled_figure_preset` unless the
     table names one, then the table's other keys except ``drop`` (the figure's own, not the run's)."""
-    from softprop.config import RBC_LBM_GROUP_PRESETS, WALLED_ENGINES
+    from softprop.config import RBC_LBM_GROUP_PRESETS
     from softprop.errors import ParameterError
     from softprop.lattice import GROUP_SETS
 
     engine = params.get("engine", WALLED_FIGURE_ENGINE)
-    if engine not in WALLED_ENGINES:
-        raise ParameterError("engine", f"must be one of {', '.join(WALLED_ENGINES)}, got {engine!r}")
-    preset = params.get("preset") or WALLED_FIGURE_PRESETS[(engine, bool(params.get("quick", True)))]
+    if engine not in walled_engines():
+        raise ParameterError("engine", f"must be one of {', '.join(walled_engines())}, got {engine!r}")
+    preset = params.get("preset") or walled_figure_preset(engine, bool(params.get("quick", True)))
     rest = {k: v for k, v in params.items() if k not in ("quick", "cache_dir", "engine", "preset", *drop)}
     if preset in RBC_LBM_GROUP_PRESETS:
         # a lattice value in an earlier lattice figure's table: say what to set on this preset instead
@@ -82,10 +88,10 @@ def walled_values(params: dict, drop: tuple = ()) -> dict:
 
 def walled_label(res_or_row: dict) -> str:
     """'slit Stokes, r0 = 4.5, T1 = 87 t_R' for a walled run's row (its ``method``, ``params`` and groups)."""
-    from softprop.sorting import WALLED_METHODS
+    from softprop.sorting import walled_methods
 
     m = res_or_row.get("method", DEFAULT_WALLED)
-    return (f"{WALLED_METHODS.get(m, m)}, r0 = {float(res_or_row['params']['r0']):g}, "
+    return (f"{walled_methods().get(m, m)}, r0 = {float(res_or_row['params']['r0']):g}, "
             f"T1 = {float(res_or_row['T1_over_tR']):.0f} t_R")
 
 

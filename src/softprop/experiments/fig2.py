@@ -15,7 +15,7 @@ from softprop.config import RunConfig
 from softprop.experiments.common import check, draw_outline, legend_outside, run_figure, save, subplots
 from softprop.flows.waveforms import Steady
 from softprop.hydro.mobility import Mobility
-from softprop.core.engines import StokesianEngine
+from softprop.engines.stokes import StokesianEngine
 from softprop.core.loop import run as drive
 from softprop.core.state import DriverOptions
 from softprop.hydro.stokesian import StokesianSystem

@@ -33,7 +33,7 @@ FACTORS = {"quick": [0.5, 1.0, 2.6], "half": [0.25, 0.5, 1.0, 2.5], "paper": [0.
 
 def _spec(params: dict):
     from softprop.config import RBC_LBM_GROUP_PRESETS
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     base = {"A": 4.0, **walled_values(params, drop=("C1", "factors", "chi"))}
     preset = base["preset"]

@@ -21,7 +21,7 @@ CAPTION = ("LBM simulation of four RBCs with two elasticities: a) positions x_c(
 
 
 def _setup(values: dict, quick: bool):
-    from softprop.lbm.run import resolve
+    from softprop.config import resolve_rbc_lbm as resolve
 
     values = {"preset": "quick" if quick else "paper", "u1": 2.4e-3, "A": 4.0, **values}
     if quick:
@@ -47,13 +47,9 @@ def _resolve(values: dict, quick: bool = True) -> dict:
 
 def suspension_point(values: dict, quick: bool = True) -> dict:
     """Four RBCs on the axis (1, 3 soft; 2, 4 stiff) in the walled LBM channel; positions and maxima per period."""
-    from softprop.flows.waveforms import RectangularPulse
-    from softprop.core.engines import LatticeEngine
     from softprop.core.loop import run
     from softprop.core.state import DriverOptions
-    from softprop.lbm.channel import Channel, ChannelConfig, lbm_threads
-    from softprop.lbm.drive import Drive
-    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.engines.lbm import make
     from softprop.particles.rbc import red_blood_cell
     from softprop.particles.suspension import Suspension
 
@@ -62,13 +58,11 @@ def suspension_point(values: dict, quick: bool = True) -> dict:
     types = [red_blood_cell(r0=cfg.r0, a=0.5, kS=k, kalpha=cfg.kalpha, kB=cfg.kB, kV=cfg.kV,
                             subdivisions=cfg.subdivisions) for k in kS]
     susp = Suspension(types, [(x + cfg.r0, 0.0, 0.5 * cfg.Sz) for x in x0])
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
-                               streaming=cfg.streaming, precision=cfg.precision, threads=lbm_threads()))
-    wf = RectangularPulse(cfg.u1, cfg.A, float(cfg.T1))
     t0 = time.perf_counter()
-    opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=1, check_every=50)
-    engine = LatticeEngine(susp, ch, wf, Drive(cfg.drive), ImmersedBoundary(cfg.ny, cfg.kernel), origin=None,
-                           check_every=opts.check_every)
+    # the lattice engine of the one-cell run with the suspension in the cell's place (same channel, drive, kernel)
+    engine = make(cfg, particle=susp)
+    wf = engine.waveform
+    opts = DriverOptions(samples_per_period=cfg.samples_per_period, snapshot_every=1, check_every=engine.check_every)
     st = run(engine, wf, cfg.periods, opts)
     snaps = np.asarray(st.snap_x)
     cen = susp.centres(snaps)[..., 0]  # (S, 4)

@@ -14,7 +14,7 @@ from softprop.analysis.observables import confinement, velocity_for_capillary
 from softprop.analysis.shape import taylor_deformation
 from softprop.flows.profiles import SimpleShear
 from softprop.flows.waveforms import Steady
-from softprop.core.engines import StokesianEngine
+from softprop.engines.stokes import StokesianEngine
 from softprop.core.loop import run
 from softprop.core.state import DriverOptions
 from softprop.hydro.mobility import Mobility
@@ -123,7 +123,7 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     Returns the steady v/u~ and Delta y / d0 of both.
     """
     from softprop.flows.profiles import PlanePoiseuille
-    from softprop.core.engines import LatticeEngine
+    from softprop.engines.lbm import LatticeEngine
     from softprop.core.state import RunState
     from softprop.lbm.channel import Channel, ChannelConfig
     from softprop.lbm.drive import Drive

@@ -349,8 +349,10 @@ def _block(runs: dict, params: dict, base: dict, numerics: set, engine: str) -> 
             "sickle": _sickle(half, keys, f5_keys, engine)}
 
 
-#: the engines of the table, in the order the report lists them, with their labels
-ENGINE_LABELS = {n: engine_spec(n).label for n in walled_engines()}
+def engine_labels() -> dict[str, str]:
+    """The engines of the table, in the order the report lists them (the registry's walled ones), with their
+    labels."""
+    return {n: engine_spec(n).label for n in walled_engines()}
 
 
 def assemble(params: dict, results: list, path=None) -> dict:
@@ -359,7 +361,7 @@ def assemble(params: dict, results: list, path=None) -> dict:
     runs = {c: _summary(c, r) for c, r in ok.items()}
     bases = data.get("bases", {DEFAULT_WALLED: data.get("base", {})})
     engines = {}
-    for eng in ENGINE_LABELS:
+    for eng in engine_labels():
         mine = {c: s for c, s in runs.items() if s["engine"] == eng}
         if mine:
             # the slit engine's numerics: its scheme and step (its base is the engine alone)
@@ -401,7 +403,8 @@ def _sickle(half: dict, keys: dict, f5_keys: set, engine: str = DEFAULT_WALLED) 
                                        "the long-run mean's error"), "basis": basis(s, u)}
                for s, u in zip(found, used)]
     p = plan(study, results=results, method=engine, preset="half")
-    p = dataclasses.replace(p, source=f"walled study ({ENGINE_LABELS[engine]} engine, each cell at its own T1/t_R; the "
+    label = engine_labels()[engine]
+    p = dataclasses.replace(p, source=f"walled study ({label} engine, each cell at its own T1/t_R; the "
                                       f"mean of its last {SETTLE} periods, or of a long run's periods after its "
                                       "start)")
     return {"runs": found, "progress_mm": {c["name"]: c["progress_m"] * 1e3 for c in p.cells},
@@ -415,7 +418,7 @@ def _table(runs: dict) -> str:
     for c, s in sorted(runs.items(), key=lambda kv: (kv[1]["engine"], kv[1]["chi"], kv[1]["A"], kv[1]["C1"],
                                                     kv[1]["r0"], kv[0])):
         nodes = mesh_nodes(s)
-        lines.append(f"{c:24s} {ENGINE_LABELS.get(s['engine'], s['engine']):7s} {s['C1']:6.3f} {s['chi']:5.3f} "
+        lines.append(f"{c:24s} {engine_labels().get(s['engine'], s['engine']):7s} {s['C1']:6.3f} {s['chi']:5.3f} "
                      f"{s['A']:3g} {s['T1_over_tR']:5.0f} {s['r0']:5.3g} {s.get('kernel') or 'peskin4':>8s} "
                      f"{nodes:5d} {s['periods']:3d} {s['mean']:+15.5f} {s['std']:8.5f} {s['trend']:+8.5f} "
                      f"{100 * s['q']:+7.3f}  {'yes' if s['settled'] else 'no'}")
@@ -540,7 +543,7 @@ def checks(res: dict) -> list:
     """The paper's walled claims, tested on each engine's runs (labelled by engine), and the resolution series."""
     out = []
     for eng, blk in res["engines"].items():
-        out += _engine_checks(blk, ENGINE_LABELS[eng])
+        out += _engine_checks(blk, engine_labels()[eng])
     return out
 
 
@@ -636,8 +639,9 @@ def _engine_checks(res: dict, label: str) -> list:
     return out
 
 
-#: marker per engine in the figure (filled: settled; open: not settled, bar = the range of its periods)
-MARKERS = {n: engine_spec(n).markers for n in walled_engines()}
+def markers() -> dict[str, dict]:
+    """Marker per engine in the figure (filled: settled; open: not settled, bar = the range of its periods)."""
+    return {n: engine_spec(n).markers for n in walled_engines()}
 
 
 def plot(res: dict, out_dir) -> list[Path]:
@@ -673,8 +677,8 @@ def figure(res: dict):
             lo, hi = min(s["mean"] for s in res_pts) / ref, max(s["mean"] for s in res_pts) / ref
         else:
             lo = hi = 1.0
-        spread[ENGINE_LABELS[eng]] = (lo, hi) if hi > lo else None
-        for chi, style in MARKERS[eng].items():
+        spread[engine_labels()[eng]] = (lo, hi) if hi > lo else None
+        for chi, style in markers()[eng].items():
             pts = blk["fig5"].get(chi, [])
             for panel in (0, 1):
                 for ok in (True, False):
@@ -695,7 +699,7 @@ def figure(res: dict):
                     r0s = sorted({s["r0"] for s in sel})
                     ax[panel].errorbar([s["C1"] for s in sel], y, yerr=err, fmt=style[1], color=style[0],
                                        mfc=style[0] if ok else "none", capsize=3,
-                                       label=f"{ENGINE_LABELS[eng]}, chi = {float(chi):.3g}, r0 = "
+                                       label=f"{engine_labels()[eng]}, chi = {float(chi):.3g}, r0 = "
                                              + "/".join(f"{r:g}" for r in r0s)
                                              + ("" if ok else ", not settled (range)"))
         # the resolution series: step against 1/r0^2 (second order: a straight line), with the continuum value
@@ -705,9 +709,9 @@ def figure(res: dict):
             y = np.array([s["mean"] for s in ser["runs"]])
             lo_b = y - np.array([s["min"] for s in ser["runs"]])
             hi_b = np.array([s["max"] for s in ser["runs"]]) - y
-            ax[2].errorbar(h, y, yerr=np.vstack([lo_b.clip(0), hi_b.clip(0)]), fmt=MARKERS[eng]["0.375"][1] + "-",
+            ax[2].errorbar(h, y, yerr=np.vstack([lo_b.clip(0), hi_b.clip(0)]), fmt=markers()[eng]["0.375"][1] + "-",
                            color=color, mfc=color if engine_spec(eng).filled else "none", capsize=3,
-                           label=f"{ENGINE_LABELS[eng]}, C1 = {c1}")
+                           label=f"{engine_labels()[eng]}, C1 = {c1}")
             cont = ser["continuum"]
             if cont is not None:
                 ax[2].errorbar([0.0], [cont["value"]], yerr=[cont["error"]], fmt="*", color=color, ms=10,

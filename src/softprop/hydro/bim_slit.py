@@ -42,7 +42,7 @@ import numpy as np
 from scipy.special import erfc
 
 from softprop.errors import ParameterError
-from softprop.hydro.bim import SingleLayer, face_cells, nodal_areas, triangle_rule
+from softprop.hydro.bim import SingleLayer, face_cells, nodal_areas, triangle_rule, volume_gradient
 from softprop.hydro.slit import SlitStokes, largest_rate, node_laplacian
 
 _JIT = dict(cache=True, error_model="numpy")
@@ -182,6 +182,155 @@ def _local_kernel(T, tid, x, faces, f, area, cen, diam, near2, rc, lo, side, dim
         out[0, t] = a0
         out[1, t] = a1
         out[2, t] = a2
+
+
+#: degree of the polynomials of the flat local sum's radial factors (:func:`radial_polynomials`): 1.4e-11 of the
+#: Stokeslet at cutoff 4, 2.1e-8 at 5; beyond ~4.8 the cell-list sum (``local_method = "cells"``) is used
+RADIAL_DEGREE = 22
+#: the largest fit error (relative to the Stokeslet) at which the flat local sum is used
+RADIAL_FIT_TOL = 1e-8
+#: the local sums: "flat" (every far point of the membrane with polynomial radial factors, vectorised, then the
+#: singular and near faces' own rules), "cells" (per target the faces in range from a cell list, tabulated factors)
+LOCAL_METHODS = ("flat", "cells")
+
+
+def radial_series(s: np.ndarray, terms: int = 40):
+    """The smooth parts Q(s), R(s) of the local kernel at s = (alpha r)^2 by their Taylor series (for s < 1):
+    G_local(r) . g = g (1/r - alpha Q) + r (r . g) (1/r^3 - alpha^3 R), i.e. Q = erf(u)/u + (2/sqrt(pi)) e^{-s}
+    and R = (erf(u) - (2u/sqrt(pi)) e^{-s}) / u^3, u = sqrt(s): the Stokeslet of the smoothed force."""
+    from scipy.special import factorial
+
+    k = np.arange(terms, dtype=np.float64)[:, None]
+    sk = np.asarray(s, dtype=np.float64)[None, :] ** k
+    q = ((-1.0) ** k * sk / factorial(k) * (1 / (2 * k + 1) + 1)).sum(0)
+    r = ((-1.0) ** k * sk * (2 * (k + 1) / ((2 * k + 3) * factorial(k + 1)))).sum(0)
+    return 2 / math.sqrt(math.pi) * q, 2 / math.sqrt(math.pi) * r
+
+
+def radial_factors(s: np.ndarray):
+    """Q(s), R(s) of :func:`radial_series` at s >= 0: the series below s = 1, the closed forms above."""
+    from scipy.special import erf
+
+    s = np.asarray(s, dtype=np.float64)
+    qs, rs = radial_series(np.minimum(s, 1.0))
+    u = np.sqrt(np.maximum(s, 1.0))
+    e = 2 / math.sqrt(math.pi) * np.exp(-s)
+    return np.where(s < 1, qs, erf(u) / u + e), np.where(s < 1, rs, (erf(u) - u * e) / u**3)
+
+
+def radial_polynomials(cutoff: float, degree: int = RADIAL_DEGREE):
+    """Q and R (:func:`radial_series`) on s in [0, cutoff^2] as polynomials in t = 2 s / cutoff^2 - 1 (Chebyshev
+    fit at 4 (degree + 1) points, converted to powers of t; coefficients highest power first). Returns
+    (cq, cr, err): the coefficient tuples and the largest error of the fit on a fine grid, relative to the
+    Stokeslet's factors 1/u and 1/u^3 (u = alpha r >= 1; 1 below)."""
+    from numpy.polynomial import chebyshev
+
+    smax = float(cutoff) ** 2
+    n = 4 * (degree + 1)
+    t = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    q, r = radial_factors((t + 1) * smax / 2)
+    cq = chebyshev.cheb2poly(chebyshev.chebfit(t, q, degree))[::-1]
+    cr = chebyshev.cheb2poly(chebyshev.chebfit(t, r, degree))[::-1]
+    s = np.linspace(0.0, smax, 20001)
+    tt = 2 * s / smax - 1
+    q, r = radial_factors(s)
+    um = np.maximum(np.sqrt(s), 1.0)
+    err = max(float((np.abs(np.polyval(cq, tt) - q) * um).max()), float((np.abs(np.polyval(cr, tt) - r) * um**3).max()))
+    return tuple(float(c) for c in cq), tuple(float(c) for c in cr), err
+
+
+@numba.njit(inline="always", fastmath=True)
+def _horner(t, c):
+    """c[0] t^22 + ... + c[22] (RADIAL_DEGREE = 22), written out so that the flat sum vectorises."""
+    return ((((((((((((((((((((((c[0] * t + c[1]) * t + c[2]) * t + c[3]) * t + c[4]) * t + c[5]) * t + c[6]) * t +
+            c[7]) * t + c[8]) * t + c[9]) * t + c[10]) * t + c[11]) * t + c[12]) * t + c[13]) * t + c[14]) * t + c[15])
+            * t + c[16]) * t + c[17]) * t + c[18]) * t + c[19]) * t + c[20]) * t + c[21]) * t + c[22])
+
+
+@numba.njit(inline="always", fastmath=True)
+def _gpoly(r0, r1, r2, g0, g1, g2, alpha, smax, cq, cr):
+    """G_local(r) . g (without 1/(8 pi mu)) from the radial polynomials, zero beyond alpha r = sqrt(smax)."""
+    rr = r0 * r0 + r1 * r1 + r2 * r2
+    s = alpha * alpha * rr
+    t = min(2.0 * s / smax - 1.0, 1.0)
+    ir = 1.0 / math.sqrt(rr)
+    w = 1.0 if s < smax else 0.0
+    a = (ir - alpha * _horner(t, cq)) * w
+    b = (ir * ir * ir - alpha * alpha * alpha * _horner(t, cr)) * w * (r0 * g0 + r1 * g1 + r2 * g2)
+    return a * g0 + b * r0, a * g1 + b * r1, a * g2 + b * r2
+
+
+@numba.njit(**_JITP, fastmath=True)
+def _local_flat(T, Y, Gw, shifts, alpha, smax, cq, cr, out):
+    """out[:, t] = sum over all the far rule's points Y (3, M) (weighted forces Gw) and their images
+    (shifts (S, 3)) of G_local at T[:, t]: one branch-free loop per target and shift (the cutoff is a mask),
+    which vectorises."""
+    for t in numba.prange(T.shape[1]):
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        for k in range(shifts.shape[0]):
+            p0 = T[0, t] - shifts[k, 0]
+            p1 = T[1, t] - shifts[k, 1]
+            p2 = T[2, t] - shifts[k, 2]
+            for m in range(Y.shape[1]):
+                t0, t1, t2 = _gpoly(p0 - Y[0, m], p1 - Y[1, m], p2 - Y[2, m], Gw[0, m], Gw[1, m], Gw[2, m], alpha,
+                                    smax, cq, cr)
+                a0 += t0
+                a1 += t1
+                a2 += t2
+        out[0, t] = a0
+        out[1, t] = a1
+        out[2, t] = a2
+
+
+@numba.njit(**_JITP)
+def _local_fix(T, tid, x, faces, f, area, cen, diam2, near2, lo, side, dims, start, order, fb, fw, nb, nw, sb, sw,
+               alpha, tab, out):
+    """out[:, t] += (own rule - far rule) of G_local (tabulated radial factors, :func:`_glocal`) over the faces
+    touching node tid[t] (Duffy; tid = -1: none) and the near faces (refined), found among the centroids of the
+    27 cells around the target (the cell side is the largest near radius; the membrane's own image only: the
+    caller checks that no image comes that near). The far share removed is the table's, the flat sum's the
+    polynomials': they differ by the table's error (<= 1e-7 of the Stokeslet)."""
+    for t in numba.prange(T.shape[1]):
+        p0, p1, p2 = T[0, t], T[1, t], T[2, t]
+        i = tid[t]
+        k0 = int(math.floor((p0 - lo[0]) / side))
+        k1 = int(math.floor((p1 - lo[1]) / side))
+        k2 = int(math.floor((p2 - lo[2]) / side))
+        c0 = 0.0
+        c1 = 0.0
+        c2 = 0.0
+        for j0 in range(max(k0 - 1, 0), min(k0 + 2, dims[0])):
+            for j1 in range(max(k1 - 1, 0), min(k1 + 2, dims[1])):
+                for j2 in range(max(k2 - 1, 0), min(k2 + 2, dims[2])):
+                    cell = (j0 * dims[1] + j1) * dims[2] + j2
+                    for m in range(start[cell], start[cell + 1]):
+                        e = order[m]
+                        ia, ib, ic = faces[e, 0], faces[e, 1], faces[e, 2]
+                        touch = ia == i or ib == i or ic == i
+                        if not touch:
+                            d0 = p0 - cen[0, e]
+                            d1 = p1 - cen[1, e]
+                            d2 = p2 - cen[2, e]
+                            if d0 * d0 + d1 * d1 + d2 * d2 >= near2 * diam2[e]:
+                                continue
+                        A = area[e]
+                        s0, s1, s2 = _local_rule(p0, p1, p2, x, f, ia, ib, ic, A, fb, fw, alpha, tab)
+                        if touch:
+                            if ib == i:
+                                ia, ib, ic = ib, ic, ia
+                            elif ic == i:
+                                ia, ib, ic = ic, ia, ib
+                            t0, t1, t2 = _local_rule(p0, p1, p2, x, f, ia, ib, ic, A, sb, sw, alpha, tab)
+                        else:
+                            t0, t1, t2 = _local_rule(p0, p1, p2, x, f, ia, ib, ic, A, nb, nw, alpha, tab)
+                        c0 += t0 - s0
+                        c1 += t1 - s1
+                        c2 += t2 - s2
+        out[0, t] += c0
+        out[1, t] += c1
+        out[2, t] += c2
 
 
 @numba.njit(**_JIT)
@@ -378,7 +527,7 @@ class SlitSingleLayer:
     def __init__(self, faces, half_gap: float, box, dx: float, alpha: float, mu: float = 1.0, cutoff: float = 4.0,
                  far_points: int = 7, near_levels: int = 1, near_factor: float = 2.0,
                  duffy: tuple[int, int] = (4, 8), global_points: int = 3, mean_mode: str = "periodic",
-                 unstagger: bool = True):
+                 unstagger: bool = True, local_method: str = "flat"):
         if not (math.isfinite(half_gap) and half_gap > 0):
             raise ParameterError("half_gap", f"must be a finite number in (0, inf), got {half_gap!r}")
         if not (math.isfinite(dx) and dx > 0):
@@ -388,6 +537,8 @@ class SlitSingleLayer:
                                           f"got {alpha!r}")
         if not 3.0 <= cutoff <= 8.0:
             raise ParameterError("cutoff", f"must be in [3, 8] (alpha times the local range), got {cutoff!r}")
+        if local_method not in LOCAL_METHODS:
+            raise ParameterError("local_method", f"must be one of {', '.join(LOCAL_METHODS)}, got {local_method!r}")
         if mean_mode not in MEAN_MODES:
             raise ParameterError("mean_mode", f"must be one of {', '.join(MEAN_MODES)}, got {mean_mode!r}")
         self.ny = _grid_count(2 * half_gap, dx, "half_gap")
@@ -415,6 +566,14 @@ class SlitSingleLayer:
         self._P = self.solver.poiseuille(1.0)
         self.last_timing: dict = {}
         self._tab = None
+        self.local_method = local_method
+        self._poly = None
+        if local_method == "flat":
+            cq, cr, err = radial_polynomials(self.cutoff)
+            if err <= RADIAL_FIT_TOL:
+                self._poly = (self.cutoff**2, cq, cr)
+            else:  # cutoff > ~5: the degree does not reach the tolerance
+                self.local_method = "cells"
 
     # -- the two parts -------------------------------------------------------------------------------------
     def _table(self, umax: float) -> np.ndarray:
@@ -436,6 +595,20 @@ class SlitSingleLayer:
             raise ParameterError("x", f"the membrane's extent ({span[0]:.4g}, {span[2]:.4g}) must be below the box "
                                       f"({self.Lx:g}, {self.Lz:g})")
 
+    def _image_shifts(self, T, Y, reach):
+        """The periodic shifts (S, 3) of the points Y whose images come within ``reach`` of a target of T (the
+        bounding boxes' gap in x and z; (0, 3) if none)."""
+        shifts = []
+        for sx in (-1, 0, 1):
+            for sz in (-1, 0, 1):
+                gap = 0.0
+                for c, L, k in ((0, self.Lx, sx), (2, self.Lz, sz)):
+                    lo, hi = Y[c].min() + k * L, Y[c].max() + k * L
+                    gap = max(gap, lo - T[c].max(), T[c].min() - hi)
+                if gap < reach:
+                    shifts.append((sx * self.Lx, 0.0, sz * self.Lz))
+        return np.ascontiguousarray(np.reshape(shifts, (-1, 3)), dtype=np.float64)
+
     def local(self, x, f, targets=None, tid=None):
         """The local part (3, M) at ``targets`` (3, M) (default: the nodes, with their singular faces)."""
         x = np.ascontiguousarray(x, dtype=np.float64)
@@ -449,6 +622,19 @@ class SlitSingleLayer:
         else:
             T = np.ascontiguousarray(targets, dtype=np.float64)
             tid = np.full(T.shape[1], -1, np.int64) if tid is None else np.asarray(tid, np.int64)
+        if self._poly is not None:
+            near = math.sqrt(self.op.near2 * diam2.max())
+            shifts = self._image_shifts(T, Y, self.rc)
+            # the near and singular corrections see the membrane's own image only: no other image that close
+            if not np.abs(self._image_shifts(T, Y, near + diam.max())).sum() > 0:
+                smax, cq, cr = self._poly
+                out = np.empty_like(T)
+                _local_flat(T, Y, Gw, shifts, self.alpha, smax, cq, cr, out)
+                cells = face_cells(cen, near)
+                _local_fix(T, tid, x, self.faces, f, area, cen, diam2, self.op.near2, *cells, *self.op.far,
+                           *self.op.near, *self.op.sing, self.alpha, self._table(self.alpha * (near + diam.max())), out)
+                out *= 1.0 / (8.0 * math.pi * self.mu)
+                return out
         reach = max(self.rc + diam.max(), math.sqrt(self.op.near2) * diam.max())
         lo, side, dims, start, order = face_cells(cen, reach)
         Y = np.ascontiguousarray(Y.reshape(3, -1, nq)[:, order].reshape(3, -1))
@@ -574,6 +760,89 @@ def default_alpha(half_gap: float, r0: float, cutoff: float = 4.0, margin_r0: fl
     return cutoff / room
 
 
+#: the inner products of the volume correction (:func:`volume_projection`): ``area``, the lumped surface L2 norm
+#: sum_a A_a |u_a|^2 (the correction is a uniform normal velocity: the mean normal flux removed, exactly for the
+#: mesh's volume); ``nodes``, the plain node norm sum_a |u_a|^2 (the correction is proportional to dV/dx_a ~ A_a n_a)
+VOLUME_METRICS = ("area", "nodes")
+
+
+def volume_projection(x: np.ndarray, faces: np.ndarray, u: np.ndarray, metric: str = "area"):
+    r"""The node velocities closest to ``u`` whose discrete volume rate is zero (docs/bim.md "Volume correction").
+
+    The mesh volume V(X) = (1/6) sum_f x_a . (x_b x x_c) changes at the rate dV/dt = g . u, g = dV/dX. The
+    minimal-norm correction in the inner product <u, w> = sum_a m_a u_a . w_a is
+
+        u <- u - lambda g / m,    lambda = (g . u) / sum_a |g_a|^2 / m_a,
+
+    with m_a = A_a (``metric = "area"``: the lumped surface norm; g_a / A_a is ~ the unit normal, so the
+    correction is the uniform normal velocity that removes the net flux) or m_a = 1 (``"nodes"``: u - (g.u/g.g) g).
+    It vanishes for the velocities that keep the mesh volume exactly: rigid motions and linear divergence-free
+    fields (V(X + t A X) = det(1 + t A) V).
+
+    Parameters
+    ----------
+    x : (3, N) float
+        Node positions (length).
+    faces : (F, 3) int
+        Outward-oriented faces.
+    u : (3, N) float
+        Node velocities (length / time).
+    metric : 'area' | 'nodes'
+        The inner product, see :data:`VOLUME_METRICS`.
+
+    Returns
+    -------
+    v : (3, N) float
+        The corrected velocities (a new array), g . v = 0 to round-off.
+    rate : float
+        g . u, the volume rate of ``u`` removed (length^3 / time).
+    """
+    if metric not in VOLUME_METRICS:
+        raise ParameterError("metric", f"must be one of {', '.join(VOLUME_METRICS)}, got {metric!r}")
+    g = volume_gradient(x, faces)
+    m = nodal_areas(x, faces) if metric == "area" else np.ones(x.shape[1])
+    rate = float((g * u).sum())
+    lam = rate / float(((g * g).sum(0) / m).sum())
+    return u - lam * (g / m), rate
+
+
+def restore_volume(x: np.ndarray, faces: np.ndarray, target: float, metric: str = "area",
+                   iterations: int = 2) -> np.ndarray:
+    """Positions (3, N) near x with the mesh volume ``target``: Newton steps along the volume gradient in the
+    metric of :func:`volume_projection`, x <- x - (V(x) - target) (g / m) / sum_a |g_a|^2 / m_a (the
+    projection method for an invariant after a step, Hairer, Lubich & Wanner, Geometric Numerical Integration,
+    sec. IV.4: it keeps the scheme's order). With the area metric the displacement is a uniform normal one. Each
+    step squares the relative error; two take a step's O(1e-5) to round-off.
+
+    Parameters
+    ----------
+    x : (3, N) float
+        Node positions after a step (length).
+    faces : (F, 3) int
+        Outward-oriented faces.
+    target : float
+        The volume to restore (length^3), e.g. the volume before the step.
+    metric : 'area' | 'nodes'
+        As :func:`volume_projection`.
+    iterations : int
+        Newton steps.
+
+    Returns
+    -------
+    (3, N) float, C-contiguous: the projected positions (a new array).
+    """
+    from softprop.particles.mesh import volume
+
+    if metric not in VOLUME_METRICS:
+        raise ParameterError("metric", f"must be one of {', '.join(VOLUME_METRICS)}, got {metric!r}")
+    y = np.array(x, dtype=np.float64, order="C")
+    for _ in range(int(iterations)):
+        g = volume_gradient(y, faces)
+        m = nodal_areas(y, faces) if metric == "area" else np.ones(y.shape[1])
+        y -= (volume(y, faces) - target) / float(((g * g).sum(0) / m).sum()) * (g / m)
+    return y
+
+
 class SlitBimSystem:
     """Right-hand side dX/dt of a membrane between the slit walls by the boundary-integral method (engine=bim):
     the plane Poiseuille flow of the drive, exact at the nodes, plus the slit single layer of the membrane's force
@@ -594,14 +863,36 @@ class SlitBimSystem:
         u~(t), the centre-line velocity of the background flow.
     frozen : bool
         Node velocities are their rigid-body projection (as the slit engine's).
+    volume_correction : 'area' | 'nodes' | None
+        Project the node velocities (background flow included) onto a zero discrete volume rate
+        (:func:`volume_projection`, the inner product named; default the lumped surface norm: a uniform normal
+        velocity). The collocated single layer's normal flux does not integrate to zero on the flat mesh (an
+        O(h^2) quadrature and geometry error, largest for the rough nodal forces of constant-strain elements);
+        the correction removes it and converges with the mesh at that order (docs/bim.md "Volume
+        correction"). None: the raw single layer (for measuring the method's own conservation).
+
+    Attributes
+    ----------
+    last_volume_rate : float
+        g . u of the last evaluation before the correction (length^3 / time; the raw method's volume rate).
+    last_correction : float
+        max_a |correction_a| / max_a |u_a - u_bg(x_a)| (Euclidean norms per node) of the last evaluation: the
+        correction relative to the membrane's own (disturbance) velocity; 0 without the correction.
     """
 
-    def __init__(self, particle, op: SlitSingleLayer, waveform, frozen: bool = False):
+    def __init__(self, particle, op: SlitSingleLayer, waveform, frozen: bool = False,
+                 volume_correction: str | None = "area"):
+        if volume_correction is not None and volume_correction not in VOLUME_METRICS:
+            raise ParameterError("volume_correction", f"must be one of {', '.join(VOLUME_METRICS)} or None, got "
+                                                      f"{volume_correction!r}")
         self.particle = particle
         self.op = op
         self.waveform = waveform
         self.frozen = frozen
+        self.volume_correction = volume_correction
         self.n_eval = 0
+        self.last_volume_rate = 0.0
+        self.last_correction = 0.0
         self._F = np.zeros((3, particle.n_beads))
 
     @property
@@ -622,7 +913,15 @@ class SlitBimSystem:
         self.n_eval += 1
         F = self.particle.forces(x, self._F)
         v = self.disturbance(x, F)
+        own = float(np.sqrt((v * v).sum(0)).max())
         v[0] += amp * (1.0 - (x[1] / self.op.W) ** 2)
+        if self.volume_correction is not None:
+            # on the total: the plane Poiseuille flow's nodal values carry an O(h^2) flux of their own
+            w, self.last_volume_rate = volume_projection(x, self.op.faces, v, self.volume_correction)
+            self.last_correction = float(np.sqrt(((w - v) ** 2).sum(0)).max()) / own if own > 0 else 0.0
+            v = w
+        else:
+            self.last_volume_rate = float((volume_gradient(x, self.op.faces) * v).sum())
         if self.frozen:
             from softprop.hydro.rigid import rigid_projection
 

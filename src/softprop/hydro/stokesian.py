@@ -4,7 +4,7 @@ r"""Stokesian bead dynamics in a time-periodic channel flow (paper eq. 4).
           \qquad \mathbf F_j = -\nabla_j E .
 
 :class:`StokesianSystem` is the right-hand side (a pure function of t and x). The run core drives it
-(:class:`softprop.core.engines.StokesianEngine` in :func:`softprop.core.loop.run`): section by section, so
+(:class:`softprop.engines.stokes.StokesianEngine` in :func:`softprop.core.loop.run`): section by section, so
 that no step crosses a switch of the waveform, with the samples, minima, fast-forward and blow-up checks of
 every engine.
 """

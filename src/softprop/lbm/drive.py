@@ -1,6 +1,6 @@
 r"""The body-force drive of the lattice channel flow u~(t).
 
-The coupled particle + fluid step is :class:`softprop.core.engines.LatticeEngine`.
+The coupled particle + fluid step is :class:`softprop.engines.lbm.LatticeEngine`.
 
 Driving (:class:`Drive`): ``force`` applies f = 2 eta u~(t) / w^2, the force density whose steady plane
 Poiseuille flow has centre-line velocity u~ (the fluid follows a switch on the viscous time

@@ -1,0 +1,84 @@
+"""The boundary-integral engine (``engine = bim``): the walled membrane without a kernel length scale, the slit
+engine's stepping over :class:`softprop.hydro.bim_slit.SlitBimSystem` (the exact plane Poiseuille flow at the nodes
+plus the slit single layer of the membrane's force density; docs/bim.md "The engine").
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from softprop.engines.protocol import Built, StepFailure
+from softprop.engines.slit import SlitEngine
+
+
+class BimEngine(SlitEngine):
+    """The walled membrane by the boundary-integral method (``engine = bim``; docs/bim.md "The engine"): the slit
+    engine's stepping, fast-forward and checks on :class:`softprop.hydro.bim_slit.SlitBimSystem`, the slit single
+    layer of the membrane's force density instead of the immersed boundary (no kernel, no grid at the membrane).
+
+    A step that would bring a node within the split's local range of a wall (``cutoff / alpha``, where the
+    local part would leak through it) stops the run as a numerical failure naming ``bim_alpha``. With the system's
+    volume correction on (its default) every step ends on the volume it started with.
+    """
+
+    name = "bim"
+    method = "bim"
+
+    def step(self, t: float, x: np.ndarray, te: float):
+        s = super().step(t, x, te)
+        op = self.system.op
+        metric = self.system.volume_correction
+        if metric is not None and not self.frozen:
+            from softprop.hydro.bim_slit import restore_volume
+            from softprop.particles.mesh import volume
+
+            # the velocity projection makes the discrete volume rate zero; what a step still changes is the time
+            # scheme's error (first order in the step): projected back onto the step's start volume (Hairer,
+            # Lubich & Wanner IV.4; docs/bim.md "Volume correction")
+            s = s._replace(x=restore_volume(s.x, op.faces, volume(x, op.faces), metric))
+        if float(np.abs(s.x[1]).max()) + op.rc > op.W:
+            raise StepFailure(f"a membrane node came within the local range cutoff/alpha = {op.rc:.3g} of a wall at "
+                              f"t = {t + s.h:.6g}: set a larger bim_alpha (at most 1 per grid spacing)",
+                              rejected=s.rejected, evaluations=s.evaluations)
+        return s
+
+
+def make(cfg) -> BimEngine:
+    """The boundary-integral engine of ``cfg``: the same RBC, box, placement, waveform and time stepping as the
+    slit engine, the membrane's flow the slit single layer of its force density
+    (:class:`softprop.hydro.bim_slit.SlitSingleLayer` on the lattice run's grid, dx = 1; split parameter
+    ``bim_alpha``, 0 for :func:`softprop.hydro.bim_slit.default_alpha`)."""
+    from softprop.engines.common import quasi_steady_engine
+    from softprop.errors import ParameterError
+    from softprop.hydro.bim_slit import SlitBimSystem, SlitSingleLayer, default_alpha
+
+    particle = cfg.make_particle()
+    wf = cfg.make_waveform()
+    alpha = cfg.bim_alpha if cfg.bim_alpha > 0 else default_alpha(0.5 * cfg.ny, cfg.r0)
+    if alpha > 1.0:
+        raise ParameterError("bim_alpha", f"must be <= 1 per grid spacing (the grid resolves the Gaussian): the "
+                                          f"channel's {cfg.ny} spacings leave too little room for r0 = {cfg.r0:g} "
+                                          f"(needs {alpha:.3g}); use a wider channel or a smaller r0")
+    try:
+        op = SlitSingleLayer(particle.faces, half_gap=0.5 * cfg.ny, box=(cfg.Sx, cfg.Sz), dx=1.0, alpha=alpha,
+                             mu=cfg.eta)
+        op.check_margin(particle.instance(cfg.start_origin(), cfg.start_rotation()))
+    except ParameterError as e:
+        if e.name != "alpha":
+            raise
+        # the operator's split parameter is this run's bim_alpha: the user's key, with the operator's range
+        raise ParameterError("bim_alpha", str(e).split(": ", 1)[1]) from None
+    system = SlitBimSystem(particle, op, wf)
+    return quasi_steady_engine(cfg, BimEngine, system, particle, wf)
+
+
+def build(cfg) -> Built:
+    """The boundary-integral run of ``cfg``; its summary's ``lattice`` block adds the split (``bim_alpha``,
+    ``bim_cutoff``)."""
+    from softprop.engines.common import quasi_steady_run
+
+    engine = make(cfg)
+    op = engine.system.op
+    return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff})
+
+
+__all__ = ["BimEngine", "build", "make"]
