@@ -29,7 +29,13 @@ trial step minimises the Krylov model of |F| within the radius (:func:`hook`) an
 actual to the predicted reduction adapts the radius, and a refused trial is retried in the same Krylov space. The
 search keeps the mirror symmetries (y, z) that the start state and its map keep (``symmetry = auto``). The forcing
 term aims each Newton step at the tolerance (``rtol = 0.3 orbit_tol / |F|``, at most 0.1), so near the orbit one
-Newton step usually converges. ``solver = newton`` is the earlier globalisation: scipy's GMRES and a step halved
+Newton step usually converges. ``solver = newton_picard`` (:func:`newton_picard`; Lust, Roose, Spence &
+Champneys 1998, SIAM J. Sci. Comput. 19:1188) splits the problem instead: Newton on the subspace of the multipliers
+above ``picard_rho`` (:func:`dominant_subspace`, Rayleigh-Ritz, its dimension adaptive; its Rayleigh-Ritz values
+are reported as ``subspace_multipliers``), Picard (the plain period) on the complement, whose multipliers are
+below rho. At A = 1, ``half_period = yes`` shoots on the half-period map G = R_x Q+ (:class:`FirstSection`, then
+the mirror x -> -x about a fixed plane, :func:`x_mirror`): P = G^2, and G's relative orbits step zero per period.
+``solver = newton`` is the earlier globalisation: scipy's GMRES and a step halved
 (at most three times) while it does not reduce the residual. ``solver = scipy`` uses
 :func:`scipy.optimize.newton_krylov` on the same F instead (measured in docs/orbit.md). The Floquet multipliers are
 the leading eigenvalues of M at the orbit: by Arnoldi (:func:`scipy.sparse.linalg.eigs`, a fixed start vector) on
@@ -57,7 +63,7 @@ import numpy as np
 from softprop.errors import ParameterError
 
 #: version of ``softprop orbit --json`` (bumped when a key is added, removed or changes meaning)
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 #: the orbit's own keys (beside the model's run keys): default, type, (lo, hi), doc
 ORBIT_KEYS = {
@@ -67,16 +73,24 @@ ORBIT_KEYS = {
                                         "and multipliers not counted"),
     "jvp_step": (1e-6, float, (1e-12, 1e-2), "finite-difference step of the products M v, in d0 (largest node)"),
     "multipliers": (8, int, (0, 50), "leading Floquet multipliers to compute (0: none)"),
-    "krylov_dim": (30, int, (1, 1000), "most GMRES products per Newton step"),
+    "krylov_dim": (30, int, (1, 1000), "most GMRES products per Newton step (newton_picard: the subspace's most "
+                                       "dimension)"),
     "neutral_tol": (1e-4, float, (0.0, 0.5), "multipliers this close to the unit circle are neutral (marginal)"),
-    "solver": ("hookstep", str, ("hookstep", "newton", "scipy"),
+    "solver": ("hookstep", str, ("hookstep", "newton", "scipy", "newton_picard"),
                "hookstep (trust-region Newton on the GMRES Krylov subspace), newton (own Newton + scipy GMRES, "
-               "halving line search) or scipy (newton_krylov)"),
+               "halving line search), scipy (newton_krylov) or newton_picard (Newton on the dominant multipliers' "
+               "subspace, plain periods on the rest)"),
     "symmetry": ("auto", str, ("auto", "none"),
-                 "hookstep: auto (search within the mirror symmetries y -> -y, z -> -z that the start state and its "
-                 "period map keep) or none"),
+                 "hookstep, newton_picard: auto (search within the mirror symmetries y -> -y, z -> -z that the start "
+                 "state and its period map keep) or none"),
     "trust_radius": (0.0, float, (0.0, 10.0), "hookstep: the first trust radius, RMS node displacement in d0 "
                                               "(0: the first Newton step's length)"),
+    "half_period": ("no", str, ("no", "yes"),
+                    "A = 1 only: shoot on the half-period map G = R_x Q+ (the forward section, then the mirror "
+                    "x -> -x), whose relative orbits step zero per period (P = G^2)"),
+    "picard_rho": (0.5, float, (0.01, 0.99), "newton_picard: multipliers with |m| above it are solved by Newton on "
+                                             "their subspace (its dimension: at most krylov_dim), the rest by "
+                                             "Picard (plain periods), which contract them by rho per period"),
 }
 
 #: name of the result file and the folder of stored period maps in ``--out``
@@ -141,6 +155,10 @@ class PeriodMap:
     log: object = None
     computed: int = 0
     replayed: int = 0
+    #: the half-period map G = R_x Q+ instead of P (``half_period = yes``): the node permutation of the mirror
+    #: x -> 2 plane - x (node perm[i] mirrored lands on node i) and the fixed plane (length units)
+    mirror: np.ndarray | None = None
+    plane: float = 0.0
     config_hash: str = field(init=False, default="")
 
     def __post_init__(self):
@@ -154,7 +172,8 @@ class PeriodMap:
         return 3 * self.engine.particle.n_beads
 
     def key(self, x: np.ndarray) -> str:
-        h = hashlib.sha256(self.config_hash.encode())
+        # the half-period map's images are another function's: keyed apart from P's in the same store
+        h = hashlib.sha256((self.config_hash + (":half-period" if self.mirror is not None else "")).encode())
         h.update(np.ascontiguousarray(x, dtype=np.float64).tobytes())
         return h.hexdigest()[:40]
 
@@ -176,7 +195,12 @@ class PeriodMap:
             except (OSError, ValueError, KeyError):
                 pass  # a damaged file is computed again (and replaced)
         t0 = time.perf_counter()
-        y = run(self.engine, self.waveform, 1, self.loop, state=RunState(t=0.0, x=x.copy())).x
+        if self.mirror is None:
+            y = run(self.engine, self.waveform, 1, self.loop, state=RunState(t=0.0, x=x.copy())).x
+        else:  # G: the forward section, then the mirror x -> 2 plane - x with the mesh's labels
+            y = run(self.engine, FirstSection(self.waveform), 1, self.loop, state=RunState(t=0.0, x=x.copy())).x
+            y = y[:, self.mirror].copy()
+            y[0] = 2.0 * self.plane - y[0]
         y = np.ascontiguousarray(y, dtype=np.float64)
         self.computed += 1
         if path is not None:
@@ -195,53 +219,74 @@ class PeriodMap:
                      + (" replayed" if cached else f" {wall:.1f} s"))
 
 
-def _walled_builders() -> dict:
-    """The walled engines whose period map is a function of the node positions alone (the registry's
-    ``quasi_steady``: no fluid state), by the config's ``engine``, with their builders; the lattice engine carries
-    its PDFs (the fluid's memory) and has no such map."""
-    from softprop.engines import get, walled_engines
-    from softprop.lbm.run import QUASI_STEADY_BUILDERS
+class FirstSection:
+    """A waveform's first section alone, with the waveform's period and amplitude: one "period" of the run core
+    over it is the forward section Q+ (the half-period map's first half)."""
 
-    return {n: QUASI_STEADY_BUILDERS[n] for n in walled_engines() if get(n).quasi_steady}
+    def __init__(self, waveform):
+        self.waveform = waveform
+        self.period = waveform.period
+
+    def sections(self):
+        return self.waveform.sections()[:1]
+
+    def __call__(self, t):
+        return self.waveform(t)
 
 
-def build(model: str, values: dict) -> PeriodMap:
-    """The :class:`PeriodMap` of ``model`` with its run keys ``values`` (``softprop run MODEL`` keys); a model or
-    engine without a quasi-steady period map, or an adaptive integrator, is one ParameterError."""
+def x_mirror(x: np.ndarray, d0: float) -> np.ndarray | None:
+    """The node permutation of the mirror x -> -x through the centroid of x (3, N) (node ``perm[i]`` mirrored lies
+    on node i to :data:`MIRROR_TOL` d0), or None where the node set has no such mirror."""
+    m = x.copy()
+    m[0] = 2.0 * x[0].mean() - m[0]
+    d2 = ((m[:, :, None] - x[:, None, :]) ** 2).sum(axis=0)
+    j = d2.argmin(axis=1)
+    if len(set(j.tolist())) != j.size or math.sqrt(float(d2[np.arange(j.size), j].max())) > MIRROR_TOL * d0:
+        return None
+    return j
+
+
+def build(model: str, values: dict, half_period: bool = False) -> PeriodMap:
+    """The :class:`PeriodMap` of ``model`` with its run keys ``values`` (``softprop run MODEL`` keys), built by its
+    engine's registry entry as a run is (:meth:`softprop.engines.EngineSpec.build`); an engine without a
+    quasi-steady period map (the registry's ``quasi_steady``: the lattice carries its PDFs, the fluid's memory), or
+    an adaptive integrator, is one ParameterError. With ``half_period`` the map is G = R_x Q+ (the forward section,
+    then the mirror x -> -x about the plane through the start shape's centroid): refused unless A = 1 (two
+    sections of equal length) and the start shape has the mirror (a node permutation)."""
     from softprop.api import resolve
-    from softprop.config import RbcLbmConfig
+    from softprop.engines import get, walled_engines
 
     cfg = resolve(model, values)
-    if isinstance(cfg, RbcLbmConfig):
-        from softprop.lbm.run import loop_options, walled_regime
-
-        builder = _walled_builders().get(cfg.engine)
-        if builder is None:
-            raise ParameterError("engine", f"{cfg.engine} carries a fluid state (the flow's memory) that a period "
-                                           "map of the node positions does not; the orbit needs a quasi-steady "
-                                           "engine: " + ", ".join(_walled_builders()))
-        engine, wf = builder(cfg)
-        loop = replace(loop_options(cfg), fast_forward=0.0)
-        regime = walled_regime(cfg, engine.particle, wf)
-        params, walled = cfg.as_dict(), True
-    else:
-        from softprop.core.engines import StokesianEngine
-        from softprop.simulate import build_system, check_time_scales, driver_options, regime as regime_of
-
-        system = build_system(cfg)
-        check_time_scales(system.waveform, cfg.output.samples_per_period)
-        opts = replace(driver_options(cfg), fast_forward=0.0)
-        engine = StokesianEngine.from_options(system, opts)
-        loop, wf = opts.loop, system.waveform
-        regime = regime_of(cfg, system)
-        params, walled = cfg.flat(), False
+    spec = get(cfg.engine)
+    if not spec.quasi_steady:
+        able = ", ".join(n for n in walled_engines() if get(n).quasi_steady)
+        raise ParameterError("engine", f"{cfg.engine} carries a fluid state (the flow's memory) that a period "
+                                       f"map of the node positions does not; the orbit needs a quasi-steady "
+                                       f"engine: {able}")
+    built = spec.build(cfg)
+    engine, wf, regime = built.engine, built.waveform, built.regime
+    # the period map runs without the phase fast-forward (a threshold decision of the state)
+    loop = replace(getattr(built.options, "loop", built.options), fast_forward=0.0)
+    params, walled = cfg.run_identity()[1], spec.walls
     if engine.scheme.adaptive:
         raise ParameterError("integrator", f"{engine.scheme.name} is adaptive: its step sequence changes with the "
                                            "state, so the period map is not differentiable on the scale of rtol; "
                                            "the orbit needs a fixed-step scheme (e.g. --set integrator=rk4 with dt)")
     particle = engine.particle
+    mirror, plane = None, 0.0
+    if half_period:
+        secs = wf.sections()
+        if params.get("A") != 1.0 or len(secs) != 2 or not math.isclose(secs[0].t1 - secs[0].t0,
+                                                                          secs[1].t1 - secs[1].t0):
+            raise ParameterError("half_period", f"needs the symmetric waveform A = 1 (the backward section the "
+                                                f"forward one reversed), got A = {params.get('A')!r}")
+        x0 = engine.initial_positions()
+        mirror = x_mirror(x0, float(particle.d0))
+        if mirror is None:
+            raise ParameterError("half_period", "the start shape has no mirror x -> -x (a node permutation)")
+        plane = float(x0[0].mean())
     return PeriodMap(model=model, engine=engine, waveform=wf, loop=loop, params=params, regime=regime,
-                     walled=walled, volume_change=particle.volume_change)
+                     walled=walled, volume_change=particle.volume_change, mirror=mirror, plane=plane)
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -263,6 +308,10 @@ class Shooting:
         self.used = 0
         self.phase = ""
         self.mirrors: list[tuple[int, np.ndarray]] = []
+        #: newton_picard: the Rayleigh-Ritz values (complex, largest |m| first) of the last dominant subspace, and
+        #: its basis (n, s), where the next build starts
+        self.subspace: np.ndarray | None = None
+        self.subspace_basis: np.ndarray | None = None
 
     def symmetrise(self, v: np.ndarray) -> np.ndarray:
         """v (flat) projected onto the displacements that every mirror of :attr:`mirrors` keeps: (v + R v) / 2 per
@@ -292,6 +341,19 @@ class Shooting:
         """(F(x) flat, P(x) (3, N))."""
         y = self._map(x, what)
         return (self.shift(y) - x.reshape(self.shape)).ravel(), y
+
+    def trial(self, x: np.ndarray, what: str = "trial"):
+        """:meth:`residual` of a trial step; a step so long that the run fails in it (a blow-up check: volume
+        drift, an inverted face, a node at the wall) is a refused trial, F = inf (the failure is deterministic,
+        so a resumed search refuses it again)."""
+        from softprop.errors import SimulationError
+
+        try:
+            return self.residual(x, what)
+        except SimulationError as e:
+            if self.pm.log is not None:
+                self.pm.log(f"orbit: {self.phase}{what}: the run failed ({e}): refused")
+            return np.full(x.size, np.inf), None
 
     def report(self, rn: float, y: np.ndarray, x: np.ndarray) -> None:
         """A progress line: the residual of an iterate and its step."""
@@ -555,7 +617,7 @@ def hookstep(sh: Shooting, x0: np.ndarray, tol: float, krylov_dim: int, trust_ra
                 pred = f0 - model
                 if not fresh and pred <= REUSE_MIN * f0:
                     break  # the last space has nothing left to give here: a new one, no map spent
-                r_new, y_new = sh.residual(x + d, f"trial {trial}" + ("" if fresh else " (last space)"))
+                r_new, y_new = sh.trial(x + d, f"trial {trial}" + ("" if fresh else " (last space)"))
                 f1 = float(r_new @ r_new)
                 rho = (f0 - f1) / pred if pred > 0 else -math.inf
                 if not math.isfinite(rho):
@@ -592,6 +654,274 @@ def hookstep(sh: Shooting, x0: np.ndarray, tol: float, krylov_dim: int, trust_ra
             rn = sh.norm(r)
             hist.append(rn)
             sh.report(rn, y, x)
+    except OutOfMaps:
+        return x, y, r, hist, steps, False
+    return x, y, r, hist, steps, True
+
+
+#: Newton-Picard (``solver = newton_picard``): a dominant subspace is converged when every Schur vector of its
+#: Rayleigh-Ritz matrix is invariant under M to NP_RITZ_TOL (|M z - V T z|, for multipliers of size ~1)
+NP_RITZ_TOL = 0.005
+#: a whole (uncut) Newton-Picard step whose residual is more than NP_MODEL times its model's rebuilds the
+#: subspace at the new point: the linear model is then limited by the subspace's stale Jacobian or a missing mode
+NP_MODEL = 2.0
+#: most trials of one step (each one period map) before the subspace is rebuilt (or, a fresh one, the search stops)
+NP_TRIALS = 6
+
+
+@dataclass
+class Subspace:
+    """The dominant subspace of Newton-Picard at the point where its products were taken.
+
+    Attributes
+    ----------
+    V : numpy.ndarray, shape (n, s)
+        Orthonormal basis (real Schur vectors of the Rayleigh-Ritz matrix), s the multipliers above ``picard_rho``.
+    W : numpy.ndarray, shape (n, s)
+        M V by the products (finite differences of the period map), exact for this V.
+    G : numpy.ndarray, shape (s, s)
+        V^T M V, quasi-upper-triangular (real Schur form): its eigenvalues are the dominant multipliers.
+    ritz : numpy.ndarray, complex, shape (k,)
+        Every Rayleigh-Ritz value of the space built (dominant ones and the rest), largest |m| first.
+    products : int
+        Period maps the build took.
+    """
+
+    V: np.ndarray
+    W: np.ndarray
+    G: np.ndarray
+    ritz: np.ndarray
+    products: int
+
+
+def dominant_subspace(mv, start: np.ndarray | None, b: np.ndarray, kmax: int, rho: float) -> Subspace:
+    """The invariant subspace of M for the multipliers with |m| > ``rho``, by Rayleigh-Ritz on a space grown one
+    product at a time (Lust, Roose, Spence & Champneys 1998, SIAM J. Sci. Comput. 19:1188, sec. 3: subspace
+    iteration with a Rayleigh-Ritz projection; here block-Krylov).
+
+    The space starts with the columns of ``start`` (the last subspace: its images at the new point are one step
+    of subspace iteration) and ``b`` (the residual, which the slow modes dominate); each further vector is the
+    image's part outside the space of the least converged dominant Schur vector (a Krylov direction). It stops
+    when every dominant Schur vector is invariant to :data:`NP_RITZ_TOL` and at least two Ritz values lie below
+    rho (the dominant cluster is bracketed), at an invariant subspace, or at ``kmax`` products.
+
+    Parameters
+    ----------
+    mv : callable
+        v (n,) -> M v (n,), one period map each.
+    start : numpy.ndarray, shape (n, s0), or None
+        Vectors to begin with (orthonormalised here).
+    b : numpy.ndarray, shape (n,)
+        The vector the Krylov growth starts from (the residual F).
+    kmax : int
+        Most products (the space's most dimension).
+    rho : float
+        The threshold |m| of the dominant multipliers.
+    """
+    import scipy.linalg
+
+    n = b.size
+    B = np.zeros((n, kmax))
+    A = np.zeros((n, kmax))  # M B
+    k = 0
+
+    def add(v) -> bool:
+        nonlocal k
+        v = np.array(v, dtype=np.float64)
+        n0 = float(np.linalg.norm(v))
+        if n0 == 0.0 or not math.isfinite(n0):
+            return False
+        for _ in range(2):  # Gram-Schmidt twice (the products' difference noise, as in arnoldi)
+            v -= B[:, :k] @ (B[:, :k].T @ v)
+        nv = float(np.linalg.norm(v))
+        if nv <= 1e-10 * n0:
+            return False  # inside the space already
+        B[:, k] = v / nv
+        A[:, k] = mv(B[:, k])
+        k += 1
+        return True
+
+    cand = [] if start is None else list(np.asarray(start).T)
+    cand.append(b)
+    for v in cand:
+        if k >= kmax:
+            break
+        add(v)
+    if k == 0:  # nothing to grow from (a zero residual in the searched class)
+        return Subspace(V=np.zeros((n, 0)), W=np.zeros((n, 0)), G=np.zeros((0, 0)), ritz=np.zeros(0, complex),
+                        products=0)
+    while True:
+        G = B[:, :k].T @ A[:, :k]
+        T, Z, sdim = scipy.linalg.schur(G, output="real", sort=lambda re, im: math.hypot(re, im) > rho)
+        R = A[:, :k] @ Z - B[:, :k] @ (Z @ T)  # the space's residual: zero where it is invariant
+        res = np.linalg.norm(R[:, :sdim], axis=0)
+        if k >= kmax or (sdim + 2 <= k and (sdim == 0 or float(res.max()) <= NP_RITZ_TOL)):
+            break
+        j = int(np.argmax(res)) if sdim > 0 else k - 1
+        if not add(R[:, j] if sdim > 0 else A[:, k - 1]):
+            break  # an invariant subspace: the Rayleigh-Ritz values are M's eigenvalues
+    G = B[:, :k].T @ A[:, :k]
+    T, Z, sdim = scipy.linalg.schur(G, output="real", sort=lambda re, im: math.hypot(re, im) > rho)
+    ritz = np.linalg.eigvals(G)
+    ritz = ritz[np.argsort(-np.abs(ritz), kind="stable")]
+    Zs = Z[:, :sdim]
+    return Subspace(V=B[:, :k] @ Zs, W=A[:, :k] @ Zs, G=T[:sdim, :sdim], ritz=ritz, products=k)
+
+
+def newton_picard(sh: Shooting, x0: np.ndarray, tol: float, krylov_dim: int, rho: float = 0.5,
+                  symmetry: str = "auto"):
+    """Newton-Picard shooting (Lust, Roose, Spence & Champneys 1998, SIAM J. Sci. Comput. 19:1188): Newton on the
+    subspace of the dominant multipliers (|m| > ``rho``), Picard (the plain period) on its complement.
+
+    V (n, s) is an orthonormal basis of the dominant subspace (:func:`dominant_subspace`: s adapts to the
+    multipliers found above rho), W = M V its products at the point it was built, G = V^T M V. A step from x with
+    residual r = F(x) lies in span(V, q), q = (I - V V^T) r the residual's part outside V (the Picard direction);
+    one product gives M q, so the linear model ``F(x + d) ~ r + (M - I) d`` is known on that space, and the step
+    minimises it within the trust radius (:func:`hook`). Inside the radius, with V invariant, the minimum is at
+    least as good as the Newton-Picard step ``d = V a + q``, ``(G - I) a = -V^T r - V^T M q`` (Newton on the small
+    system with the complement's coupling, Lust et al.'s Gauss-Seidel variant), whose linear residual is
+    (I - V V^T) M q: the complement's multipliers, all below rho, contract it, while the slow modes, which make
+    Newton's matrix near-singular and the plain run slow, are solved in the small system. A step costs two period maps (M q and
+    its trial's residual); a refused trial is retried in the same space with the radius cut (the hookstep's
+    quadratic backtrack), and the ratio of the actual to the model's reduction of |F|^2 adapts the radius as in
+    :func:`hookstep`. The subspace costs one map per vector and is rebuilt, starting from the last one (its images
+    at the new point: a step of subspace iteration) and the residual, when a step from an older subspace does
+    worse than a quarter of its model's reduction (its Jacobian is stale by the map's curvature), when a whole
+    step leaves more than :data:`NP_MODEL` times the model's residual or more than rho of |F| (a slow mode is
+    missing from V, or V's Jacobian is stale), or when :data:`NP_TRIALS` trials of a step are refused. The
+    Rayleigh-Ritz values of the last subspace are the dominant multipliers (of the searched symmetric class),
+    kept in ``sh.subspace``.
+
+    Parameters
+    ----------
+    sh : Shooting
+        The shooting problem (its budget of maps, products, residuals).
+    x0 : numpy.ndarray, shape (3, N) or (3N,)
+        The start iterate: node positions at the period start (simulation or lattice length units).
+    tol : float
+        ``orbit_tol``: the residual (largest node, in d0) at which the search stops.
+    krylov_dim : int
+        Most vectors (products) of one subspace build.
+    rho : float
+        ``picard_rho``: the |m| above which a multiplier is the Newton subspace's.
+    symmetry : {"auto", "none"}
+        As :func:`hookstep`.
+
+    Returns
+    -------
+    The same as :func:`newton`: (x (3N,), P(x) (3, N), F(x) (3N,), residual history (d0), steps, converged).
+    """
+    x = x0.ravel().copy()
+    hist = []
+    steps = 0
+    scale = sh.pm.d0 * math.sqrt(x.size / 3)  # |d| of an RMS node displacement of one d0
+    log = sh.pm.log
+    sh.phase = "newton-picard 0: "
+    r, y = sh.residual(x)
+    rn = sh.norm(r)
+    hist.append(rn)
+    sh.report(rn, y, x)
+    if symmetry == "auto":
+        sh.mirrors = mirror_symmetries(x.reshape(sh.shape), y, sh.pm.d0)
+        if log is not None and sh.mirrors:
+            log("orbit: the search keeps the mirror symmetries " + ", ".join(f"{'xyz'[a]} -> -{'xyz'[a]}"
+                                                                             for a, _ in sh.mirrors))
+    sub = None
+    delta = math.inf  # the trust radius (|d|, flat), infinite until a step is refused
+    builds = 0
+    try:
+        while rn > tol:
+            rs = sh.symmetrise(r)
+            if sub is None:
+                builds += 1
+                sh.phase = f"newton-picard {steps + 1}: subspace {builds}: "
+                n_prod = [0]
+
+                def mv(v, x=x, y=y):
+                    n_prod[0] += 1
+                    return sh.symmetrise(sh.product(x, y, v, f"product {n_prod[0]}"))
+
+                start = sh.subspace_basis
+                sub = dominant_subspace(mv, start, rs, krylov_dim, rho)
+                sh.subspace = sub.ritz
+                sh.subspace_basis = sub.V
+                fresh = True
+                if log is not None:
+                    top = sub.ritz[:8]
+                    log(f"orbit: newton-picard {steps + 1}: subspace of {sub.products} products, {sub.G.shape[0]} "
+                        f"multipliers above {rho:g}; Ritz multipliers "
+                        + ", ".join(f"{z.real:.4f}{z.imag:+.4f}i" if z.imag else f"{z.real:.4f}" for z in top))
+            V, W, G = sub.V, sub.W, sub.G
+            s = G.shape[0]
+            # the Picard direction: the residual's part outside V, and its image (one product: the coupling
+            # V^T M q of the complement into the small system, which the residual's slow part can be no larger
+            # than, and the complement's own contraction)
+            q = rs - V @ (V.T @ rs)
+            qn = float(np.linalg.norm(q))
+            Y, MY = V, W
+            if s == 0 and qn == 0.0:
+                return x, y, r, hist, steps, False  # the residual lies outside the searched symmetric class
+            if qn > 1e-12 * float(np.linalg.norm(rs)):
+                sh.phase = f"newton-picard {steps + 1}: "
+                qh = q / qn
+                Y, MY = np.column_stack([V, qh]), np.column_stack([W, sh.symmetrise(sh.product(x, y, qh,
+                                                                                                "picard product"))])
+            # the linear model of F on span(Y): F(x + Y z) ~ r + (M - I) Y z; with V invariant and M q ~ 0 its
+            # minimum is the Newton-Picard step (Newton on V, the complement's Picard update), cut to the radius
+            Qh, Rh = np.linalg.qr(MY - Y)
+            c = -(Qh.T @ rs)
+            f0 = float(r @ r)
+            perp = max(f0 - float(c @ c), 0.0)
+            accepted = False
+            fresh_now = fresh
+            for trial in range(1, NP_TRIALS + 1):
+                z, mu = hook(Rh, c, delta)
+                d = Y @ z
+                zn = float(np.linalg.norm(z))
+                model = perp + float(np.sum((c - Rh @ z) ** 2))
+                pred = f0 - model
+                r_new, y_new = sh.trial(x + d, f"trial {trial}")
+                f1 = float(r_new @ r_new)
+                rho_tr = (f0 - f1) / pred if pred > 0 and math.isfinite(f1) else -math.inf
+                if log is not None:
+                    pic = abs(float(z[-1])) / scale if Y.shape[1] > s else 0.0
+                    log(f"orbit: newton-picard {steps + 1}: trial {trial}: |d| = {zn / scale:.3e} d0 rms "
+                        f"({'Newton' if mu == 0.0 else 'cut'}; Picard part {pic:.3e}),"
+                        f" |F| {math.sqrt(f0) / scale:.3e} -> {math.sqrt(max(f1, 0.0)) / scale:.3e} d0 rms (model "
+                        f"{math.sqrt(model) / scale:.3e}), rho = {rho_tr:.3g}")
+                if rho_tr >= TR_REJECT:
+                    accepted = True
+                    break
+                # refused: a smaller region in the same space (the hookstep's quadratic backtrack)
+                slope = -2.0 * float(c @ (Rh @ z))
+                curv = f1 - f0 - slope
+                cut = -slope / (2.0 * curv) if curv > 0 and math.isfinite(f1) else 0.1
+                delta = min(max(cut, 0.1), 0.5) * zn
+                if delta <= 1e-12 * scale:
+                    break
+            if not accepted:
+                if fresh_now:
+                    return x, y, r, hist, steps, False  # no descent from a fresh subspace: a stall
+                sub = None  # a stale subspace: rebuilt at the same point
+                continue
+            steps += 1
+            if rho_tr < TR_SHRINK:
+                delta = 0.5 * zn
+            elif rho_tr > TR_GROW and mu > 0.0:
+                delta = 2.0 * delta
+            x, r, y = x + d, r_new, y_new
+            rn = sh.norm(r)
+            hist.append(rn)
+            sh.report(rn, y, x)
+            # rebuilt where the subspace's model no longer holds: a poor prediction from a subspace built before
+            # (its Jacobian is stale by the map's curvature over the steps since), or a whole (uncut) step that
+            # left more than NP_MODEL times the model's residual (near the orbit, where the model is linear: the
+            # stale Jacobian on V, or a slow mode missing from V, limits the contraction) or by more than rho
+            # (the complement's multipliers are below rho: a slow mode is missing from V)
+            if (not fresh_now and rho_tr < TR_SHRINK) or (mu == 0.0 and (f1 > NP_MODEL ** 2 * model
+                                                                       or f1 > rho ** 2 * f0)):
+                sub = None
+            fresh = False
     except OutOfMaps:
         return x, y, r, hist, steps, False
     return x, y, r, hist, steps, True
@@ -653,16 +983,18 @@ def floquet(sh: Shooting, x: np.ndarray, y: np.ndarray, k: int):
 
 
 def neutral_check(sh: Shooting, x: np.ndarray, y: np.ndarray) -> list[dict]:
-    """The translation multipliers (exactly 1 for an invariant flow): |DP e_a - e_a| / |e_a| for a = x, z by one
-    difference each (the slit's kernel makes it grid-dependent)."""
+    """The translation multipliers (exactly 1 for an invariant flow; for the half-period map G = R_x Q+ the mirror
+    reverses the x translation: -1): |DP e_a - m e_a| / |e_a| for a = x, z by one difference each (the slit's
+    kernel makes it grid-dependent)."""
     out = []
     sh.phase = "neutral: "
     for a, name in zip(AXES, "xz"):
         v = np.zeros(sh.shape)
         v[a] = 1.0
+        m = -1.0 if (a == 0 and sh.pm.mirror is not None) else 1.0
         yp = sh._map(x + sh.eps * v.ravel(), f"translation {name}")
-        dev = float(np.abs((yp - y) / sh.eps - v).max())
-        out.append({"axis": name, "multiplier": 1.0, "deviation": dev})
+        dev = float(np.abs((yp - y) / sh.eps - m * v).max())
+        out.append({"axis": name, "multiplier": m, "deviation": dev})
     return out
 
 
@@ -715,6 +1047,8 @@ KEY_DIMENSIONS = {
     "residual_history": "1", "newton_steps": "1", "period_maps": "1", "start_periods": "1",
     "multiplier_maps": "1", "multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
     "neutral": {"axis": None, "multiplier": "1", "deviation": "1"}, "max_abs_multiplier": "1", "stable": None, "marginal": "1",
+    "subspace_multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
+    "half_period": None, "half_step_over_d0": "1",
     "tolerances": {"orbit_tol": "1", "jvp_step": "1", "max_maps": "1", "krylov_dim": "1", "neutral_tol": "1"},
     "v_over_u": "1", "dy_over_d0": "1", "tilt_deg": "deg", "volume_change": "1", "plain_dx_over_d0": "1",
     "maps_computed": "1", "maps_replayed": "1", "continue": None, "wall_s": "s", "units": None, "provenance": None,
@@ -746,7 +1080,7 @@ def find_orbit(model: str, values: dict | None = None, out=None, log=None) -> di
 
     t_wall = time.perf_counter()
     opts, run_values = split_keys(values)
-    pm = build(model, run_values)
+    pm = build(model, run_values, half_period=opts["half_period"] == "yes")
     pm.log = log
     out = Path(out) if out is not None else None
     if out is None:
@@ -770,6 +1104,10 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
         xs, y, r, hist, steps, converged = hookstep(sh, x, opts["orbit_tol"], opts["krylov_dim"],
                                                     opts["trust_radius"], opts["symmetry"])
         sh.mirrors = []  # the multipliers are the full map's: the symmetry-breaking modes included
+    elif opts["solver"] == "newton_picard":
+        xs, y, r, hist, steps, converged = newton_picard(sh, x, opts["orbit_tol"], opts["krylov_dim"],
+                                                         opts["picard_rho"], opts["symmetry"])
+        sh.mirrors = []
     else:
         solve = newton if opts["solver"] == "newton" else newton_scipy
         xs, y, r, hist, steps, converged = solve(sh, x, opts["orbit_tol"], opts["krylov_dim"])
@@ -791,7 +1129,13 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
     tol_n = opts["neutral_tol"]
     marginal = sum(1 for q in mults if abs(q["abs"] - 1.0) <= tol_n)
     stable = None if max_abs is None else bool(max_abs <= 1.0 + tol_n)
-    summ, _ = observe(pm, xs)
+    summ, st_plain = observe(pm, xs)
+    half = pm.mirror is not None
+    if half:
+        # the orbit's step is the plain period's from it (P = G^2 steps zero by construction only where the engine
+        # is exactly mirror-equivariant); G's own step is reported beside it
+        g_step = float(disp[0] / d0)
+        disp = st_plain.x.mean(axis=1) - xs.mean(axis=1)
     res = {
         "schema_version": SCHEMA_VERSION, "model": pm.model, "engine": pm.engine.name, "method": pm.engine.method,
         "params": pm.params, "solver": opts["solver"],
@@ -800,10 +1144,14 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
         "dz_over_d0": float(disp[2] / d0), "residual_over_d0": hist[-1], "residual_history": hist,
         "newton_steps": steps, "period_maps": maps, "start_periods": opts["start_periods"],
         "multiplier_maps": mult_maps, "multipliers": mults, "neutral": neutral, "max_abs_multiplier": max_abs,
+        "subspace_multipliers": None if sh.subspace is None else [
+            {"real": float(z.real), "imag": float(z.imag), "abs": float(abs(z)), "phase": float(np.angle(z))}
+            for z in sh.subspace],
         "stable": stable, "marginal": marginal if mults else None,
         "tolerances": {k: opts[k] for k in ("orbit_tol", "jvp_step", "max_maps", "krylov_dim", "neutral_tol")},
         "v_over_u": summ["v_over_u"], "dy_over_d0": summ["dy_over_d0"], "tilt_deg": tilt_deg(xs),
         "volume_change": summ["volume_change"], "plain_dx_over_d0": summ["dx_over_d0"],
+        "half_period": half, "half_step_over_d0": g_step if half else None,
         "maps_computed": pm.computed, "maps_replayed": pm.replayed, "continue": None,
         "wall_s": time.perf_counter() - t_wall,
     }
