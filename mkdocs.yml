@@ -87,6 +87,7 @@ nav:
       - Command line: reference/cli.md
       - Keys of every model: reference/keys.md
       - Running models: reference/api.md
+      - Engines: reference/engines.md
       - Configuration: reference/config.md
       - Sorting and design: reference/sorting.md
       - Units and lattice units: reference/units.md

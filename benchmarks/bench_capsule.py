@@ -18,8 +18,8 @@ import numpy as np
 from benchmarks.bench_step import bench
 from softprop.flows.profiles import PlanePoiseuille
 from softprop.hydro.mobility import Mobility, apply_numpy
-from softprop.mechanics.membrane import MeyerBending
-from softprop.particles import capsule, red_blood_cell
+from softprop.models.mechanics.membrane import MeyerBending
+from softprop.models.particles import capsule, red_blood_cell
 
 
 def np_strain(x, t):

@@ -72,7 +72,7 @@ def measure(shape, steps, streaming, precision, threads, bw, target="cpu"):
     from softprop.lbm.channel import Channel, ChannelConfig, poiseuille_force
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.particles.rbc import red_blood_cell
+    from softprop.models.particles.rbc import red_blood_cell
 
     Sx, ny, Sz = shape
     cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, streaming=streaming, precision=precision, threads=threads,

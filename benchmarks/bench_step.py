@@ -22,9 +22,9 @@ import numpy as np
 import softprop
 from softprop.flows.profiles import PlanePoiseuille
 from softprop.hydro.mobility import Mobility, apply_numpy
-from softprop.mechanics.springs import HarmonicBonds
-from softprop.particles import minimal_model, ring_polymer
-from softprop.particles.base import ParticleType
+from softprop.models.mechanics.springs import HarmonicBonds
+from softprop.models.particles import minimal_model, ring_polymer
+from softprop.models.particles.base import ParticleType
 
 
 def sphere_network(n=642, radius=6.63, k=0.2, neighbours=6, seed=0):

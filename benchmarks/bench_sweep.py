@@ -13,8 +13,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from softprop.points import model_row_flat as point_flat
-from softprop.sweep import grid_points, run_points
+from softprop.core.points import model_row_flat as point_flat
+from softprop.core.sweep import grid_points, run_points
 
 FIXED = {"model": "minimal", "preset": "quick", "integrator": "euler", "periods": 1, "fast_forward": 0.0}
 
@@ -26,7 +26,7 @@ def main(argv=None):
     ap.add_argument("--out", default="benchmarks/results/bench_sweep.json")
     a = ap.parse_args(argv)
     grid = {"u1": [6.0 + i for i in range(a.points)]}
-    pts = grid_points("softprop.points:model_row_flat", grid, FIXED)
+    pts = grid_points("softprop.core.points:model_row_flat", grid, FIXED)
     point_flat(**{**FIXED, "u1": 5.0})  # numba compile outside the timings
     t = time.perf_counter()
     for p in pts:

@@ -30,9 +30,9 @@ import numpy as np
 
 from benchmarks.common import marked_block, write_marked_block
 
-from softprop.mechanics.membrane import JuelicherBending, MeyerBending, curvatures
-from softprop.particles.mesh import MeshTopology, biconcave, icosphere
-from softprop.particles.rbc import RBC_SHAPE
+from softprop.models.mechanics.membrane import JuelicherBending, MeyerBending, curvatures
+from softprop.models.particles.mesh import MeshTopology, biconcave, icosphere
+from softprop.models.particles.rbc import RBC_SHAPE
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "studies" / "bending_accuracy.json"

@@ -27,7 +27,7 @@ from benchmarks.common import best_of
 
 def row(s: int, repeat: int, numpy_max: int) -> dict:
     from softprop.hydro.bim import SingleLayer, single_layer_numpy, sphere_mesh
-    from softprop.particles.capsule import capsule, edge_for_radius
+    from softprop.models.particles.capsule import capsule, edge_for_radius
 
     x, f = sphere_mesh(s)
     n = x.shape[1]

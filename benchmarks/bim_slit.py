@@ -130,7 +130,7 @@ def period_run(sub: int, T1_over_tR: float, correction, dt_over_tR: float = 0.25
     (:func:`softprop.hydro.bim_slit.restore_volume`, what the engine would do after an accepted step)."""
     from softprop.hydro.bim_slit import restore_volume
     from softprop.hydro.integrators import RKC2
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.mesh import volume
 
     cfg, system, x = quick_system(sub, T1_over_tR, correction)
     faces = system.op.faces

@@ -43,7 +43,7 @@ SLIT_R225 = {"engine": "slit", "preset": "half", "C1": 0.03, "r0": 2.25, "subdiv
 
 def _capsule_r0() -> float:
     """The 42-node capsule's radius of edge 1 (tests/unit/test_orbit.py's; the default keeps the paper's 6.63)."""
-    from softprop.particles.capsule import edge_for_radius
+    from softprop.models.particles.capsule import edge_for_radius
 
     return 1.0 / edge_for_radius(1.0, 1)
 
@@ -73,7 +73,7 @@ DEFAULT_CASES = tuple(n for n in CASES if n != "slit_half")
 
 def plain_chain(model: str, keys: dict, periods: int, tol: float, store: Path | None) -> dict:
     """The plain run's steps and residuals per period (period maps chained from the start shape)."""
-    from softprop.orbit import build
+    from softprop.apps.orbit import build
 
     pm = build(model, keys)
     if store is not None:
@@ -100,7 +100,7 @@ def plain_chain(model: str, keys: dict, periods: int, tol: float, store: Path | 
 def run_case(name: str, store: Path | None, solvers=None, previous: dict | None = None) -> dict:
     """One case: its plain chain and the orbit of each of ``solvers`` (default: the case's). With ``previous``
     (the case's entry of the JSON, same keys) its plain chain and the other solvers' orbits are kept."""
-    from softprop.orbit import find_orbit
+    from softprop.apps.orbit import find_orbit
 
     model, keys, okeys, periods, case_solvers, what = CASES[name]
     solvers = case_solvers if solvers is None else [s for s in solvers if s in case_solvers]
@@ -139,7 +139,7 @@ def map_noise(model: str, keys: dict, start_periods: int, store: Path | None = N
     optimum (the map's round-off over e) and as e above it (the map's curvature); ``noise_d0`` is the round-off
     floor of P that the smallest step implies, rel_diff x |M v| x e / sqrt(3N) (RMS per coordinate, d0).
     """
-    from softprop.orbit import Shooting, build, mirror_symmetries
+    from softprop.apps.orbit import Shooting, build, mirror_symmetries
 
     pm = build(model, keys)
     if store is not None:

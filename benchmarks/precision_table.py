@@ -17,7 +17,7 @@ from pathlib import Path
 
 from softprop.api import run
 from softprop.config import resolve_rbc_lbm
-from softprop.lattice import groups_of
+from softprop.config.lattice import groups_of
 
 CASES = [("pull", "double"), ("aa", "double"), ("pull", "single"), ("aa", "single")]
 

@@ -56,7 +56,7 @@ def faxen(lam):
 def sphere_drag(r0: float, kernel: str = "peskin4", subdivisions: int | None = None, box: int = 3):
     from softprop.hydro.slit import SlitStokes, node_laplacian
     from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.particles.mesh import icosphere, mean_edge_length
+    from softprop.models.particles.mesh import icosphere, mean_edge_length
 
     ny = int(round(2 * r0 / CHI))
     L = box * ny

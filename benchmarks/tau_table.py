@@ -18,15 +18,15 @@ from pathlib import Path
 from softprop.api import run
 from softprop.config import resolve_rbc_lbm
 from softprop.errors import SimulationError
-from softprop.lattice import groups_of
+from softprop.config.lattice import groups_of
 
 
 def capsule_rows(taus, t_R_steps_tau1=2400.0, C=0.5):
     """The capsule (162 nodes, r0 = 5, 32^3 box, chi = 0.31) in steady walled Poiseuille flow at fixed C and fixed
     t_R in viscous units (t_R in steps scales as 1/nu), BGK at tau = 1 and TRT at each tau: v/u~ and Delta y/d0
     after 6 t_R, beside the Stokesian value of the same capsule."""
-    from softprop.experiments.validation import capsule_lbm_vs_stokes
-    from softprop.lattice import lattice_viscosity
+    from softprop.apps.experiments.validation import capsule_lbm_vs_stokes
+    from softprop.config.lattice import lattice_viscosity
 
     rows = []
     nu1 = lattice_viscosity(1.0)

@@ -350,8 +350,8 @@ def write_table(results: list[Path], path: Path) -> None:
     """The study's table from every ``walled_*.json`` in the folders ``results`` and the rows already in the table at
     ``path`` (the lattice runs' result files are not kept in the repository; the table is): per case the longest
     run (a case continued with more periods appears in two files), in the kept form of
-    :func:`softprop.experiments.walled.table_row`."""
-    from softprop.experiments.walled import table_row
+    :func:`softprop.apps.experiments.walled.table_row`."""
+    from softprop.apps.experiments.walled import table_row
     from softprop.io.atomic import write_text
 
     best: dict[str, tuple[str, dict]] = {}
@@ -379,9 +379,9 @@ def resolution_tables(path=None) -> str:
     the last periods at each r0 (642 nodes, peskin4, chi 0.375, A = 4, T1 = 87 t_R) with its uncertainty, the
     periods run and whether it settled, the run's confinement chi (the grid rounds the channel width) and its step
     over the shortest run's periods (the series at one protocol), and the continuum estimate of the settled ones
-    (:func:`softprop.experiments.walled.extrapolate`); then the kernel, mesh and integrator variants at one grid
+    (:func:`softprop.apps.experiments.walled.extrapolate`); then the kernel, mesh and integrator variants at one grid
     beside their series run over the same periods."""
-    from softprop.experiments.walled import assemble, engine_labels, mesh_nodes, settled_steps
+    from softprop.apps.experiments.walled import assemble, engine_labels, mesh_nodes, settled_steps
 
     res = assemble({}, [], path=path)
     out = []

@@ -10,7 +10,7 @@
 
 The RBC runs here use the coarsest mesh (42 nodes), three periods (the last two tell whether the step settled: the
 plan's +-) and a short forward section, T1 = 10 ms (17.5 and 25 t_R), to be quick; ``softprop sort --config
-examples/sort_paper_example.toml`` (or :func:`softprop.sorting.plan` without ``results``) runs the planner's own
+examples/sort_paper_example.toml`` (or :func:`softprop.apps.sorting.plan` without ``results``) runs the planner's own
 points at the paper's T1/t_R. At this short period the sickle cell leads (T1 is 25 of its shorter t_R, 17.5 of
 the healthy cell's): the reverse of the paper's order (3.6 mm healthy, 1.3 mm sickle). The plan says so in its
 ``warning:`` lines (``p.warnings``), which this tutorial prints with the plan (docs/sorting.md). tests/unit/
@@ -24,7 +24,7 @@ from pathlib import Path
 
 def main(out: Path) -> dict:
     from softprop.api import load, run
-    from softprop.sorting import Study, format_table, plan, regimes, stokes_values
+    from softprop.apps.sorting import Study, format_table, plan, regimes, stokes_values
 
     # -- 1. one run --------------------------------------------------------------------------------------------
     r = run("minimal", {"periods": 2}, out_dir=out / "minimal")  # the same keys as `softprop run minimal --set`

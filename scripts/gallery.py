@@ -180,7 +180,7 @@ def shapes_figure(run_dir: Path):
     mid-plane sections (a matplotlib Figure); the snapshots nearest the section ends of trajectory.h5."""
     from matplotlib.figure import Figure
 
-    from softprop.experiments.common import draw_mesh_3d, draw_outline
+    from softprop.apps.experiments.common import draw_mesh_3d, draw_outline
     from softprop.io.hdf5 import read_trajectory
 
     run_dir = Path(run_dir)
@@ -344,7 +344,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     if a.only is not None:
         from softprop.errors import did_you_mean
-        from softprop.experiments import FIGURES
+        from softprop.apps.experiments import FIGURES
 
         if a.only not in FIGURES:
             _refuse(f"--only: must be one of {', '.join(FIGURES)}, got {a.only!r}" + did_you_mean(a.only, FIGURES))

@@ -17,7 +17,7 @@ are compared on the same periods:
 * ``P5-12``: the mean of periods 5-12 and its standard error (every row of the resolution and mesh series has 12
   periods or more; the start transient of the first four periods is left out);
 * ``last 8``: the mean of the last eight periods, the standard error and the trend (later half minus earlier half);
-  ``settled`` is :func:`softprop.experiments.walled.settled_steps`'s verdict.
+  ``settled`` is :func:`softprop.apps.experiments.walled.settled_steps`'s verdict.
 
 The resolution series are reported as brackets (the values at the two finest grids) and the successive differences,
 not as an extrapolation: a series whose differences do not shrink is marked outside its asymptotic range.
@@ -32,8 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from softprop.experiments import walled
-from softprop.particles.mesh import biconcave, icosphere, mean_edge_length
+from softprop.apps.experiments import walled
+from softprop.models.particles.mesh import biconcave, icosphere, mean_edge_length
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "walled-tables.md"

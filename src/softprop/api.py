@@ -45,7 +45,7 @@ def resolve(model: str, params: dict | None = None):
         return resolve(alias, params)
     if model in WALLED_MODELS:
         if params.get("engine") is not None:  # the model at its groups on a walled engine
-            from softprop.walled_models import resolve_walled
+            from softprop.config.walled_models import resolve_walled
 
             return resolve_walled(model, params)
         for k in walled_keys():

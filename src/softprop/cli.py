@@ -21,7 +21,7 @@ import typer
 from typer.core import TyperCommand, TyperGroup
 
 from softprop.errors import Interrupted, OutputError, ParameterError, SimulationError, did_you_mean
-from softprop.experiments import FIGURES
+from softprop.apps.experiments import FIGURES
 from softprop.progress import LazyProgress
 
 
@@ -518,14 +518,14 @@ def figure(name: Annotated[str, typer.Argument(metavar="NAME", help=" | ".join(F
            quick: Annotated[bool, typer.Option("--quick/--full", help="quick preset (default) or the paper's mesh")] = QUICK_DEFAULT,
            out: Annotated[Path, typer.Option("--out", metavar="DIR", parser=_folder, help="output directory")] = Path("softprop-figures")):
     """Run a paper figure's sweep, write its PNG/PDF and data (JSON)."""
-    from softprop import experiments
+    from softprop.apps import experiments
     from softprop.io.atomic import write_text
     from softprop.io.summary import to_json
 
     mod = experiments.get(name)
     check_out_dir(out)  # before the sweep, not after it
     res = mod.run({"quick": quick})
-    from softprop.reproduce import check_line
+    from softprop.apps.reproduce import check_line
 
     for c in res.get("checks", []):
         typer.echo(check_line(c))  # the verdict in words (issue 29, item 4: no [x] marks)
@@ -539,7 +539,7 @@ def figure(name: Annotated[str, typer.Argument(metavar="NAME", help=" | ".join(F
 def demo(out: Annotated[Path, typer.Option("--out", metavar="DIR", parser=_folder, help="output directory")] = Path("softprop-demo"),
          quick: Annotated[bool, typer.Option("--quick", help="adaptive integrator, fewer periods")] = False):
     """The main job (for now): the minimal model and the ring at the paper's parameters, with theory."""
-    from softprop.experiments import demo as demo_mod
+    from softprop.apps.experiments import demo as demo_mod
 
     check_out_dir(out)
     res = demo_mod.run({"quick": quick, "progress": _stderr_is_terminal()}, out_dir=out)
@@ -563,7 +563,7 @@ def reproduce(quick: Annotated[bool, typer.Option("--quick/--full", help="quick 
                                                             help="point cache (default OUT/cache)")] = None,
               config: ConfigOpt = None):
     """Reproduce the paper: every figure's sweep (cached, on Dask), PNG/PDF figures, data and a report."""
-    from softprop.reproduce import parse_only, read_config, reproduce as run_all, summary_lines
+    from softprop.apps.reproduce import parse_only, read_config, reproduce as run_all, summary_lines
 
     overrides = {}
     names = parse_only(only)
@@ -597,7 +597,7 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
     """The lattice values of a walled RBC run (`softprop run rbc` keys, or its dimensionless groups C1, chi, Re,
     T1_over_tR, ...), its node updates and the estimated wall time at the measured MLUPS."""
     from softprop.api import resolve
-    from softprop.lattice import plan
+    from softprop.config.lattice import plan
     from softprop.engines.lbm import measure_mlups
 
     cfg = resolve("rbc", _gather(config, set_, "rbc"))
@@ -646,7 +646,7 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", metavar="SP
          config: ConfigOpt = None, json_: JsonOpt = False):
     """Plan a sorting experiment in SI units: each cell type's drift, progress, and pairwise separation."""
     from softprop.config import parse_set, read_toml
-    from softprop.sorting import SortJob, format_table, plan, tables_from_records
+    from softprop.apps.sorting import SortJob, format_table, plan, tables_from_records
 
     cli = {"cells": cell or None, "height": height, "u1": u1, "A": A, "time": time_, "cycles": cycles, "T1": T1,
            "viscosity": viscosity, "distance": distance, "table": table}
@@ -658,7 +658,7 @@ def sort(cell: Annotated[Optional[list[str]], typer.Option("--cell", metavar="SP
     tables = None
     if sweep_dir is not None:
         check_in_dir(sweep_dir, "--sweep")
-        from softprop.sweep import PointCache
+        from softprop.core.sweep import PointCache
 
         tables = tables_from_records(PointCache(sweep_dir).records(), method)
         if not tables:
@@ -695,7 +695,7 @@ def design(config: ConfigOpt = None,
     """Design the zero-mean waveform that separates two cell types fastest under the given limits (SI inputs:
     a [design] table, or --set KEY=VALUE), verified by simulation and compared with the paper's waveform."""
     from softprop.config import parse_set, read_toml
-    from softprop.design import DesignJob, check_storage, design as run_design, format_report
+    from softprop.apps.design import DesignJob, check_storage, design as run_design, format_report
 
     cli = {}
     for k, v in parse_set(set_ or [], "--set", _note).items():
@@ -746,7 +746,7 @@ def quasistatic(model: Annotated[str, typer.Argument(metavar="MODEL", help="mini
                 json_: JsonOpt = False):
     """The quasi-static waveform theory against direct runs: g(C) from steady runs, the predicted step per
     period, and the direct step at several T1/t_R (the transient error)."""
-    from softprop.quasistatic import theory_check
+    from softprop.apps.quasistatic import theory_check
 
     values = _gather(config, set_, model if model in ("minimal", "capsule", "rbc_stokes") else None)
     check_workers(workers)
@@ -790,7 +790,7 @@ def orbit(ctx: typer.Context,
     multipliers, krylov_dim, solver, symmetry, trust_radius, picard_rho, half_period; every other key is MODEL's
     run key (docs/orbit.md)."""
     from softprop.api import MODELS
-    from softprop.orbit import find_orbit, split_keys
+    from softprop.apps.orbit import find_orbit, split_keys
 
     if help_:
         typer.echo(ctx.get_help())
@@ -800,7 +800,7 @@ def orbit(ctx: typer.Context,
     values = _gather(config, set_, model)
     if out is not None:
         check_out_dir(out, create=False)
-    from softprop.orbit import build
+    from softprop.apps.orbit import build
 
     build(model, split_keys(values)[1])  # a configuration refused before any computing or folder
     if out is not None:
@@ -823,7 +823,7 @@ def orbit(ctx: typer.Context,
 
 
 def _orbit_keys_table() -> str:
-    from softprop.orbit import ORBIT_KEYS
+    from softprop.apps.orbit import ORBIT_KEYS
 
     rows = [f"  {k:14s} default {d!s:8s} {doc}" for k, (d, _, _, doc) in ORBIT_KEYS.items()]
     return "Orbit keys (every other --set key is the model's, `softprop run MODEL --help`):\n" + "\n".join(rows)

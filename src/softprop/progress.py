@@ -46,7 +46,7 @@ def _duration(s: float) -> str:
 class PointLines:
     """One line per finished sweep point: ``[i/n] LABEL: point: state (wall); elapsed E, about L left``.
 
-    An ``on_done(point, record, from_cache)`` for :func:`softprop.sweep.run_points`, printed through ``write`` (a
+    An ``on_done(point, record, from_cache)`` for :func:`softprop.core.sweep.run_points`, printed through ``write`` (a
     function of one line: the CLI writes to stderr). The time left is the wall time elapsed since :meth:`start`
     (or the construction) per computed point, times the points left: with several workers in parallel the elapsed
     wall time already counts them. Cached points are counted, not timed. Lines, not a

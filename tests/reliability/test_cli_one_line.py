@@ -47,7 +47,7 @@ def _no_computing(tmp_path_factory):
     import softprop.core.execute as ex
     import softprop.hydro.slit as slit
     import softprop.lbm.channel as channel
-    import softprop.sweep as sweep
+    import softprop.core.sweep as sweep
 
     old = os.getcwd()
     os.chdir(tmp_path_factory.mktemp("cwd"))
@@ -122,7 +122,7 @@ def _numeric_keys(model):
 
     keys = sorted(d["key"] for d in describe(model) if str(d["type"]).split()[0] in ("int", "float"))
     if model == "rbc":
-        from softprop.lattice import GROUPS
+        from softprop.config.lattice import GROUPS
 
         keys += list(GROUPS)
     return keys

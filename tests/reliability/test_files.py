@@ -7,8 +7,8 @@ import pytest
 
 from softprop.config import RunConfig
 from softprop.io import checkpoint as ckpt_io
-from softprop.simulate import simulate
-from softprop.sweep import CACHE_SCHEMA, CacheWarning, Point, PointCache, run_points
+from softprop.core.simulate import simulate
+from softprop.core.sweep import CACHE_SCHEMA, CacheWarning, Point, PointCache, run_points
 
 CFG = dict(periods=3, dt=1e-4)
 
@@ -127,7 +127,7 @@ def test_cli_reports_a_corrupt_checkpoint_in_one_line(tmp_path):
 
 # -- sweep cache ------------------------------------------------------------------------------------------------
 
-FN = "softprop.points:model_row_flat"
+FN = "softprop.core.points:model_row_flat"
 
 
 def points():

@@ -90,7 +90,7 @@ def test_accepted_lattice_values_are_a_run(values):
 
 
 def assert_accepted_lattice_config(cfg):
-    from softprop.lattice import plan
+    from softprop.config.lattice import plan
     from softprop.config import MACH_MAX, RbcLbmConfig, resolve_rbc_lbm as resolve
 
     params = cfg.as_dict()
@@ -171,7 +171,7 @@ si = st.one_of(st.text(alphabet="0123456789.e+-*/^() umsNJPa", max_size=20),
 @FUZZ
 @given(d0=si, kS=si, height=si, u1=si, time=si)
 def test_sorting_inputs_any_si_string(d0, kS, height, u1, time):
-    from softprop.sorting import Study, regimes
+    from softprop.apps.sorting import Study, regimes
 
     try:
         study = Study.from_inputs([f"a:d0={d0},kS={kS}"], height=height, u1=u1, time=time)

@@ -178,7 +178,7 @@ def test_int_and_float_spellings_are_one_configuration(tmp_path):
     an output folder (a run resumes from the other spelling's) and the sweep points' cache keys."""
     from softprop.api import run
     from softprop.config import RunConfig
-    from softprop.points import model_point, rbc_lbm_point, rbc_stokes_point
+    from softprop.core.points import model_point, rbc_lbm_point, rbc_stokes_point
 
     one = {"u1": 40, "T1": "0.6", "periods": 1.0}
     other = {"u1": 40.0, "T1": 0.6, "periods": 1}

@@ -77,7 +77,7 @@ def ckpt_period(out) -> int:
 def test_minima_after_resume_are_the_uninterrupted_ones(tmp_path, monkeypatch):
     """The reported case: minimal model, 6 periods, stopped after period 4 and rerun."""
     from softprop.config import RunConfig
-    from softprop.simulate import simulate
+    from softprop.core.simulate import simulate
 
     full = simulate(RunConfig.from_flat("minimal", dict(periods=6)))
     out = tmp_path / "run"

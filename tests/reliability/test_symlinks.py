@@ -119,7 +119,7 @@ def test_sweep_cache_entry_link_is_refused(tmp_path, kind):
 
 
 def test_sweep_work_folder_link_is_refused(tmp_path):
-    from softprop.sweep import run_points
+    from softprop.core.sweep import run_points
 
     cache = tmp_path / "cache"
     cache.mkdir()
@@ -214,7 +214,7 @@ def test_a_temporary_file_swapped_for_a_link_is_not_renamed_into_place(tmp_path)
 @pytest.mark.parametrize("name", ["design.db", "design.db-journal", "design.db-wal"])
 def test_design_database_link_is_refused(tmp_path, name):
     """SQLite opens its files by name (following links): the default study storage refuses a planted one."""
-    from softprop.design import _study_storage
+    from softprop.apps.design import _study_storage
 
     target = plant(tmp_path / "d", name, tmp_path, "victim")
     with pytest.raises(UnsafePathError):

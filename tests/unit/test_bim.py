@@ -58,7 +58,7 @@ def test_duffy_rule_integrates_the_vertex_singularity_spectrally():
 def test_numba_kernel_equals_the_numpy_version():
     """The numba kernels (near faces from a cell list) against numpy's brute-force pairs: a rough sphere, and the
     biconcave shape, whose dimple brings faces of the other side near (its thickness at the centre is ~0.2 r0)."""
-    from softprop.particles.mesh import biconcave
+    from softprop.models.particles.mesh import biconcave
 
     rng = np.random.default_rng(1)
     x, f = sphere_mesh(2, 1.3)
@@ -161,9 +161,9 @@ def test_capsule_in_shear_short():
     convention of the table), viscosity ratio 1, Heun: D at strain 4 against Ramanujan & Pozrikidis' 0.50
     (measured 0.527, +5.4%; the 162-node Stokesian bead capsule gives 0.503); its own volume change 1.1%."""
     from softprop.analysis.shape import taylor_deformation
-    from softprop.experiments.validation import load_reference
-    from softprop.particles.capsule import capsule, edge_for_radius
-    from softprop.particles.mesh import volume
+    from softprop.apps.experiments.validation import load_reference
+    from softprop.models.particles.capsule import capsule, edge_for_radius
+    from softprop.models.particles.mesh import volume
 
     b = edge_for_radius(1.0, 2)
     p = capsule(a=0.2 * b, b=b, kS=1.0, kB=0.0, kV=0.0, subdivisions=2)

@@ -345,7 +345,7 @@ def test_volume_correction_vanishes_for_volume_keeping_velocities():
     4.6% / 1.3% / 0.34% of its mean over the nodes)."""
     from softprop.hydro.bim import nodal_normals, volume_gradient
     from softprop.hydro.bim_slit import volume_projection
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.mesh import volume
 
     rng = np.random.default_rng(3)
     A = rng.standard_normal((3, 3))
@@ -381,7 +381,7 @@ def test_volume_correction_keeps_the_volume_without_the_penalty():
     import numba
 
     from softprop.hydro.integrators import RKC2
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.mesh import volume
 
     def one_period(corr):
         cfg, system, x = _quick_system(corr, T1_over_tR=2.0)
@@ -439,7 +439,7 @@ def test_restore_volume_projects_positions_onto_a_volume():
     the surface and uniform in the area metric, and leaves a mesh of the target volume in place."""
     from softprop.hydro.bim import nodal_normals
     from softprop.hydro.bim_slit import restore_volume
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.mesh import volume
 
     v, faces = sphere_mesh(3, 2.0)
     x = np.ascontiguousarray(v + 0.3 * np.stack([np.sin(v[1] + 0.3), np.cos(v[2]), np.sin(v[0] * v[1])]))

@@ -6,7 +6,7 @@ import pytest
 from typer.testing import CliRunner
 
 from softprop.cli import app
-from softprop.experiments import FIGURES
+from softprop.apps.experiments import FIGURES
 
 runner = CliRunner()
 
@@ -123,7 +123,7 @@ def _json(*args):
 
 def test_every_json_has_schema_version_and_whole_counts(monkeypatch):
     """Each --json command of softprop.cli: run, theory, lattice, sort, design, quasistatic."""
-    from softprop import design, quasistatic, sorting
+    from softprop.apps import design, quasistatic, sorting
     from softprop.cli import JSON_SCHEMA_VERSIONS
     from softprop.core.summary import SCHEMA_VERSION
 
@@ -167,7 +167,7 @@ def test_quasistatic_exits_1_when_a_direct_run_failed(monkeypatch, tmp_path):
     one line naming the T1/t_R whose direct run failed: a script must not take a partial check for a complete one."""
     import json
 
-    from softprop import quasistatic
+    from softprop.apps import quasistatic
 
     rows = [{"T1_over_tR": 10.0, "predicted_dx_over_d0": 0.01, "direct_dx_over_d0": 0.011, "rel_error": 0.1,
              "lag_tR": 0.5},

@@ -69,11 +69,11 @@ def test_each_error_is_one_line_and_its_exit_status(monkeypatch, tmp_path, comma
     def raise_it(*a, **k):
         raise error
 
-    import softprop.experiments as experiments
+    import softprop.apps.experiments as experiments
     import softprop.engines.lbm as lbm_engine
-    import softprop.quasistatic as quasistatic
-    import softprop.reproduce as reproduce
-    import softprop.sorting as sorting
+    import softprop.apps.quasistatic as quasistatic
+    import softprop.apps.reproduce as reproduce
+    import softprop.apps.sorting as sorting
 
     monkeypatch.chdir(tmp_path)
     monkeypatch.setattr(experiments, "get", raise_it)
@@ -107,7 +107,7 @@ def test_importing_changes_no_environment_and_no_logging_level():
     optuna's (and the root logger's) level as they were."""
     code = ("import os, logging, optuna; before = dict(os.environ); level = optuna.logging.get_verbosity(); "
             "root = logging.getLogger().level; "
-            "import softprop, softprop.cli, softprop.api, softprop.design, softprop.sweep; "
+            "import softprop, softprop.cli, softprop.api, softprop.apps.design, softprop.core.sweep; "
             "assert dict(os.environ) == before, set(os.environ.items()) ^ set(before.items()); "
             "assert optuna.logging.get_verbosity() == level and logging.getLogger().level == root; print('ok')")
     env = {k: v for k, v in os.environ.items() if k not in softprop.PASSIVE_THREADS}
@@ -142,7 +142,7 @@ def test_optuna_level_is_scoped(monkeypatch):
     """design sets optuna's level only around its own optuna calls and restores it."""
     import optuna
 
-    from softprop import design
+    from softprop.apps import design
 
     seen = []
     real = optuna.storages.RDBStorage

@@ -104,7 +104,7 @@ def test_design_names_the_constraint_no_waveform_can_meet(tmp_path):
 
 def test_sort_sweep_validates_and_refuses_sim_overrides():
     """`sort --sweep` never looked at --sim/[sort.sim]: a typo, or any override, was silently ignored."""
-    from softprop.sorting import Study, Table, plan
+    from softprop.apps.sorting import Study, Table, plan
 
     study = Study.from_inputs(cells=["a:d0=8um,kS=7uN/m"], height="21um", u1="4.8mm/s", time="250s")
     tables = [Table(chi=0.38, A=4.0, C1=[0.01, 0.1, 1.0], q=[0.0, 0.01, 0.02], T1_over_tR=87.0)]
@@ -153,7 +153,7 @@ def test_one_default_across_the_commands_with_presets():
 
 
 def test_reproduce_only_lists_and_takes_every_figure():
-    from softprop.reproduce import ORDER, parse_only
+    from softprop.apps.reproduce import ORDER, parse_only
 
     out = "".join(invoke("reproduce", "-h").output.split())
     assert "subsetof" + ",".join(ORDER) in out and "walled" in ORDER

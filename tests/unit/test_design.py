@@ -10,10 +10,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from softprop.design import (Candidate, CellModel, DesignJob, cell_regimes, evaluate, paper_candidate, search,
+from softprop.apps.design import (Candidate, CellModel, DesignJob, cell_regimes, evaluate, paper_candidate, search,
                              sim_values, time_scale, wall_shear)
 from softprop.errors import ParameterError
-from softprop.quasistatic import GCurve, default_samples
+from softprop.apps.quasistatic import GCurve, default_samples
 
 BASE = {"cells": ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"], "height": "21 um",
         "max_wall_shear": "1 Pa", "min_section_tR": 40, "max_frequency": "10 Hz", "sections": 3}
@@ -111,7 +111,7 @@ def test_sim_values_keep_each_cells_regime():
     models = synthetic_models(job, quadratic)
     cand = Candidate(4e-3, 30e-3, (1.0, -0.5), (1.0, 2.0))
     from softprop.config import RunConfig
-    from softprop.quasistatic import scales
+    from softprop.apps.quasistatic import scales
 
     for n, m in models.items():
         v = sim_values(job, models, cand, n)

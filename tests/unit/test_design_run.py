@@ -8,7 +8,7 @@ import sys
 import optuna
 import pytest
 
-from softprop.design import DesignJob, design
+from softprop.apps.design import DesignJob, design
 
 TINY = {"cells": ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"], "height": "21 um",
         "max_wall_shear": "1 Pa", "min_section_tR": 2, "paper_T1": "2 ms", "curve_points": 3, "steady_tR": 5,

@@ -3,7 +3,7 @@
 * ``mkdocs build --strict`` into a temporary folder: a page missing from the nav's files, a broken link or anchor,
   an API-reference target that no longer exists or a docstring griffe cannot parse fails the suite.
 * docs/units.md: every table of the page between ``<!-- units:NAME -->`` markers is generated here, from
-  :mod:`softprop.units`, :mod:`softprop.sorting` and :mod:`softprop.lattice` with the models' defaults (the seed
+  :mod:`softprop.units`, :mod:`softprop.apps.sorting` and :mod:`softprop.config.lattice` with the models' defaults (the seed
   paper's parameter list); the test compares the page with what the code computes now. After a change of a
   default or a formula, rewrite the tables with ``python tests/unit/test_docs_site.py --write``.
 """
@@ -99,8 +99,8 @@ def units_page_blocks() -> dict[str, str]:
     from softprop.analysis.observables import capillary_number, membrane_relaxation_time, velocity_for_capillary
     from softprop.api import resolve
     from softprop.config import resolve_rbc_lbm
-    from softprop.lattice import CPU_CORE_MLUPS, CS, groups_of, plan
-    from softprop.sorting import PAPER_EXAMPLE, PAPER_T1_OVER_TR, Study, lattice_values, regimes
+    from softprop.config.lattice import CPU_CORE_MLUPS, CS, groups_of, plan
+    from softprop.apps.sorting import PAPER_EXAMPLE, PAPER_T1_OVER_TR, Study, lattice_values, regimes
     from softprop.units import DIMENSIONS, UnitSystem
 
     blocks = {}
@@ -218,7 +218,7 @@ def units_page_blocks() -> dict[str, str]:
         ["node updates", _num(float(pl["node_updates"]), 3), "-", f"{cfg.Sx} × {cfg.ny} × {cfg.Sz} nodes, "
                                                                    f"{cfg.periods} periods"],
         ["wall time", "-", _si(pl["wall_s_estimate"], "s", "h", 3),
-         f"one CPU core at {_num(CPU_CORE_MLUPS)} MLUPS (`softprop.lattice.CPU_CORE_MLUPS`)"],
+         f"one CPU core at {_num(CPU_CORE_MLUPS)} MLUPS (`softprop.config.lattice.CPU_CORE_MLUPS`)"],
     ])
     blocks["example-run-command"] = ("```bash\nsoftprop run rbc --set preset=paper "
                                      f"--set ny={cfg.ny} --set u1={cfg.u1:.6g}\n```")

@@ -50,9 +50,9 @@ def test_config_tables_come_from_the_registry():
 
 def test_planner_and_report_tables_come_from_the_registry():
     from softprop.engines import model_aliases
-    from softprop.experiments.common import walled_figure_preset
-    from softprop.experiments.walled import engine_labels, markers
-    from softprop.sorting import methods, walled_methods
+    from softprop.apps.experiments.common import walled_figure_preset
+    from softprop.apps.experiments.walled import engine_labels, markers
+    from softprop.apps.sorting import methods, walled_methods
 
     assert methods() == tuple(ENGINES)
     assert walled_methods() == {n: get(n).method_label for n in walled_engines()}
@@ -111,8 +111,8 @@ def test_a_run_reports_the_engine_key():
 #: engine's name: extras.py and lbm/channel.py name the pip extra [lbm]; sickle.py's "stokes" is a figure parameter
 #: (its Stokesian overrides' table), validation.py's are result keys, flows/domain.py's DOMAINS ("slit", "duct") the
 #: geometry's name
-ALLOWED = {"softprop/extras.py": 2, "softprop/lbm/channel.py": 2, "softprop/experiments/sickle.py": 2,
-           "softprop/experiments/validation.py": 2, "softprop/flows/domain.py": 1}
+ALLOWED = {"softprop/extras.py": 2, "softprop/lbm/channel.py": 2, "softprop/apps/experiments/sickle.py": 2,
+           "softprop/apps/experiments/validation.py": 2, "softprop/flows/domain.py": 1}
 NAMES = {"lbm", "slit", "stokes", "stokesian", "bim"}
 
 

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 
 from softprop.cli import app
 from softprop.config import RunConfig, load_toml, read_toml
-from softprop.simulate import simulate
+from softprop.core.simulate import simulate
 
 EXAMPLES = sorted((Path(__file__).parents[2] / "examples").glob("*.toml"))
 RUNS = [p for p in EXAMPLES if "model" in read_toml(p)]
@@ -42,7 +42,7 @@ def test_every_example_is_one_kind():
 @pytest.mark.parametrize("path", DESIGNS, ids=lambda p: p.stem)
 def test_design_example_parses_and_the_paper_respects_its_caps(path):
     """The design runs themselves are tests/unit/test_design_run.py (tiny) and the slow test (this file)."""
-    from softprop.design import DesignJob, cell_regimes, wall_shear
+    from softprop.apps.design import DesignJob, cell_regimes, wall_shear
 
     for quick in (False, True):
         job = DesignJob.from_inputs(read_toml(path), quick=quick)

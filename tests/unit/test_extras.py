@@ -98,8 +98,8 @@ def test_design_names_the_design_extra(tmp_path):
 
 def test_a_cluster_sweep_names_the_sweep_extra(tmp_path):
     p = _blocked("from softprop.extras import MissingExtraError\n"
-                 "from softprop.sweep import grid_points, run_points\n"
-                 "pts = grid_points('softprop.points:model_row_flat', {'periods': [1]}, fixed={'model': 'minimal'})\n"
+                 "from softprop.core.sweep import grid_points, run_points\n"
+                 "pts = grid_points('softprop.core.points:model_row_flat', {'periods': [1]}, fixed={'model': 'minimal'})\n"
                  "try:\n"
                  "    run_points(pts, client='tcp://127.0.0.1:9')\n"
                  "except MissingExtraError as e:\n"

@@ -11,7 +11,7 @@ import pytest
 
 from softprop.config import RunConfig
 from softprop.errors import SimulationError
-from softprop.simulate import simulate
+from softprop.core.simulate import simulate
 
 
 def test_blowup_stops_with_last_good_state(tmp_path):

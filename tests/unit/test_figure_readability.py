@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from softprop.experiments import fig3
+from softprop.apps.experiments import fig3
 
 
 def _drawn(fig):
@@ -78,7 +78,7 @@ def test_run_plot_of_a_cell_far_from_the_origin_has_no_offset_text():
 
 
 def test_demo_figure_has_math_labels_and_explains_the_dots():
-    from softprop.experiments.demo import demo_figure
+    from softprop.apps.experiments.demo import demo_figure
 
     t = np.linspace(0, 6.0, 61)
     tr = {"time": t, "centre": np.stack([np.sin(t) + 0.01 * t, 0 * t, 0 * t], axis=1),
@@ -97,7 +97,7 @@ def test_demo_figure_has_math_labels_and_explains_the_dots():
 
 
 def test_walled_figure_says_what_the_bars_are_in_words():
-    from softprop.experiments import walled
+    from softprop.apps.experiments import walled
 
     fig = _drawn(walled.figure(walled.assemble({}, [])))
     title = fig.axes[0].get_title(loc="left")
@@ -122,7 +122,7 @@ def test_fig3_row_states_the_threshold_below_which_the_sign_is_not_tested():
 
 
 def _report(tmp_path):
-    from softprop.reproduce import write_report
+    from softprop.apps.reproduce import write_report
 
     checks = [{"claim": "a claim that holds", "observed": "1", "agrees": True},
               {"claim": "a claim that fails", "observed": "2", "agrees": False},
@@ -148,7 +148,7 @@ def test_report_gives_verdicts_in_words_with_a_legend(tmp_path):
 
 
 def test_reproduce_summary_lines_count_claims_in_words(tmp_path):
-    from softprop.reproduce import summary_lines
+    from softprop.apps.reproduce import summary_lines
 
     rep, _ = _report(tmp_path)
     rep["figures"]["fig4"]["failed_points"] = [{"label": "p"}]
@@ -159,7 +159,7 @@ def test_reproduce_summary_lines_count_claims_in_words(tmp_path):
 
 @pytest.mark.parametrize("agrees", [True, False, None])
 def test_no_verdict_reads_as_a_checkbox(agrees, tmp_path):
-    from softprop.reproduce import VERDICTS, check_line, summary_lines
+    from softprop.apps.reproduce import VERDICTS, check_line, summary_lines
 
     assert VERDICTS[agrees] in ("yes", "no", "undecided")
     c = {"claim": "c", "observed": "o", "agrees": agrees}

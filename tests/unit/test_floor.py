@@ -14,7 +14,7 @@ import pytest
 from softprop.hydro.rigid import rigid_fit, rigid_projection
 from softprop.config import resolve_rbc_lbm as resolve
 from softprop.core.walled import execute_rbc
-from softprop.particles.mesh import volume
+from softprop.models.particles.mesh import volume
 
 TINY = dict(preset="quick", Sx=24, ny=16, Sz=24, r0=3.0, subdivisions=1, T1=300, periods=2, A=4.0, u1=4e-3)
 ROOT = Path(__file__).resolve().parents[2]

@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from softprop.mechanics import TERMS, HarmonicBonds, LogCosBending, MeyerBending
-from softprop.particles import minimal_model, ring_polymer
+from softprop.models.mechanics import TERMS, HarmonicBonds, LogCosBending, MeyerBending
+from softprop.models.particles import minimal_model, ring_polymer
 from tests.conftest import central_gradient
 
 
@@ -23,8 +23,8 @@ def _terms_and_configs(rng):
     X, x, f = _deformed(1)
     out += [(t, x) for t in membrane_terms(X, f)]
     out.append((MeyerBending(f, 0.1), x))
-    from softprop.mechanics.membrane import JuelicherBending
-    from softprop.particles.mesh import MeshTopology
+    from softprop.models.mechanics.membrane import JuelicherBending
+    from softprop.models.particles.mesh import MeshTopology
 
     out.append((JuelicherBending(f, MeshTopology(f, x.shape[1]).dihedral, 0.1), x))
     out.append((JuelicherBending(f, MeshTopology(f, x.shape[1]).dihedral, 0.1, area="mixed"), x))

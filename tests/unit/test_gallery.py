@@ -57,7 +57,7 @@ def test_page_has_one_section_per_figure(gallery, tmp_path):
 
 
 def test_every_figure_of_reproduce_has_a_paragraph(gallery):
-    from softprop.experiments import FIGURES
+    from softprop.apps.experiments import FIGURES
 
     assert set(FIGURES) <= set(gallery.TEXT) and gallery.RBC_SHAPES in gallery.TEXT
     assert all("Read off" in text for _, text in gallery.TEXT.values())

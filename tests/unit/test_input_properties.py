@@ -7,9 +7,9 @@ The property: the Python API raises :class:`softprop.errors.ParameterError` (one
 accepts, never ValueError, TypeError, AttributeError, OverflowError or ZeroDivisionError; the CLI exits 2 with one
 line naming the key, or reaches its computation, never a traceback; where the API refuses, the CLI refuses with
 the same message. Nothing is integrated: the API side is each command's validation path, which computes every
-derived quantity a run computes before its first step (:func:`softprop.simulate.prepare`: step counts, samples,
-time scales, d0, t_R, C1, C2, chi, T1/t_R, snapshot memory; :func:`softprop.lattice.plan` for the walled runs;
-:func:`softprop.design.check_job`), and on the CLI side the entry points of every computation (the run loop,
+derived quantity a run computes before its first step (:func:`softprop.core.simulate.prepare`: step counts, samples,
+time scales, d0, t_R, C1, C2, chi, T1/t_R, snapshot memory; :func:`softprop.config.lattice.plan` for the walled runs;
+:func:`softprop.apps.design.check_job`), and on the CLI side the entry points of every computation (the run loop,
 the sweep, the lattice and slit solvers) are stubs that raise :class:`WouldCompute`: an input that gets there
 was accepted. Also here: a repeated ``--set`` key is reported, design's zeros are used or refused, the program
 handles SIGINT and SIGTERM from its first instruction, ``orbit`` exits 1 when it does not converge.
@@ -70,7 +70,7 @@ def _no_computing(tmp_path_factory):
     import softprop.core.loop as loop
     import softprop.hydro.slit as slit
     import softprop.lbm.channel as channel
-    import softprop.sweep as sweep
+    import softprop.core.sweep as sweep
 
     import typer.testing
 
@@ -147,8 +147,8 @@ def float_keys(model: str) -> list[tuple[str | None, str, object]]:
 def validate(model: str, params: dict):
     """The API's validation path of ``softprop run``: the resolved config and every derived quantity of its run
     before the first step; returns the derived numbers (to check they are finite)."""
-    from softprop.lattice import plan
-    from softprop.simulate import derived, prepare
+    from softprop.config.lattice import plan
+    from softprop.core.simulate import derived, prepare
 
     cfg = api.resolve(model, params)
     if isinstance(cfg, RunConfig):
@@ -295,7 +295,7 @@ def test_theory_every_float_key():
 
 
 def test_lattice_every_float_key_and_group():
-    from softprop.lattice import GROUPS, plan
+    from softprop.config.lattice import GROUPS, plan
 
     keys = [k for _, k, _ in float_keys("rbc")] + list(GROUPS)
     for key in dict.fromkeys(keys):
@@ -313,7 +313,7 @@ def test_lattice_every_float_key_and_group():
 
 
 def test_orbit_float_options():
-    from softprop.orbit import ORBIT_KEYS, build, split_keys
+    from softprop.apps.orbit import ORBIT_KEYS, build, split_keys
 
     for key, (default, typ, rng, _) in ORBIT_KEYS.items():
         if typ is not float:
@@ -329,7 +329,7 @@ def test_orbit_float_options():
 
 
 def test_quasistatic_options():
-    from softprop.quasistatic import theory_check
+    from softprop.apps.quasistatic import theory_check
 
     def qs(values, T1_over_tR=(10.0, 30.0, 100.0)):
         try:
@@ -366,8 +366,8 @@ def num_values(extra) -> list:
 def sort_validate(cli: dict):
     """The sort's validation path: its job, every cell's regime and the parameters of each cell's simulation,
     resolved and prepared as a run is."""
-    from softprop.simulate import prepare
-    from softprop.sorting import SortJob, regimes, simulation_points
+    from softprop.core.simulate import prepare
+    from softprop.apps.sorting import SortJob, regimes, simulation_points
 
     job = SortJob.from_inputs({}, cli, {})
     regs, T1 = regimes(job.study)
@@ -419,7 +419,7 @@ DESIGN_NUM = ("min_section_tR", "max_asymmetry", "paper_A", "budget", "steady_tR
 
 def design_validate(values: dict):
     from softprop.cli import design_value  # the CLI's own reading of a --set value
-    from softprop.design import DesignJob, check_job
+    from softprop.apps.design import DesignJob, check_job
 
     job = DesignJob.from_inputs({}, {k: design_value(k, v) if isinstance(v, str) else v for k, v in values.items()},
                                 {}, quick=True)
@@ -439,7 +439,7 @@ def test_design_si_and_number_options():
 
 
 def test_design_zeros_are_used_or_refused_never_replaced():
-    from softprop.design import DesignJob
+    from softprop.apps.design import DesignJob
 
     base = {"cells": CELLS, "height": "21 um", "max_wall_shear": "1 Pa"}
     for key, zero in (("distance", "0 um"), ("paper_u1", "0 mm/s"), ("time", "0 s"), ("paper_T1", "0 ms"),
@@ -459,7 +459,7 @@ def test_design_zeros_are_used_or_refused_never_replaced():
 
 def test_design_given_storage_is_never_replaced_by_the_default(tmp_path):
     pytest.importorskip("optuna")
-    from softprop.design import DesignJob, design
+    from softprop.apps.design import DesignJob, design
 
     job = DesignJob.from_inputs({"cells": CELLS, "height": "21 um", "max_wall_shear": "1 Pa"}, quick=True)
     for storage in ("", "design.db", 5):
@@ -474,7 +474,7 @@ WRONG = [[1, 2], True, 5, 1.5, "abc", ("a", 1), b"x", 0, [], False]
 
 
 def test_api_entry_points_given_wrong_types():
-    from softprop import design, orbit, sorting
+    from softprop.apps import design, orbit, sorting
 
     ok_cli = {"cells": CELLS, "height": "21um", "u1": "4.8mm/s", "time": "1s"}
     for b in [*WRONG, None]:

@@ -6,7 +6,7 @@ import pytest
 
 from softprop.config import RunConfig
 from softprop.hydro.integrators import INTEGRATORS
-from softprop.simulate import build_system, simulate
+from softprop.core.simulate import build_system, simulate
 
 
 def _problem():

@@ -12,10 +12,10 @@ from benchmarks.bending_accuracy import DOC, OUT, continuum_energy, continuum_wo
 from softprop.config import RunConfig, resolve_rbc_lbm
 from softprop.config.schema import BENDINGS, RbcLbmConfig, RbcStokesConfig
 from softprop.errors import ParameterError
-from softprop.mechanics.membrane import JuelicherBending, MeyerBending, helfrich_energy, juelicher_curvature
-from softprop.particles import rbc as rbc_module
-from softprop.particles.mesh import MeshTopology, biconcave, icosphere
-from softprop.particles.rbc import RBC_SHAPE, red_blood_cell
+from softprop.models.mechanics.membrane import JuelicherBending, MeyerBending, helfrich_energy, juelicher_curvature
+from softprop.models.particles import rbc as rbc_module
+from softprop.models.particles.mesh import MeshTopology, biconcave, icosphere
+from softprop.models.particles.rbc import RBC_SHAPE, red_blood_cell
 from tests.conftest import central_gradient
 
 

@@ -1,4 +1,4 @@
-"""Lattice units from the dimensionless groups (softprop.lattice, `softprop lattice`, groups in `run rbc`)."""
+"""Lattice units from the dimensionless groups (softprop.config.lattice, `softprop lattice`, groups in `run rbc`)."""
 from __future__ import annotations
 
 import json
@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 from softprop.cli import app
 from softprop.config import resolve_rbc_lbm
 from softprop.errors import ParameterError
-from softprop.lattice import GROUPS, groups_of, lattice_values
+from softprop.config.lattice import GROUPS, groups_of, lattice_values
 
 
 @pytest.mark.parametrize("preset", ["paper", "quick", "chi05"])
@@ -102,9 +102,9 @@ def test_half_preset_is_the_paper_point_at_half_resolution():
 def test_full_reproduce_counts_each_lattice_point_once_with_its_node_updates():
     """The size of `reproduce --full` before it starts: Fig. 1's run is a Fig. 5 point, counted once, and each
     point's node updates are those `softprop lattice` reports for it."""
-    from softprop.lattice import plan
+    from softprop.config.lattice import plan
     from softprop.config import resolve_rbc_lbm as resolve
-    from softprop.reproduce import figure_points, lattice_updates
+    from softprop.apps.reproduce import figure_points, lattice_updates
 
     fig5 = figure_points("fig5", {"quick": False, "engine": "lbm"})
     fig1 = figure_points("fig1", {"quick": False, "engine": "lbm"})
@@ -123,8 +123,8 @@ def test_full_reproduce_counts_each_lattice_point_once_with_its_node_updates():
 def test_full_reproduce_states_the_size_of_its_slit_points(monkeypatch, tmp_path):
     """--full on the walled figures' default engine warns with the number of slit points and their periods
     before it runs anything (the sweep is stopped here at its start)."""
-    import softprop.sweep
-    from softprop.reproduce import reproduce
+    import softprop.core.sweep
+    from softprop.apps.reproduce import reproduce
 
     class Stop(Exception):
         pass
@@ -132,7 +132,7 @@ def test_full_reproduce_states_the_size_of_its_slit_points(monkeypatch, tmp_path
     def stop(*a, **k):
         raise Stop
 
-    monkeypatch.setattr(softprop.sweep, "run_points", stop)
+    monkeypatch.setattr(softprop.core.sweep, "run_points", stop)
     with pytest.warns(UserWarning, match=r"--full runs 10 walled slit-engine point\(s\) at r0 = 9, 30 periods"):
         with pytest.raises(Stop):
             reproduce(quick=False, only=["fig1", "fig5"], out=tmp_path)

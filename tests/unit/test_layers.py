@@ -15,14 +15,13 @@ PKG = SRC / "softprop"
 
 LAYERS = {
     0: ("softprop", "softprop.errors", "softprop.hashing", "softprop.units", "softprop.progress", "softprop.data"),
-    1: ("softprop.engines.registry", "softprop.engines.protocol", "softprop.flows", "softprop.particles", "softprop.mechanics", "softprop.hydro", "softprop.lbm.channel",
+    1: ("softprop.engines.registry", "softprop.engines.protocol", "softprop.flows", "softprop.models", "softprop.hydro", "softprop.lbm.channel",
         "softprop.lbm.ibm", "softprop.lbm.drive", "softprop.lbm", "softprop.analysis", "softprop.theory"),
     # the engines' modules (step class + build) sit with the run core: they read the config and the loop's
     # settings; the registry and the protocol types below them are what the kernels' layer may see
-    2: ("softprop.engines", "softprop.core", "softprop.io", "softprop.config", "softprop.simulate", "softprop.lbm.run", "softprop.sweep",
-        "softprop.points", "softprop.api", "softprop.lattice", "softprop.walled_models"),
-    3: ("softprop.experiments", "softprop.sorting", "softprop.quasistatic", "softprop.design", "softprop.reproduce",
-        "softprop.orbit"),
+    2: ("softprop.engines", "softprop.core", "softprop.io", "softprop.config", "softprop.core.simulate", "softprop.lbm.run", "softprop.core.sweep",
+        "softprop.core.points", "softprop.api", "softprop.config.lattice", "softprop.config.walled_models"),
+    3: ("softprop.apps",),
     4: ("softprop.cli", "softprop.__main__"),
 }
 
@@ -104,7 +103,7 @@ def test_core_imports_neither_cli_nor_experiments():
     for mod in MODULES:
         if layer(mod) <= 2:
             for dep, _, line in GRAPH[mod]:
-                assert not dep.startswith(("softprop.cli", "softprop.experiments")), f"{mod}:{line} imports {dep}"
+                assert not dep.startswith(("softprop.cli", "softprop.apps.experiments")), f"{mod}:{line} imports {dep}"
 
 
 def test_no_import_cycles():
@@ -133,7 +132,7 @@ def test_no_import_cycles():
 
 def test_the_graph_walk_sees_module_and_lazy_imports():
     """The checks above are not vacuous: the walk finds top-level, lazy and from-imports."""
-    deps = {d for d, _, _ in GRAPH["softprop.simulate"]}
+    deps = {d for d, _, _ in GRAPH["softprop.core.simulate"]}
     assert {"softprop.core.execute", "softprop.config"} <= deps
     assert any(n == "StokesianSystem" for _, n, _ in GRAPH["softprop.engines.stokes"])
     # lazy (function-level) imports count too

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from softprop.errors import ParameterError
-from softprop.mechanics.membrane import (
+from softprop.models.mechanics.membrane import (
     DihedralBending,
     InPlaneStrain,
     MeyerBending,
@@ -14,8 +14,8 @@ from softprop.mechanics.membrane import (
     curvatures,
     helfrich_energy,
 )
-from softprop.particles import capsule, red_blood_cell
-from softprop.particles.mesh import MeshTopology, area, biconcave, icosphere, mean_edge_length, volume
+from softprop.models.particles import capsule, red_blood_cell
+from softprop.models.particles.mesh import MeshTopology, area, biconcave, icosphere, mean_edge_length, volume
 from tests.conftest import central_gradient
 
 
@@ -198,7 +198,7 @@ def test_rbc_rest_state_is_strain_and_volume_free_and_checks():
 
 def test_cotangent_operators_match_libigl():
     igl = pytest.importorskip("igl")
-    from softprop.mechanics.membrane import _meyer_geometry
+    from softprop.models.mechanics.membrane import _meyer_geometry
 
     v, f = icosphere(2)
     x = np.ascontiguousarray(biconcave(v, 3.0))

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from softprop.api import run as run_api
 from softprop.cli import JSON_SCHEMA_VERSIONS, app
-from softprop.orbit import SCHEMA_VERSION, find_orbit
+from softprop.apps.orbit import SCHEMA_VERSION, find_orbit
 
 runner = CliRunner()
 
@@ -153,7 +153,7 @@ def test_engines_without_a_period_map_are_refused():
 def test_capsule_multipliers_inside_the_unit_circle_where_the_run_settles():
     """The coarse capsule (42 nodes) at T1 = 2 t_R, where a plain run needs 5 periods to settle to 1e-9 d0. Its
     radius is that of edge 1 on this mesh (2.59: the default capsule keeps the paper's 6.63 on every mesh)."""
-    from softprop.particles.capsule import edge_for_radius
+    from softprop.models.particles.capsule import edge_for_radius
 
     keys = {"subdivisions": 1, "r0": 1.0 / edge_for_radius(1.0, 1), "T1": 17.2}
     o = find_orbit("capsule", {**keys, "start_periods": 1, "multipliers": 8, "orbit_tol": 1e-9})

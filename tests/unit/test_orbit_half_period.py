@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from softprop.errors import ParameterError
-from softprop.orbit import build, find_orbit
+from softprop.apps.orbit import build, find_orbit
 
 MINIMAL = {"A": 1.0, "integrator": "rk4", "dt": 2e-4}
 RING = {"A": 1.0, "integrator": "rk4", "dt": 1e-3}

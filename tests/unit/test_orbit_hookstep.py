@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from softprop.orbit import arnoldi, find_orbit, hook
+from softprop.apps.orbit import arnoldi, find_orbit, hook
 
 #: the minimal model at T1 = 2 t_R: a start transient decaying at 0.667 per period and an unstable tilt (1.0137),
 #: where Newton needs several nonlinear steps (docs/orbit.md); rk4 at 10x the default Euler step, for speed
@@ -120,7 +120,7 @@ def test_slit_map_keeps_the_mirrors_of_the_channel():
     """The slit's period map commutes with y -> -y (the walls' mid-plane) and z -> -z (the slit is uniform in z):
     a cell started on the mid-plane is mapped to a cell with both mirrors (to 1e-9 d0; measured 4e-14), the
     symmetric class the hookstep searches. Started off the mid-plane (y0 = 0.5 dx) the y mirror is gone."""
-    from softprop.orbit import build, mirror_symmetries
+    from softprop.apps.orbit import build, mirror_symmetries
 
     pm = build("rbc", SLIT_A1)
     x = pm.engine.initial_positions()

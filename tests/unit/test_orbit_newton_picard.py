@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from softprop.orbit import Shooting, dominant_subspace, find_orbit, newton_picard
+from softprop.apps.orbit import Shooting, dominant_subspace, find_orbit, newton_picard
 
 #: the minimal model at T1 = 2 t_R (tests/unit/test_orbit_hookstep.py's SLOW): a transient at 0.667 per period
 SLOW = {"T1": 0.0628, "start_periods": 1, "orbit_tol": 1e-11, "integrator": "rk4", "dt": 2e-4}
@@ -31,7 +31,7 @@ class LinearMap:
     projection onto the two uniform translations (x, z: the neutral multipliers 1 that the shooting removes) and
     ``B = U C U^T`` on their orthogonal complement (U orthonormal, C block-diagonal: the DOMINANT multipliers,
     2 x 2 rotation-scaling blocks for a complex pair, then +-REST). M = DS DP is B. The attributes the shooting
-    reads of a :class:`~softprop.orbit.PeriodMap`: ``d0`` (1), ``log``, the call."""
+    reads of a :class:`~softprop.apps.orbit.PeriodMap`: ``d0`` (1), ``log``, the call."""
 
     def __init__(self, n_nodes=40, seed=0):
         rng = np.random.default_rng(seed)

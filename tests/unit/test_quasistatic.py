@@ -13,7 +13,7 @@ import pytest
 from softprop.api import run
 from softprop.errors import ParameterError
 from softprop.flows.waveforms import RectangularPulse
-from softprop.quasistatic import (GCurve, default_samples, g_curve, quasistatic_step, relative_step, steady_row,
+from softprop.apps.quasistatic import (GCurve, default_samples, g_curve, quasistatic_step, relative_step, steady_row,
                                   theory_check)
 from softprop.theory.minimal import MMParams, half_height, quasistatic
 from tests.unit.test_flows import all_waveforms
@@ -128,7 +128,7 @@ def test_bad_inputs_are_one_line_errors():
 
 
 def test_lag_model_limits_and_fit_recovers_tau():
-    from softprop.quasistatic import fit_lag, lagged_step
+    from softprop.apps.quasistatic import fit_lag, lagged_step
 
     u, T, g = [4.0, -1.0], [1.0, 4.0], [0.95, 0.93]
     qs = sum(a * b * c for a, b, c in zip(u, T, g))

@@ -86,7 +86,7 @@ def test_writers_fire_on_their_triggers():
     from softprop.engines.stokes import StokesianEngine
     from softprop.core.loop import run as loop
     from softprop.core.writers import AtEnd, Periodic
-    from softprop.simulate import build_system, driver_options
+    from softprop.core.simulate import build_system, driver_options
 
     cfg = RunConfig.from_flat("minimal", {"periods": 5, "dt": 1e-3})
     system = build_system(cfg)

@@ -110,8 +110,8 @@ def test_the_capsule_keeps_its_size_when_its_mesh_changes(n):
     sphere, its volume approaching the sphere's from below as the mesh refines; the default mesh (3) keeps b = 1
     and its parameters (no r0: every hash stays), another mesh records its r0 (a new hash: the cell changed)."""
     from softprop.analysis.observables import capillary_number
-    from softprop.particles.capsule import paper_radius
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.capsule import paper_radius
+    from softprop.models.particles.mesh import volume
 
     ref = RunConfig.from_flat("capsule", {})
     cfg = RunConfig.from_flat("capsule", {"subdivisions": n})
@@ -131,7 +131,7 @@ def test_the_capsule_keeps_its_size_when_its_mesh_changes(n):
 
 def test_the_quick_presets_rescaled_edge_is_kept():
     """An edge given (the sweeps' quick preset: b rescaled to 162 nodes) sets the mesh as before."""
-    from softprop.points import model_presets
+    from softprop.core.points import model_presets
 
     q = model_presets()["quick"]["capsule"]
     cfg = RunConfig.from_flat("capsule", q)

@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 
 from softprop.cli import app
 from softprop.errors import ParameterError
-from softprop.sorting import (PAPER_EXAMPLE, PAPER_T1_OVER_TR, CellType, Study, Table, lattice_values, plan,
+from softprop.apps.sorting import (PAPER_EXAMPLE, PAPER_T1_OVER_TR, CellType, Study, Table, lattice_values, plan,
                               regimes)
 
 
@@ -100,7 +100,7 @@ def test_lattice_values_put_the_cell_at_its_regime():
 
 def test_stokes_values_put_the_cell_at_its_regime_including_T1():
     from softprop.config import RunConfig
-    from softprop.sorting import stokes_values
+    from softprop.apps.sorting import stokes_values
 
     regs, _ = regimes(Study.from_inputs(**PAPER_EXAMPLE))
     for reg in regs:

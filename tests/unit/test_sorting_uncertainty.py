@@ -1,6 +1,6 @@
 """softprop sort: every answer carries its uncertainty and basis, and warns (issue 37, item 1).
 
-Fast: the plans are made from given step values through the public :func:`softprop.sorting.plan` (``results``),
+Fast: the plans are made from given step values through the public :func:`softprop.apps.sorting.plan` (``results``),
 or from cached points (``tables``); the CLI tests run the Stokesian RBC on the 42-node mesh for one or two periods.
 """
 import json
@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 from softprop.cli import app
 from softprop.io.summary import to_json
 from softprop.progress import PointLines
-from softprop.sorting import (PAPER_EXAMPLE, SETTLE_RTOL, Study, Table, format_table, paper_example_cells, plan,
+from softprop.apps.sorting import (PAPER_EXAMPLE, SETTLE_RTOL, Study, Table, format_table, paper_example_cells, plan,
                               regimes, settling)
 
 #: the paper's progress after 250 s as q = progress (1 + A) / (u1 250 s)
@@ -213,7 +213,7 @@ def test_sort_cli_json_fields(tiny_sort):
 def test_plan_simulates_three_stokes_periods_by_default_and_logs_each_point(monkeypatch):
     """The decision of docs/sorting.md: three periods (the first starts from the rest shape), unless overridden;
     a progress line per point through ``log`` (the sweep replaced by one that returns given steps)."""
-    import softprop.sweep
+    import softprop.core.sweep
 
     seen = []
 
@@ -235,7 +235,7 @@ def test_plan_simulates_three_stokes_periods_by_default_and_logs_each_point(monk
                 on_done(p, {"status": "ok", "wall_s": 1.0}, False)
         return Sweep(res)
 
-    monkeypatch.setattr(softprop.sweep, "run_points", fake_run_points)
+    monkeypatch.setattr(softprop.core.sweep, "run_points", fake_run_points)
     log = []
     p = plan(Study.from_inputs(**PAPER_EXAMPLE), log=log.append)
     assert seen == [[3, 3]] and p.cells[0]["basis"]["kind"] == "simulated here"
@@ -246,7 +246,7 @@ def test_plan_simulates_three_stokes_periods_by_default_and_logs_each_point(monk
 
 
 def test_tables_keep_the_longest_run_per_C1_and_its_change():
-    from softprop.sorting import tables_from_records
+    from softprop.apps.sorting import tables_from_records
 
     def rec(C1, steps):
         return {"params": {"u1": 1.0, "T1": 1.0, "A": 4.0, "waveform": "rectangular"}, "d0": 1.0, "chi": 0.38,
@@ -265,7 +265,7 @@ def test_tables_keep_the_longest_run_per_C1_and_its_change():
 def test_a_cell_spec_that_would_drop_or_replace_a_field_is_refused(spec, what):
     """A repeated field (the last used to win silently) or an empty entry (silently skipped) is one line."""
     from softprop.errors import ParameterError
-    from softprop.sorting import CellType
+    from softprop.apps.sorting import CellType
 
     with pytest.raises(ParameterError, match=what):
         CellType.parse(spec)

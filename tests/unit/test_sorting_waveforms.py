@@ -1,14 +1,14 @@
 """A cached RBC point of another waveform is never read as a rectangular-pulse point (issue 30, item 2b).
 
-Consumers of cached rows by content: :func:`softprop.sorting.tables_from_records` on cache records (``softprop
+Consumers of cached rows by content: :func:`softprop.apps.sorting.tables_from_records` on cache records (``softprop
 sort --sweep``, through :meth:`PointCache.records`) and on bare results (the sickle figure's lattice points).
 """
 import json
 
 import pytest
 
-from softprop.sorting import RECTANGULAR, Study, record_waveform, regimes, tables_from_records
-from softprop.sweep import CACHE_SCHEMA
+from softprop.apps.sorting import RECTANGULAR, Study, record_waveform, regimes, tables_from_records
+from softprop.core.sweep import CACHE_SCHEMA
 
 CELL = ["--cell", "a:d0=8um,kS=7uN/m", "--height", "21um", "--u1", "4.8mm/s", "--time", "250s"]
 
@@ -23,7 +23,7 @@ def result(C1, q_like, A=4.0, chi=0.38, method="stokes", **wave):
 def record(res, key, flow=None):
     """A cache record around ``res``; ``flow`` the resolved flow of the point (the record's own params)."""
     env = {"model": "rbc_stokes", "flow": flow} if flow is not None else {"model": "rbc_stokes"}
-    return {"schema": CACHE_SCHEMA, "key": key, "status": "ok", "fn": "softprop.points:rbc_stokes_row",
+    return {"schema": CACHE_SCHEMA, "key": key, "status": "ok", "fn": "softprop.core.points:rbc_stokes_row",
             "params": env, "result": res}
 
 
@@ -109,7 +109,7 @@ def test_sort_sweep_never_interpolates_from_another_waveform(tmp_path):
 def test_a_stokes_row_names_its_waveform():
     """rbc_stokes_row stores waveform_params(cfg.flow) in its params: the piecewise shape is in the row."""
     from softprop.config import RunConfig
-    from softprop.points import waveform_params
+    from softprop.core.points import waveform_params
 
     flow = RunConfig.from_flat("rbc_stokes", {"waveform": "piecewise", "levels": [1, -0.25],
                                               "durations": [1, 4]}).flow

@@ -9,8 +9,8 @@ import time
 
 import pytest
 
-from softprop.points import model_point as stokes_point
-from softprop.sweep import Point, grid_points, run_points, sweep
+from softprop.core.points import model_point as stokes_point
+from softprop.core.sweep import Point, grid_points, run_points, sweep
 
 # one explicit-Euler period of the minimal model at the paper's dt: ~0.4 s, deterministic to the last bit
 FIXED = {"model": "minimal", "preset": "quick", "integrator": "euler", "periods": 1, "fast_forward": 0.0}
@@ -18,16 +18,16 @@ U1 = [6.0, 8.0, 10.0, 12.0, 14.0, 16.0, 18.0, 20.0]
 
 SCRIPT = textwrap.dedent("""
     import json, sys
-    from softprop.sweep import sweep
+    from softprop.core.sweep import sweep
     if __name__ == "__main__":
-        r = sweep("softprop.points:model_row_flat", {"u1": %r}, fixed=%r, cache_dir=sys.argv[1], workers=1)
+        r = sweep("softprop.core.points:model_row_flat", {"u1": %r}, fixed=%r, cache_dir=sys.argv[1], workers=1)
         print(json.dumps({"computed": r.computed, "cached": r.cached}))
 """) % (U1, FIXED)
 
 
 def _results(cache_dir):
     out = {}
-    for p in grid_points("softprop.points:model_row_flat", {"u1": U1}, FIXED):
+    for p in grid_points("softprop.core.points:model_row_flat", {"u1": U1}, FIXED):
         rec = json.loads((cache_dir / f"{p.key}.json").read_text())
         out[p.kwargs["u1"]] = rec
     return out
@@ -41,7 +41,7 @@ def _finished(cache):
 def test_records_skip_the_temporary_files_of_interrupted_writes(tmp_path):
     import warnings
 
-    from softprop.sweep import PointCache
+    from softprop.core.sweep import PointCache
 
     cache = PointCache(tmp_path)
     (tmp_path / ".abc.123.deadbeef.tmp.json").write_text("")  # what a kill during the write leaves
@@ -101,10 +101,10 @@ def test_kill_resume_recomputes_nothing_finished(tmp_path):
 
 def test_changed_parameter_recomputes_only_what_it_touches(tmp_path):
     fixed = {**FIXED, "integrator": "dopri5", "periods": 1}
-    r1 = sweep("softprop.points:model_row_flat", {"u1": [8.0, 12.0]}, fixed=fixed, cache_dir=tmp_path,
+    r1 = sweep("softprop.core.points:model_row_flat", {"u1": [8.0, 12.0]}, fixed=fixed, cache_dir=tmp_path,
                workers=1)
     assert (r1.computed, r1.cached) == (2, 0)
-    r2 = sweep("softprop.points:model_row_flat", {"u1": [8.0, 16.0]}, fixed=fixed, cache_dir=tmp_path,
+    r2 = sweep("softprop.core.points:model_row_flat", {"u1": [8.0, 16.0]}, fixed=fixed, cache_dir=tmp_path,
                workers=1)
     assert (r2.computed, r2.cached) == (1, 1)
     assert r2.results()[0] == r1.results()[0]

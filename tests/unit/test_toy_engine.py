@@ -135,9 +135,9 @@ def test_the_walled_capsule_runs_on_the_toy(toy):
 
 
 def test_the_report_tables_and_the_orbit_see_the_toy(toy):
-    from softprop.orbit import build as orbit_build
+    from softprop.apps.orbit import build as orbit_build
     from softprop.engines import fluid_lattice_engines, model_aliases
-    from softprop.experiments.walled import engine_labels, markers
+    from softprop.apps.experiments.walled import engine_labels, markers
 
     assert engine_labels()[NAME] == "free draining" and markers()[NAME]["0.375"] == ("grey", "x")
     assert NAME not in fluid_lattice_engines() and NAME not in model_aliases().get("rbc", {})
@@ -175,7 +175,7 @@ def test_the_toy_is_a_method_of_sort(toy, tmp_path):
 
 
 def test_the_toy_draws_a_walled_figure(toy, tmp_path):
-    from softprop.experiments import fig1
+    from softprop.apps.experiments import fig1
 
     res = fig1.run({"engine": NAME, **{k: v for k, v in TINY.items() if k != "preset"}})
     assert res["summary"] is not None and res["engine"].startswith("Toy, r0 = 4.5")

@@ -14,7 +14,7 @@ from softprop.analysis.observables import capillary_number, membrane_relaxation_
 from softprop.api import resolve, run
 from softprop.config import RbcLbmConfig, RunConfig, walled_keys
 from softprop.errors import ParameterError
-from softprop.lattice import groups_of
+from softprop.config.lattice import groups_of
 
 # a short capsule period (T1 a tenth of the paper's: T1/t_R = 3.8) on the slit engine: a few seconds
 SHORT = {"engine": "slit", "T1": 125.0, "periods": 1, "samples_per_period": 100}

@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 from benchmarks.walled_controls import BASE, CASES, SLIT_BASE, params_of
 from softprop.analysis.observables import stroke_fraction
 from softprop.cli import app
-from softprop.experiments import walled
+from softprop.apps.experiments import walled
 
 
 def test_packaged_rows_are_cases_of_the_benchmark_with_their_parameters():
@@ -202,7 +202,7 @@ def test_the_quick_fig5_points_are_the_walled_studys_cases():
     """`reproduce --quick`'s Fig. 5 on the slit engine runs the walled study's own cases (the half preset at
     C1 = 0.03, 0.06, the paper's 0.12 and 0.3, both chi), for three periods instead of 12-48: the study's
     resolution table states the quick preset's error, and its first periods are the quick run's."""
-    from softprop.experiments import fig1, fig5
+    from softprop.apps.experiments import fig1, fig5
     from softprop.config import resolve_rbc_lbm as resolve
 
     pts = {p.label: p for p in fig5.points({"quick": True})}
@@ -221,7 +221,7 @@ def test_the_quick_fig5_points_are_the_walled_studys_cases():
 def test_the_quick_fig1_run_repeats_the_first_periods_of_the_study():
     """Fig. 1's quick run (slit, half preset, C1 = 0.12, three periods; ~2 min) steps as the first three periods
     of the packaged slit_r45_C12_long row: the same case, so integrator auto is the case's heun."""
-    from softprop.experiments import fig1
+    from softprop.apps.experiments import fig1
 
     r = fig1.run({"quick": True})
     got = [d / r["summary"]["d0"] for d in r["summary"]["dx"]]
@@ -232,7 +232,7 @@ def test_the_quick_fig1_run_repeats_the_first_periods_of_the_study():
 
 def test_a_lattice_value_on_the_slit_figures_preset_is_refused_naming_the_group():
     from softprop.errors import ParameterError
-    from softprop.experiments import fig5
+    from softprop.apps.experiments import fig5
 
     with pytest.raises(ParameterError, match=r"^u1: .*set C1 instead.*engine = \"lbm\""):
         fig5.points({"quick": True, "u1": 2e-3})

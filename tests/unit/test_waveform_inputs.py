@@ -9,7 +9,7 @@ import pytest
 from softprop.api import run
 from softprop.config import RunConfig, load_toml
 from softprop.errors import ParameterError
-from softprop.sorting import SortJob, Study, simulation_points, regimes
+from softprop.apps.sorting import SortJob, Study, simulation_points, regimes
 
 MM = {"mobility": "none", "integrator": "dopri5", "rtol": 1e-9, "periods": 2}
 CELLS = ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"]
@@ -126,7 +126,7 @@ def test_a_trace_named_in_a_config_is_found_beside_it(tmp_path, monkeypatch):
 
 def test_sort_drift_of_a_piecewise_waveform_is_the_step_over_its_period():
     """plan() with simulation results handed in: drift = step / period, for a four-level waveform."""
-    from softprop.sorting import plan
+    from softprop.apps.sorting import plan
 
     levels, durations = [1.0, -0.25, 0.5, -0.125], [1.0, 4.0, 1.0, 4.0]
     st = Study.from_inputs(CELLS, "21 um", "4.8 mm/s", levels=levels, durations=durations, T1="50 ms",

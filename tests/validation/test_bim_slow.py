@@ -42,8 +42,8 @@ def test_sphere_orders_to_2562_nodes():
 
 def _capsule_D(Ca: float, subdivisions: int, strain: float, dt_per_edge: float = 0.5):
     from softprop.analysis.shape import taylor_deformation
-    from softprop.particles.capsule import capsule, edge_for_radius
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.capsule import capsule, edge_for_radius
+    from softprop.models.particles.mesh import volume
 
     b = edge_for_radius(1.0, subdivisions)
     p = capsule(a=0.2 * b, b=b, kS=1.0, kB=0.0, kV=0.0, subdivisions=subdivisions)
@@ -64,7 +64,7 @@ def test_capsule_shear_meshes_against_the_table():
     volume penalty, no bending; the table is a band of about +-10% read from plots). Measured: Ca = 0.2: D = 0.5241,
     0.5244, 0.5245 (+4.9%), volume change -2.4%, -0.51%, -0.091%; Ca = 0.05: D = 0.2745, 0.2698 (+8%), volume
     -1.3%, -0.21% (at 162 nodes D creeps up past strain 4 as the volume is lost: 0.284 at strain 8)."""
-    from softprop.experiments.validation import load_reference
+    from softprop.apps.experiments.validation import load_reference
 
     ref = load_reference("capsule_shear_taylor_deformation.csv")
     res = {}

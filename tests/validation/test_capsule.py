@@ -4,9 +4,9 @@ import pytest
 
 from softprop.config import RunConfig
 from softprop.errors import SimulationError
-from softprop.simulate import simulate
+from softprop.core.simulate import simulate
 
-from softprop.particles.capsule import edge_for_radius
+from softprop.models.particles.capsule import edge_for_radius
 
 # the paper's capsule moduli and flow on the 162-node mesh (subdivisions = 2) with edge 1, a capsule of r0 = 3.3
 # (half the paper's 6.63, which the default capsule keeps on every mesh: C1 = 0.41), to keep the default suite fast

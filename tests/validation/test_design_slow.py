@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 
 from softprop.config import RunConfig, load_toml, read_toml
-from softprop.quasistatic import theory_check
-from softprop.sorting import SortJob
+from softprop.apps.quasistatic import theory_check
+from softprop.apps.sorting import SortJob
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLE = ROOT / "examples" / "design_sickle.toml"
@@ -104,7 +104,7 @@ def test_capsule_theory_error_falls_with_T_and_the_lag_model_predicts_it():
 
 def test_design_verifies_in_the_walled_lattice(tmp_path):
     """method = lbm: the verification runs the walled channel (a small box, coarse mesh, short sections)."""
-    from softprop.design import DesignJob, design
+    from softprop.apps.design import DesignJob, design
 
     tiny = {"cells": ["healthy:d0=8um,kS=7uN/m", "sickle:d0=8um,kS=10uN/m"], "height": "21 um",
             "max_wall_shear": "1 Pa", "min_section_tR": 2, "paper_T1": "2 ms", "curve_points": 3, "steady_tR": 5,

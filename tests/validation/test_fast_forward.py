@@ -3,7 +3,7 @@ import pytest
 
 from softprop.config import RunConfig
 from softprop.errors import ParameterError
-from softprop.simulate import simulate
+from softprop.core.simulate import simulate
 
 
 @pytest.mark.parametrize("model,integrator,periods", [("minimal", "euler", 2), ("ring", "dopri5", 2),

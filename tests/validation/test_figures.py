@@ -6,7 +6,7 @@ import pytest
 from typer.testing import CliRunner
 
 from softprop.cli import app
-from softprop.experiments import fig2, fig3, fig4
+from softprop.apps.experiments import fig2, fig3, fig4
 
 
 def test_fig3_signs_and_growth(tmp_path):

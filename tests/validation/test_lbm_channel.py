@@ -74,7 +74,7 @@ def test_lattice_shift_is_an_exact_translation():
 def test_force_drive_switch_follows_the_viscous_series():
     """After the forward->backward switch the feed-forward drive's centre-line velocity follows the analytic
     start-up series of the force jump (linearity), 63% after ~tau_1 = 4 w^2 / (pi^2 nu)."""
-    from softprop.experiments.validation import drive_switch_profile
+    from softprop.apps.experiments.validation import drive_switch_profile
 
     r = drive_switch_profile(ny=16, u1=2e-3, A=2.0, T1=1600, kind="force")
     lat, ser = np.asarray(r["lattice_fraction"]), np.asarray(r["series_fraction"])

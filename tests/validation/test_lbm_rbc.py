@@ -87,7 +87,7 @@ def test_gpu_backend_refused_without_gpu():
 
 
 def test_fig1_experiment_tiny(tmp_path):
-    from softprop.experiments import fig1
+    from softprop.apps.experiments import fig1
 
     # engine = "lbm": the walled figures run the slit engine unless told (decision 41)
     r = fig1.run({**{k: v for k, v in TINY.items() if k != "preset"}, "engine": "lbm", "periods": 2,
@@ -99,7 +99,7 @@ def test_fig1_experiment_tiny(tmp_path):
 
 
 def test_fig5_experiment_tiny_with_cache(tmp_path):
-    from softprop.experiments import fig5
+    from softprop.apps.experiments import fig5
 
     # two periods: the last-period step and the mean over the periods are different numbers
     params = {**{k: v for k, v in TINY.items() if k not in ("preset", "u1", "A")}, "engine": "lbm", "periods": 2,
@@ -133,9 +133,9 @@ def test_fig5_experiment_tiny_with_cache(tmp_path):
 
 
 def test_suspension_forces_and_figS1_tiny(tmp_path):
-    from softprop.experiments import figS1
-    from softprop.particles.rbc import red_blood_cell
-    from softprop.particles.suspension import Suspension
+    from softprop.apps.experiments import figS1
+    from softprop.models.particles.rbc import red_blood_cell
+    from softprop.models.particles.suspension import Suspension
 
     a, b = red_blood_cell(r0=3.0, subdivisions=1), red_blood_cell(r0=3.0, kS=2e-3, subdivisions=1)
     s = Suspension([a, b], [(0, 0, 0), (10, 0, 0)])
@@ -165,7 +165,7 @@ def test_suspension_forces_and_figS1_tiny(tmp_path):
 def test_capsule_lbm_against_stokesian_tiny():
     """The package's two methods on the same capsule in steady Poiseuille flow (42 nodes, chi = 0.33, 24^3 box):
     measured v/u~ 0.944 (LBM, walls) vs 0.960 (Stokesian, unbounded), Delta y/d0 1.028 vs 0.960."""
-    from softprop.experiments.validation import capsule_lbm_vs_stokes
+    from softprop.apps.experiments.validation import capsule_lbm_vs_stokes
 
     r = capsule_lbm_vs_stokes(C=0.5, ny=24, Sx=24, Sz=24, t_R_steps=400, relax=6, subdivisions=1, r0=4.0)
     assert r["lbm"]["v_over_u"] == pytest.approx(r["stokes"]["v_over_u"], rel=0.03)
@@ -178,7 +178,7 @@ def test_capsule_lbm_against_stokesian_tiny():
 def test_capsule_lbm_against_stokesian_wide_channel():
     """642 nodes, chi = 0.22, 64 x 60 x 64, 8 t_R: measured v/u~ 0.9535 (LBM) vs 0.9833 (Stokesian), -3.0%, the
     walls slowing the capsule; Delta y/d0 1.032 vs 0.987, +4.5%."""
-    from softprop.experiments.validation import capsule_lbm_vs_stokes
+    from softprop.apps.experiments.validation import capsule_lbm_vs_stokes
 
     r = capsule_lbm_vs_stokes(C=0.5)
     assert r["lbm"]["v_over_u"] == pytest.approx(r["stokes"]["v_over_u"], rel=0.05)
@@ -220,7 +220,7 @@ def test_capsule_is_the_same_at_fixed_groups_for_trt_tau_1_and_2():
     """At fixed C, chi, Re and t_R in viscous units a TRT channel at tau = 2 (3x fewer steps) gives the capsule of
     tau = 1: measured (162 nodes, 32^3) v/u~ 0.95116 vs 0.95103, Delta y/d0 1.0481 vs 1.0505 (benchmarks/
     tau_table.py --capsule); here the 42-node capsule in 24^3."""
-    from softprop.experiments.validation import capsule_lbm_vs_stokes
+    from softprop.apps.experiments.validation import capsule_lbm_vs_stokes
 
     out = {}
     for tau, t_R in ((1.0, 1200.0), (2.0, 400.0)):

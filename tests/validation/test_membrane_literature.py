@@ -3,7 +3,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from softprop.experiments.validation import capsule_shear, load_reference, rbc_stretch
+from softprop.apps.experiments.validation import capsule_shear, load_reference, rbc_stretch
 
 
 def test_reference_tables_are_present_with_sources():

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from softprop.config import RunConfig
-from softprop.simulate import simulate
+from softprop.core.simulate import simulate
 
 FAST = dict(integrator="dopri5", rtol=1e-9)
 

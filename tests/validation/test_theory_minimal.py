@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from softprop.config import RunConfig
-from softprop.simulate import simulate
+from softprop.core.simulate import simulate
 from softprop.theory.minimal import MMParams, all_forms, expansion, printed, quasistatic, steady_R
 
 

@@ -84,7 +84,7 @@ def silhouette_segments(x: np.ndarray, faces: np.ndarray, view_axis: int = 2) ->
     the front-facing part: the contour generator of a closed mesh, closed even where faces are seen edge-on).
     Returns (E, 2, 2): the edges projected on the other two axes.
     """
-    from softprop.particles.mesh import MeshTopology
+    from softprop.models.particles.mesh import MeshTopology
 
     dih = MeshTopology(faces, x.shape[1]).dihedral
     i, j, k, ll = dih.T

@@ -10,7 +10,7 @@ from softprop.config.fields import base_type, field_meta, range_text
 from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, WALLED_MODELS, RunConfig, WalledSection,
                                     resolve_rbc_lbm, walled_keys)
 from softprop.engines import DEFAULT_UNBOUNDED, walled_engines
-from softprop.lattice import GROUP_SETS
+from softprop.config.lattice import GROUP_SETS
 
 
 def _type_name(typ) -> str:

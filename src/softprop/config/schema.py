@@ -25,7 +25,7 @@ from softprop.engines.registry import LATTICE_ONLY_KEYS as LATTICE_KEYS
 from softprop.engines.registry import SLIT_ONLY_KEYS as QUASI_STEADY_KEYS
 from softprop.errors import ParameterError, did_you_mean
 from softprop.flows.domain import DOMAINS
-from softprop.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups, lattice_viscosity
+from softprop.config.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups, lattice_viscosity
 
 #: a fixed-step scheme's dt must give every section of the waveform at least this many steps (a dt beyond a
 #: section ran it in one truncated step: `run minimal --set periods=1 --set dt=5` reported v/u~ = -240)
@@ -128,7 +128,7 @@ class MinimalConfig(Validated):
                                       f"the rest length b), got {self.a!r}")
 
     def make_particle(self):
-        from softprop.particles.minimal import minimal_model
+        from softprop.models.particles.minimal import minimal_model
 
         return minimal_model(self.a, self.b, self.k)
 
@@ -147,7 +147,7 @@ class RingConfig(Validated):
                                       f"of radius a would overlap), got {self.a!r}")
 
     def make_particle(self):
-        from softprop.particles.ring import ring_polymer
+        from softprop.models.particles.ring import ring_polymer
 
         return ring_polymer(self.a, self.r0, self.k, self.kappa, int(self.N))
 
@@ -185,8 +185,8 @@ class CapsuleConfig(Validated):
     @property
     def edge(self) -> float:
         """The mesh's mean edge length: b, or the edge that puts the nodes on the sphere of radius r0 (without r0
-        and b, the paper's radius on every mesh: :func:`softprop.particles.capsule.mesh_radius`)."""
-        from softprop.particles.capsule import edge_for_radius, mesh_radius
+        and b, the paper's radius on every mesh: :func:`softprop.models.particles.capsule.mesh_radius`)."""
+        from softprop.models.particles.capsule import edge_for_radius, mesh_radius
 
         r = mesh_radius(self.r0, "b" not in self.model_fields_set, int(self.subdivisions))
         return self.b if r is None else edge_for_radius(r, int(self.subdivisions))
@@ -203,7 +203,7 @@ class CapsuleConfig(Validated):
     def as_dict(self) -> dict[str, Any]:
         # r0 enters the parameters only when given, or when it is the paper's radius on another mesh (that run's
         # cell changed size with issue 37: a new hash, no stale checkpoint); every other run keeps its hash
-        from softprop.particles.capsule import mesh_radius
+        from softprop.models.particles.capsule import mesh_radius
 
         d = self.model_dump()
         if d["r0"] is None:
@@ -215,7 +215,7 @@ class CapsuleConfig(Validated):
         return d
 
     def make_particle(self):
-        from softprop.particles.capsule import capsule
+        from softprop.models.particles.capsule import capsule
 
         return capsule(self.a, self.edge, self.kS, self.kB, self.kV, int(self.subdivisions))
 
@@ -252,8 +252,8 @@ class RbcStokesConfig(Validated):
         return _without_default_bending(self.model_dump())
 
     def make_particle(self):
-        from softprop.particles.capsule import edge_for_radius
-        from softprop.particles.rbc import red_blood_cell
+        from softprop.models.particles.capsule import edge_for_radius
+        from softprop.models.particles.rbc import red_blood_cell
 
         a = self.a or 0.2 * edge_for_radius(self.r0, int(self.subdivisions))
         return red_blood_cell(self.r0, a, self.kS, self.kalpha, self.kB, self.kV, int(self.subdivisions),
@@ -655,13 +655,13 @@ class RbcLbmConfig(Validated):
         """The membrane of this run (``particle``) at its lattice values: the one place a walled run's particle
         type is built (every engine uses it)."""
         if self.particle == "capsule":
-            from softprop.particles.capsule import capsule, edge_for_radius
+            from softprop.models.particles.capsule import capsule, edge_for_radius
 
             b = edge_for_radius(self.r0, self.subdivisions)
             # a bead radius of a fifth of the edge as in model capsule; the walled engines spread node forces with
             # the kernel and do not use it
             return capsule(a=0.2 * b, b=b, kS=self.kS, kB=self.kB, kV=self.kV, subdivisions=self.subdivisions)
-        from softprop.particles.rbc import red_blood_cell
+        from softprop.models.particles.rbc import red_blood_cell
 
         return red_blood_cell(r0=self.r0, a=0.5, kS=self.kS, kalpha=self.kalpha, kB=self.kB, kV=self.kV,
                               subdivisions=self.subdivisions, bending=self.bending)
@@ -694,7 +694,7 @@ class RbcLbmConfig(Validated):
         """The dimensionless groups (what the run is: its summary, the sweep's tables) are finite normal floats,
         else one line naming the input farthest from the lattice's scale (kalpha = 1e308: kalpha_over_kS = inf)."""
         from softprop.errors import checked, extreme_key
-        from softprop.lattice import groups_of
+        from softprop.config.lattice import groups_of
 
         key = extreme_key(self.model_dump()) or "tau"
         try:
@@ -853,7 +853,7 @@ def walled_passed_keys() -> tuple[str, ...]:
 
 def walled_keys() -> dict[str, Any]:
     """The keys a walled run of a Stokesian model (:data:`WALLED_MODELS`) takes besides the model's:
-    ``{key: field info}`` (softprop.walled_models maps the model onto the walled config)."""
+    ``{key: field info}`` (softprop.config.walled_models maps the model onto the walled config)."""
     fields = dict(WalledSection.model_fields)
     fields.update({k: RbcLbmConfig.model_fields[k] for k in walled_passed_keys()})
     return fields
@@ -866,7 +866,7 @@ RBC_LBM_PRESETS = {
     "chi05": dict(ny=36),
 }
 #: presets defined by their physics: every group of the named lattice preset, at another resolution and tau (the
-#: lattice values follow from the groups, softprop.lattice); ``half`` is the paper's point at half the resolution
+#: lattice values follow from the groups, softprop.config.lattice); ``half`` is the paper's point at half the resolution
 #: (r0 = 4.5: 64 x 24 x 64, chi 0.375 after rounding ny), TRT at tau = 2 (3x fewer steps than tau = 1)
 RBC_LBM_GROUP_PRESETS = {
     "half": dict(groups="paper", r0=4.5, tau=2.0, collision="trt", subdivisions=3, snapshot_every=40),
@@ -928,7 +928,7 @@ def _resolve_rbc(values: dict) -> RbcLbmConfig:
     if not isinstance(preset, str) or preset not in names:
         raise ParameterError("preset", f"must be one of {', '.join(names)}, got {preset!r}")
     if preset in RBC_LBM_GROUP_PRESETS:
-        from softprop.lattice import GROUP_SETS, groups_of
+        from softprop.config.lattice import GROUP_SETS, groups_of
 
         for g, key in GROUP_SETS.items():
             if key in values:
@@ -953,7 +953,7 @@ def _resolve_rbc(values: dict) -> RbcLbmConfig:
     if not given:
         return RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **explicit})
     # groups given: the other groups are those of the preset with the explicit lattice values applied (at the
-    # preset's tau), and the lattice values follow from the groups at this run's tau (softprop.lattice): tau is
+    # preset's tau), and the lattice values follow from the groups at this run's tau (softprop.config.lattice): tau is
     # the knob that rescales a run at fixed physics
     base = RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **{k: v for k, v in explicit.items() if k != "tau"}})
     derived = apply_groups(base, given, explicit)

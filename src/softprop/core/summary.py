@@ -177,7 +177,7 @@ def section_shapes(state: RunState, faces: np.ndarray, reference: np.ndarray) ->
     their drift per period, ``volume_drift_per_period`` and ``area_drift_per_period``: the change from the end of
     the first period to the end of the last, per period (None for one period: the first period holds the cell's
     deformation from rest, not a drift). A function of the state only: a resumed run reports the same."""
-    from softprop.particles.mesh import area, volume
+    from softprop.models.particles.mesh import area, volume
 
     V0, S0 = volume(reference, faces), area(reference, faces)
     arr = state.to_arrays()
@@ -257,7 +257,7 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
     mlups : float, optional
         Lattice updates per second of wall time (lattice runs).
     lattice : dict, optional
-        Lattice runs: the dimensionless groups, Mach number and node updates (:func:`softprop.lattice.plan`).
+        Lattice runs: the dimensionless groups, Mach number and node updates (:func:`softprop.config.lattice.plan`).
     command : list of str, optional
         The command line for ``provenance`` (default: this process's, if it is the ``softprop`` command).
     """

@@ -29,7 +29,7 @@ class BimEngine(SlitEngine):
         metric = self.system.volume_correction
         if metric is not None and not self.frozen:
             from softprop.hydro.bim_slit import restore_volume
-            from softprop.particles.mesh import volume
+            from softprop.models.particles.mesh import volume
 
             # the velocity projection makes the discrete volume rate zero; what a step still changes is the time
             # scheme's error (first order in the step): projected back onto the step's start volume (Hairer,

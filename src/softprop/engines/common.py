@@ -123,7 +123,7 @@ def quasi_steady_run(cfg: RbcLbmConfig, engine, info: dict | None = None) -> Bui
     """The run of a quasi-steady walled engine: the loop settings, the regime and the summary's ``lattice`` block
     (the groups without Re, t_R, the grid's nodes, the step and scheme, the shape at the section ends, and the
     engine's own ``info``); ``mlups`` does not apply."""
-    from softprop.lattice import groups_of
+    from softprop.config.lattice import groups_of
 
     particle = engine.particle
     wf = engine.system.waveform

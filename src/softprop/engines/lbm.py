@@ -211,7 +211,7 @@ def make(cfg, particle=None) -> LatticeEngine:
     cfg : RbcLbmConfig
     particle : particle type, optional
         Instead of ``cfg``'s (its ``make_particle``): a particle placed as it is (no origin, no rotation), e.g.
-        Fig. S1's :class:`~softprop.particles.suspension.Suspension` of four cells.
+        Fig. S1's :class:`~softprop.models.particles.suspension.Suspension` of four cells.
     """
     from softprop.engines.common import CHECK_EVERY, check_step_cap
     from softprop.lbm.channel import WALLS, Channel, ChannelConfig, gpu_array_module, lbm_threads
@@ -245,7 +245,7 @@ def build(cfg) -> Built:
     interval), the regime and the summary's ``mlups`` and ``lattice`` block (groups, Mach number, node updates,
     the shape at the section ends)."""
     from softprop.engines.common import loop_options, shape_block, si_scale_of, walled_regime
-    from softprop.lattice import plan
+    from softprop.config.lattice import plan
 
     engine = make(cfg)
     wf = engine.waveform

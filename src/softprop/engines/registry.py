@@ -42,7 +42,7 @@ class EngineSpec:
     walls : bool
         Runs the walled channel (the ``rbc`` and ``capsule`` models' walled runs, the planner's walled methods).
     fluid_lattice : bool
-        Steps a fluid lattice: its runs are sized in node updates (softprop.lattice.plan) and its state carries the
+        Steps a fluid lattice: its runs are sized in node updates (softprop.config.lattice.plan) and its state carries the
         fluid's memory.
     quasi_steady : bool
         No fluid memory: the node positions at a period's start determine the period (``softprop orbit`` needs it).

@@ -28,11 +28,21 @@ class SlitEngine(StokesianEngine):
     Parameters
     ----------
     system : SlitSystem
-    origin, rotation : the cell's start (centre in grid units, y from the channel centre; (3, 3) or None)
+    integrator : str
+        A key of ``INTEGRATORS`` or ``rkc2`` (the stabilised scheme, its stages from ``rate``).
+    dt, rtol, fast_forward, blowup_factor : float
+        As :class:`~softprop.engines.stokes.StokesianEngine`'s.
+    origin : tuple of float, optional
+        The cell's start centre (grid units, y from the channel centre).
+    rotation : (3, 3) array, optional
+        The start shape's rotation.
+    rate : float, optional
+        The membrane's largest relaxation rate at the start shape (1/time): rkc2's stage count and the
+        stiffness recheck at each section start.
     frozen : bool
-        Move the membrane rigidly (as :class:`LatticeEngine`'s ``frozen``): the system's node velocities are their
-        rigid-body projection and every step ends with the start shape placed nearest to the nodes.
-    others : as :class:`StokesianEngine`
+        Move the membrane rigidly (as :class:`~softprop.engines.lbm.LatticeEngine`'s ``frozen``): the system's node
+        velocities are their rigid-body projection and every step ends with the start shape placed nearest to the
+        nodes.
     """
 
     name = "slit"

@@ -39,6 +39,8 @@ class StokesianEngine:
     blowup_factor : float
         A step whose beads spread beyond this many d0 from their centre stops the run.
 
+    Notes
+    -----
     The right-hand side counts its own evaluations (``system.n_eval``); each step and section end reports those
     made since the previous report.
     """
@@ -222,7 +224,7 @@ def prepare(cfg: RunConfig):
     Returns
     -------
     (StokesianSystem, DriverOptions, Regime)
-        What :func:`build` hands the run core (:func:`softprop.simulate.execute_config`).
+        What :func:`build` hands the run core (:func:`softprop.core.simulate.execute_config`).
     """
     from softprop.core.execute import check_snapshot_memory
 

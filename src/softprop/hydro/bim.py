@@ -242,7 +242,7 @@ class SingleLayer:
 
     Parameters
     ----------
-    faces : (F, 3) int, outward-oriented (as softprop.particles.mesh)
+    faces : (F, 3) int, outward-oriented (as softprop.models.particles.mesh)
     mu : viscosity
     far_points : Dunavant rule on the regular faces (1, 3, 6, 7)
     near_levels, near_factor : faces whose centroid lies within ``near_factor`` times their diameter (longest
@@ -365,7 +365,7 @@ def single_layer_numpy(op: SingleLayer, x: np.ndarray, f: np.ndarray, chunk: int
 
 def sphere_mesh(subdivisions: int, radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """Icosphere nodes (3, N) on the sphere of ``radius`` and its faces."""
-    from softprop.particles.mesh import icosphere
+    from softprop.models.particles.mesh import icosphere
 
     v, f = icosphere(subdivisions)
     return np.ascontiguousarray(v * radius), f

@@ -488,7 +488,7 @@ class SlitSingleLayer:
     Parameters
     ----------
     faces : (F, 3) int
-        Outward-oriented faces (as :mod:`softprop.particles.mesh`).
+        Outward-oriented faces (as :mod:`softprop.models.particles.mesh`).
     half_gap : float
         W: the walls at y = +-W (length).
     box : (float, float)
@@ -831,7 +831,7 @@ def restore_volume(x: np.ndarray, faces: np.ndarray, target: float, metric: str 
     -------
     (3, N) float, C-contiguous: the projected positions (a new array).
     """
-    from softprop.particles.mesh import volume
+    from softprop.models.particles.mesh import volume
 
     if metric not in VOLUME_METRICS:
         raise ParameterError("metric", f"must be one of {', '.join(VOLUME_METRICS)}, got {metric!r}")

@@ -16,7 +16,7 @@ import numpy as np
 from softprop.flows.profiles import PlanePoiseuille
 from softprop.flows.waveforms import Waveform
 from softprop.hydro.mobility import Mobility
-from softprop.particles.base import ParticleType
+from softprop.models.particles.base import ParticleType
 
 
 @numba.njit(cache=True)

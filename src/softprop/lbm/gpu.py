@@ -1,7 +1,7 @@
 r"""The immersed-boundary coupling on a CUDA device (cupy): spreading, clearing and interpolation on fields that
 live on the GPU.
 
-The node positions and forces stay on the host (the membrane forces are computed there, :mod:`softprop.mechanics`);
+The node positions and forces stay on the host (the membrane forces are computed there, :mod:`softprop.models.mechanics`);
 each step only the kernel supports of the nodes (weights (3, width, N) and first indices (3, N), computed on the
 host by :meth:`softprop.lbm.ibm.ImmersedBoundary.support`), the nodal forces (3, N) and the interpolated velocities
 (3, N) cross the bus: ~100 kB for 642 nodes, no field copies. Spreading runs one thread per (node, support point)

@@ -1,0 +1,1 @@
+"""The applications on the run core: the paper's figures (experiments/), the SI sorting planner (sorting), the waveform design (design), reproduce, the quasi-static theory (quasistatic) and the periodic orbit (orbit)."""

@@ -1,0 +1,210 @@
+"""Validation experiments of the membrane mechanics against literature.
+
+* :func:`capsule_shear` — Neo-Hookean capsule in simple shear (Stokesian, RPY): steady Taylor deformation
+  against Ca = eta gamma_dot r0 / kappa_S (Ramanujan & Pozrikidis 1998; small-Ca limit 25/4 Ca).
+* :func:`rbc_stretch` — optical-tweezers stretching of an RBC in physical units (Mills et al. 2004).
+"""
+from __future__ import annotations
+
+from importlib import resources
+
+import numpy as np
+
+from softprop.analysis.observables import confinement, velocity_for_capillary
+from softprop.analysis.shape import taylor_deformation
+from softprop.flows.profiles import SimpleShear
+from softprop.flows.waveforms import Steady
+from softprop.engines.stokes import StokesianEngine
+from softprop.core.loop import run
+from softprop.core.state import DriverOptions
+from softprop.hydro.mobility import Mobility
+from softprop.hydro.stokesian import StokesianSystem
+from softprop.models.particles.capsule import capsule
+
+
+def load_reference(name: str) -> np.ndarray:
+    """A literature table shipped as package data, ``softprop/data/NAME`` (header lines with the source start
+    with '#')."""
+    text = resources.files("softprop.data").joinpath(name).read_text()
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
+    names = [c.strip() for c in lines[0].split(",")]
+    rows = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    return np.rec.fromarrays(rows.T, names=names)
+
+
+def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float = 3.0, a: float = 0.2,
+                  strain: float = 12.0, relax: float = 8.0, rtol: float = 1e-5, convention: str = "E_s") -> dict:
+    """Steady deformation of a Neo-Hookean capsule (r0 = 6.63 for every mesh) in u = gamma_dot y e_x.
+
+    ``Ca`` = eta gamma_dot r0 / modulus. With ``convention = 'E_s'`` (default, the boundary-integral
+    literature's: the Neo-Hookean law written with E_s = 3 G_s) the modulus is 3 kappa_S, since the paper's
+    law (kappa_S/2)(I1 - 1 + 1/(I2 + 1)) has shear modulus G_s = kappa_S; with 'G_s' it is kappa_S
+    (docs/membranes.md). Runs for ``relax`` t_R plus ``strain`` / gamma_dot and reports D at the end and
+    10% of the run earlier (their difference shows whether the steady state was reached).
+    """
+    from softprop.errors import ParameterError
+
+    if convention not in ("E_s", "G_s"):
+        raise ParameterError("convention", f"must be 'E_s' or 'G_s', got {convention!r}")
+    from softprop.models.particles.capsule import edge_for_radius, paper_radius
+
+    b = edge_for_radius(paper_radius(), subdivisions)  # the same r0 = 6.63 on every mesh
+    p = capsule(a=a * b, b=b, kS=0.2, kB=kB, kV=kV, subdivisions=subdivisions)
+    eta = 1.0
+    t_R = p.relaxation_time(eta)
+    modulus = 3.0 * p.stiffness if convention == "E_s" else p.stiffness
+    rate = Ca * modulus / (eta * p.r0)
+    t_end = relax * t_R + strain / rate
+    system = StokesianSystem(p, SimpleShear(), Steady(rate, t_end), Mobility("rpy", eta, p.radius))
+    opts = DriverOptions(integrator="dopri5", rtol=rtol, samples_per_period=50, snapshot_every=5)
+    st = run(StokesianEngine.from_options(system, opts), system.waveform, 1, opts)
+    D, L, B, ang = taylor_deformation(st.x, p.faces)
+    D_early = taylor_deformation(st.snap_x[-2], p.faces)[0] if len(st.snap_x) >= 2 else np.nan
+    return {"Ca": Ca, "D": D, "D_earlier": D_early, "L_over_d0": L / p.d0, "B_over_d0": B / p.d0,
+            "angle_deg": float(np.degrees(ang)), "n_nodes": p.n_beads, "steps": st.steps,
+            "gamma_t": rate * t_end, "Ca_Gs": eta * rate * p.r0 / p.stiffness,
+            "D_small_Ca_theory": 25.0 / 4.0 * eta * rate * p.r0 / (3.0 * p.stiffness)}
+
+
+def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 um", shear_modulus="5 uN/m",
+                bending_modulus="2e-19 J", kS_over_mu: float = 3.0, kalpha_over_kS: float = 100.0,
+                fraction: float = 0.05, subdivisions: int = 3, ftol_pN: float = 1e-4) -> dict:
+    """Optical-tweezers stretching of an RBC, parameters in SI converted by softprop.units.
+
+    The paper's Skalak form has small-strain shear modulus kS/3, so by default kS = 3 * shear_modulus
+    (``kS_over_mu``); ``fraction`` of the nodes at each end (largest and smallest y) share the force.
+    Static equilibrium by FIRE, each force starting from the previous solution. Returns the axial (D_A,
+    along the pull) and transverse (D_T) diameters in um per force.
+    """
+    from softprop.hydro.relax import fire
+    from softprop.models.particles.rbc import red_blood_cell
+    from softprop.units import UnitSystem
+
+    u = UnitSystem.from_strings(length="1 um", time="1 ms", viscosity="1 mPa*s")  # force unit = 1 pN
+    d0 = u.to_sim(diameter, "length", "diameter")
+    mu = u.to_sim(shear_modulus, "surface_modulus", "shear_modulus")
+    kB = u.to_sim(bending_modulus, "energy", "bending_modulus")
+    kS = kS_over_mu * mu
+    p = red_blood_cell(r0=d0 / 2, a=0.1, kS=kS, kalpha=kalpha_over_kS * kS, kB=kB, kV=1e4 * kS / d0,
+                       subdivisions=subdivisions)
+    x = p.instance()
+    n_end = max(1, int(round(fraction * p.n_beads)))
+    order = np.argsort(x[1])
+    im, ip = order[:n_end], order[-n_end:]
+    ftol = u.to_sim(f"{ftol_pN} pN", "force")
+    rows = []
+    for F in forces_pN:
+        fext = u.to_sim(f"{F} pN", "force", "force") / n_end
+
+        def total(y, fext=fext):
+            f = p.forces(np.ascontiguousarray(y))
+            f[1, ip] += fext
+            f[1, im] -= fext
+            return f
+
+        x, iters, fmax = fire(total, x, ftol)
+        vol = p.volume_change(x)
+        rows.append({"force_pN": F, "D_A_um": u.to_si(float(x[1].max() - x[1].min()), "length").to("um").magnitude,
+                     "D_T_um": u.to_si(float(x[2].max() - x[2].min()), "length").to("um").magnitude,
+                     "iterations": iters, "volume_change": vol})
+    return {"rows": rows, "kS": kS, "shear_modulus_small_strain": kS / 3.0, "kB": kB, "n_end_nodes": int(n_end),
+            "n_nodes": p.n_beads}
+
+
+def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 64, t_R_steps: float = 1000.0,
+                          relax: float = 8.0, subdivisions: int = 3, r0: float = 6.6344, tau: float = 1.0,
+                          collision: str = "bgk") -> dict:
+    """Cross-check of the two methods: a capsule in *steady* Poiseuille flow, lattice Boltzmann in a walled
+    channel of width ny (small chi) against Stokesian RPY dynamics in the unbounded flow with the same w.
+
+    Lattice units; kS is chosen so that t_R = eta r0 / kS = ``t_R_steps``; both runs last ``relax`` t_R. ``tau``
+    and ``collision`` set the lattice fluid (at fixed C and t_R_steps a larger tau means a larger viscosity and
+    kS growing as nu; to compare taus at fixed groups scale t_R_steps as 1/nu).
+    Returns the steady v/u~ and Delta y / d0 of both.
+    """
+    from softprop.flows.profiles import PlanePoiseuille
+    from softprop.engines.lbm import LatticeEngine
+    from softprop.core.state import RunState
+    from softprop.lbm.channel import Channel, ChannelConfig
+    from softprop.lbm.drive import Drive
+    from softprop.lbm.ibm import ImmersedBoundary
+    from softprop.models.particles.capsule import capsule as make_capsule, edge_for_radius
+
+    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, tau=tau, collision=collision)
+    eta = cfg.eta
+    b = edge_for_radius(r0, subdivisions)
+    kS = eta * r0 / t_R_steps
+    # the paper's capsule ratios: kB / (kS r0^2) = 0.011, kV / kS = 15 (per length)
+    p = make_capsule(a=0.2 * b, b=b, kS=kS, kB=0.0114 * kS * r0**2, kV=15.0 * kS, subdivisions=subdivisions)
+    w = cfg.w
+    u = velocity_for_capillary(C, p.r0, t_R_steps, w)
+    duration = int(relax * t_R_steps)
+    # lattice Boltzmann
+    ch = Channel(cfg)
+    wf = Steady(u, float(duration))
+    lopts = DriverOptions(samples_per_period=20, snapshot_every=20, check_every=50)
+    st = run(LatticeEngine(p, ch, wf, Drive("force"), ImmersedBoundary(ny), origin=(0.5 * Sx, 0.0, 0.5 * Sz)), wf, 1,
+             lopts)
+    U = ImmersedBoundary(ny).interpolate(ch.velocity, st.x)
+    lbm = {"v_over_u": float(U[0].mean() / u), "dy_over_d0": float((st.x[1].max() - st.x[1].min()) / p.d0)}
+    # Stokesian, unbounded, same profile
+    system = StokesianSystem(p, PlanePoiseuille(w), Steady(u, float(duration)), Mobility("rpy", eta, p.radius))
+    sopts = DriverOptions(integrator="dopri5", rtol=1e-6, samples_per_period=20, snapshot_every=20)
+    sst = run(StokesianEngine.from_options(system, sopts), system.waveform, 1, sopts,
+              state=RunState(t=0.0, x=p.instance()))
+    v = system.velocity(sst.x, u).mean(axis=1)[0]
+    stokes = {"v_over_u": float(v / u), "dy_over_d0": float((sst.x[1].max() - sst.x[1].min()) / p.d0)}
+    return {"C": C, "chi": confinement(0.5 * p.d0, w), "u": u, "lbm": lbm, "stokes": stokes,
+            "volume_change_lbm": float(p.volume_change(st.x))}
+
+
+def drive_switch_profile(ny: int = 47, u1: float = 1.6e-3, A: float = 4.0, T1: int = 20000, kind: str = "force",
+                         Sxz: int = 4) -> dict:
+    """How sharp the driven u~(t) switches are: a bare walled channel through one rectangular period.
+
+    Records the centre-line and mean velocity every step, and after the forward-to-backward switch at t = T1 the
+    times at which the centre-line velocity has covered 63%, 90% and 99% of the jump, in steps and in units of
+    the slowest viscous mode time tau_1 = 4 w^2 / (pi^2 nu); for the feed-forward force the response to the
+    force step is the analytic start-up series (linearity), which is returned alongside.
+    """
+    from softprop.flows.waveforms import RectangularPulse
+    from softprop.lbm.channel import Channel, ChannelConfig, startup_profile
+    from softprop.lbm.drive import Drive
+
+    ch = Channel(ChannelConfig(Sx=Sxz, ny=ny, Sz=Sxz))
+    cfg = ch.cfg
+    wf = RectangularPulse(u1, A, float(T1))
+    drive = Drive(kind)
+    T = int(round(wf.period))
+    iy = (ny - 1) // 2 if ny % 2 else ny // 2
+    yc = ch.y[iy]
+    uc, um, target = [], [], []
+    for t in range(T):
+        tgt = float(wf(t + 0.5))
+        ch.set_body_force(drive.force(ch, tgt))
+        ch.step(1)
+        uc.append(float(ch.velocity[:, iy, :, 0].mean()))
+        um.append(float(ch.velocity[..., 0].mean()))
+        target.append(tgt)
+    uc, um = np.asarray(uc), np.asarray(um)
+    tau1 = 4 * cfg.w**2 / (np.pi**2 * cfg.nu)
+    # centre-line value the lattice reaches at steady state (the discrete profile at y_c, not exactly u1)
+    u_fwd, u_bwd = uc[T1 - 1], uc[-1]
+    frac = (u_fwd - uc[T1:]) / (u_fwd - u_bwd)
+
+    def reach(level):
+        idx = np.nonzero(frac >= level)[0]
+        return int(idx[0]) + 1 if idx.size else None
+
+    times = {f"t{int(100 * lv)}_steps": reach(lv) for lv in (0.63, 0.90, 0.99)}
+    f_jump = 2 * cfg.eta * (u1 / A + u1) / cfg.w**2
+    t_ser = np.arange(1, T - T1 + 1, dtype=float)
+    series = np.array([startup_profile(np.array([yc]), t, f_jump, cfg.w, cfg.eta)[0] for t in t_ser[:: max(1, T1 // 200)]])
+    ser_frac = series / series[-1] if series.size else series
+    return {"kind": kind, "ny": ny, "w": cfg.w, "nu": cfg.nu, "tau1_steps": tau1, "T1": T1, "A": A,
+            **times, **{k.replace("_steps", "_over_tau1"): (v / tau1 if v else None) for k, v in times.items()},
+            "T1_over_t99": (T1 / times["t99_steps"]) if times["t99_steps"] else None,
+            "mean_over_target_forward": float(um[T1 - 1] / u1),
+            "centre_over_target_forward": float(u_fwd / u1), "centre_over_target_backward": float(u_bwd / (-u1 / A)),
+            "series_t": t_ser[:: max(1, T1 // 200)].tolist(), "series_fraction": ser_frac.tolist(),
+            "lattice_fraction": frac[:: max(1, T1 // 200)].tolist()}
