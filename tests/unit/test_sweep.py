@@ -138,3 +138,30 @@ def test_grid_rejects_lambdas_and_bad_workers(tmp_path):
     with pytest.raises(ParameterError, match="scheduler"):
         run_points([Point("tests.unit.test_sweep:_fails_when_negative", {"x": 1.0})] * 1
                    + [Point("tests.unit.test_sweep:_fails_when_negative", {"x": 2.0})], client="nonsense")
+
+
+#: cache keys computed with the package before the layout of issue 39 moved the point functions' modules
+#: (softprop.points -> softprop.core.points, softprop.quasistatic -> softprop.apps.quasistatic, softprop.experiments
+#: -> softprop.apps.experiments), at commit 269d5df: the keys of every cache made before must not change
+PRE_LAYOUT_KEYS = {"model": "b57109beda738404e3ce4baa", "rbc_lbm": "26a0a015ace4969ca12cee11",
+                   "rbc_stokes": "c285917797fa9c14cc7a70cf", "steady": "d5a5928ca69366b985136065",
+                   "fig2": "e23401ec38fb49ac37f1bf68"}
+
+
+def test_cache_keys_survive_the_module_moves():
+    from softprop.apps.experiments import fig2
+    from softprop.apps.quasistatic import steady_point
+    from softprop.core.points import rbc_lbm_point, rbc_stokes_point
+    from softprop.core.sweep import point_id, resolve_function
+
+    keys = {"model": stokes_point("minimal", {"periods": 2}, "quick", "g").key,
+            "rbc_lbm": rbc_lbm_point({"preset": "quick", "engine": "slit"}, "g", "l").key,
+            "rbc_stokes": rbc_stokes_point({"subdivisions": 2}, "g", "l").key,
+            "steady": steady_point("minimal", {}, 0.5).key, "fig2": fig2.points({})[0].key}
+    assert keys == PRE_LAYOUT_KEYS
+    # a point named by the old module or the new one is one point, and both names resolve to the same function
+    old, new = "softprop.points:model_row_flat", "softprop.core.points:model_row_flat"
+    assert point_id(new) == point_id(old) == old
+    assert Point(old, {"a": 1}).key == Point(new, {"a": 1}).key
+    assert resolve_function(old) is resolve_function(new)
+    assert resolve_function("softprop.experiments.fig2:startup") is fig2.startup
