@@ -35,9 +35,7 @@ import os
 import time
 from pathlib import Path
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
-
-import numpy as np  # noqa: E402
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 JSON = ROOT / "benchmarks" / "data" / "bim_cost.json"
@@ -173,4 +171,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    # one thread, set before numba starts its pool (a module-level setting would change the environment of
+    # whatever imports this module, e.g. the test that checks the docs tables)
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     main()

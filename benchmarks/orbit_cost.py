@@ -104,7 +104,6 @@ def run_case(name: str, store: Path | None, solvers=None, previous: dict | None 
 
     model, keys, okeys, periods, case_solvers, what = CASES[name]
     solvers = case_solvers if solvers is None else [s for s in solvers if s in case_solvers]
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     t0 = time.perf_counter()
     tol = okeys["orbit_tol"]
     keep = previous is not None and previous.get("keys") == keys and previous.get("orbit_keys") == okeys
@@ -265,4 +264,5 @@ def main(argv=None) -> dict:
 
 
 if __name__ == "__main__":
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # one thread, before numba starts its pool
     main()
