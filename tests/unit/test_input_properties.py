@@ -588,9 +588,10 @@ def test_a_signal_during_the_start_up_is_one_line(tmp_path, sig, code, name):
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
     # `python -m softprop` once the interpreter has started (its own start-up, before any instruction of
     # softprop, takes 20-60 ms on a loaded machine: a signal there is the interpreter's): "up" on stdout, then
-    # runpy runs softprop's __main__ as -m does
+    # runpy runs softprop's __main__ as -m does; 2000 periods outlast the last delay (3 finished inside 0.5 s on an
+    # unloaded machine, and the signal then met a finished run)
     script = ("import runpy, sys; sys.stdout.write('up\\n'); sys.stdout.flush(); "
-              "sys.argv = ['softprop', 'run', 'minimal', '--set', 'periods=3']; "
+              "sys.argv = ['softprop', 'run', 'minimal', '--set', 'periods=2000']; "
               "runpy.run_module('softprop', run_name='__main__', alter_sys=True)")
     for delay in (0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5):
         p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
