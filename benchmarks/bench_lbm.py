@@ -65,14 +65,9 @@ def device_copy_bandwidth(nbytes=1 << 30, repeat=5) -> float:
 
 def measure(shape, steps, streaming, precision, threads, bw, target="cpu"):
     """One row: full step, bare kernel and coupled step MLUPS of one channel layout, against the roofline."""
-    from softprop.engines.lbm import LatticeEngine
-    from softprop.core.loop import run
-    from softprop.core.state import DriverOptions
-    from softprop.flows.waveforms import RectangularPulse
+    from softprop.config import resolve_rbc_lbm
+    from softprop.engines.lbm import measure_mlups
     from softprop.lbm.channel import Channel, ChannelConfig, poiseuille_force
-    from softprop.lbm.drive import Drive
-    from softprop.lbm.ibm import ImmersedBoundary
-    from softprop.models.particles.rbc import red_blood_cell
 
     Sx, ny, Sz = shape
     cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, streaming=streaming, precision=precision, threads=threads,
@@ -89,16 +84,11 @@ def measure(shape, steps, streaming, precision, threads, bw, target="cpu"):
     ch.synchronize()
     mlups = nodes * steps / (time.perf_counter() - t) / 1e6
     mlups_k = nodes * steps / ch.kernel_seconds(steps) / 1e6
-    # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move)
-    rbc = red_blood_cell(r0=min(9.0, 0.4 * ny))
-    ib = ImmersedBoundary(ny)
-    wf = RectangularPulse(1.6e-3, 1.0, float(steps))
-    opts = DriverOptions(samples_per_period=2)
-    warm = RectangularPulse(1.6e-3, 1.0, 1.0)
-    run(LatticeEngine(rbc, ch, warm, Drive(), ib, origin=(Sx / 2, 0.0, Sz / 2)), warm, 1, opts)
-    t = time.perf_counter()
-    run(LatticeEngine(rbc, ch, wf, Drive(), ib, origin=(Sx / 2, 0.0, Sz / 2)), wf, 1, opts)
-    mlups_ib = nodes * 2 * steps / (time.perf_counter() - t) / 1e6
+    # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move): the
+    # lattice engine as a run builds it (engines.lbm.make), the paper's cell at r0 = min(9, 0.4 ny)
+    run_cfg = resolve_rbc_lbm({"Sx": Sx, "ny": ny, "Sz": Sz, "r0": min(9.0, 0.4 * ny), "streaming": streaming,
+                               "precision": precision, "backend": target})
+    mlups_ib = measure_mlups(run_cfg, steps, threads=threads)
     B = ch.bytes_per_node
     roof = bw / B / 1e6
     row = dict(shape=list(shape), streaming=streaming, precision=precision, threads=threads, target=ch.target,

@@ -127,6 +127,9 @@ CASES = {
     # at 124 t_R sickle; chi 0.381 -> the preset's 0.375, Re 0.45 instead of the example's ~0.05, which does not
     # enter the step at C1 = 0.03); half_C2 is within 0.5% of the healthy cell's C1
     "half_sickle": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "periods": 8},
+}
+#: the slit engine's cases (their ``engine`` key added below: :data:`CASES` holds them as every other case)
+SLIT_CASES = {
     # the slit engine (steady slit Stokes, no fluid lattice; docs/slit.md): the walled study converged in
     # resolution (the converged-walled-study issue, item 1): the stiff branch at r0 = 3.375 ... 9 (642 nodes), the
     # mesh at fixed r0 (2562 nodes), the kernels; heun at r0 <= 6.75, rkc2 (0.25 t_R) from r0 = 9
@@ -208,30 +211,32 @@ CASES = {
     # the long-run mean over the wandering (decision 39)
     "slit_S1_C06_T174_40": {"preset": "half", "C1": 0.06, "T1_over_tR": 174.0, "integrator": "heun", "periods": 40},
     "slit_sickle_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "integrator": "heun", "periods": 40},
+}
+CASES.update({name: {"engine": "slit", **case} for name, case in SLIT_CASES.items()})
+CASES.update({
     # the boundary-integral engine (issue 41: the walled membrane without a kernel length scale) on the slit
     # engine's grid and groups at preset half, two meshes (642 nodes, and 162 nodes where a period costs minutes),
     # its volume kept by projection (decision 54), rkc2 at 0.25 t_R as the slit rows
     **{f"bim_r45_C{tag}{m}": {"engine": "bim", "preset": "half", "C1": c1, "integrator": "rkc2",
                               **({"subdivisions": 2} if m else {}), "periods": 12}
        for tag, c1 in (("015", 0.015), ("03", 0.03), ("06", 0.06), ("12", 0.12)) for m in ("", "_m162")},
-}
+})
 #: the committed long studies (finished rows and resumable run states; studies/README.md)
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
-#: the base of the slit cases (``slit_*``): the engine only (the lattice base's tau and collision are lattice keys)
+#: the base of the slit cases (:data:`SLIT_CASES`): the engine only (the table's ``bases``)
 SLIT_BASE = {"engine": "slit"}
 
 
 def params_of(name: str) -> dict:
     """The ``softprop run rbc`` parameters of case ``name``: its own over its base. A case that names its
-    ``engine`` gets that engine's base (:data:`BASE` on a fluid-lattice engine, else the engine alone); the older
-    cases name it by their prefix (``slit_``: :data:`SLIT_BASE`; else the lattice's :data:`BASE`)."""
+    ``engine`` gets that engine's base (:data:`BASE` on a fluid-lattice engine, else the engine alone: the
+    lattice base's tau and collision are lattice keys); a case without one is the lattice's (:data:`BASE`, the
+    first cases of the study)."""
     from softprop.engines import get
 
     case = CASES[name]
-    if "engine" in case:
-        base = BASE if get(case["engine"]).fluid_lattice else {"engine": case["engine"]}
-    else:
-        base = SLIT_BASE if name.startswith("slit_") else BASE
+    engine = case.get("engine")
+    base = BASE if engine is None or get(engine).fluid_lattice else {"engine": engine}
     return {**base, **case}
 
 

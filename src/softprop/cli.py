@@ -473,6 +473,12 @@ def _print_summary(s: dict) -> None:
     typer.echo(f"  steps {s['steps']} (rejected {s['rejected_steps']}), fast-forward skipped "
                f"{100 * ff['skipped_time_fraction']:.1f}% of the time, wall {s['wall_s']:.2f} s"
                + (f", {s['mlups']:.1f} MLUPS" if s["mlups"] is not None else ""))
+    info = s.get("engine_info") or {}
+    if info:
+        def shown(v):
+            return f"{v:.4g}" if isinstance(v, float) else ("x".join(map(str, v)) if isinstance(v, list) else str(v))
+
+        typer.echo(f"  {s['engine']}: " + ", ".join(f"{k} {shown(v)}" for k, v in info.items() if v is not None))
     units = s.get("units") or {}
     if units.get("si"):
         from softprop.units import ureg

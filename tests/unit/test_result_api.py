@@ -78,19 +78,21 @@ def test_load_refuses_a_folder_without_a_finished_run(tmp_path):
 
 def test_load_reads_a_summary_of_the_previous_schema(ring, tmp_path):
     r, out = ring
-    old = {k: v for k, v in r.summary.items() if k not in ("units", "provenance")}
+    old = {k: v for k, v in r.summary.items() if k not in ("units", "provenance", "engine_info")}
     old["schema_version"] = 2
     (tmp_path / "summary.json").write_text(json.dumps(old))
     o = Result.load(tmp_path)
-    # the unit system and the keys' units are rebuilt; the SI scale (schema 3's scale/si) was not in schema 2
+    # the unit system and the keys' units are rebuilt; the SI scale (schema 3's scale/si) was not in schema 2, nor
+    # the engine's own block (schema 4)
     base = {k: v for k, v in r.summary["units"].items() if k not in ("scale", "si")}
+    base["keys"] = {**base["keys"], "engine_info": {}}
     assert o.dx_over_d0 == r.dx_over_d0 and o.units == base and "Result(ring" in repr(o)
 
 
 def test_summary_has_units_and_provenance(ring):
     r, out = ring
     s = json.loads((out / "summary.json").read_text())
-    assert tuple(s) == KEYS and s["schema_version"] == SCHEMA_VERSION == 3
+    assert tuple(s) == KEYS and s["schema_version"] == SCHEMA_VERSION == 4
     u = s["units"]
     assert u["system"] == "softprop-simulation" and set(u["symbols"]) == {"L", "T", "ETA"}
     assert set(u["keys"]) == set(KEYS)

@@ -73,7 +73,9 @@ def build(cfg):
     particle = cfg.make_particle()
     wf = cfg.make_waveform()
     system = FreeDraining(particle, wf, 0.5 * cfg.ny, cfg.eta)
-    return quasi_steady_run(cfg, quasi_steady_engine(cfg, ToyEngine, system, particle, wf), {"toy_zeta": system.zeta})
+    return quasi_steady_run(cfg, quasi_steady_engine(cfg, ToyEngine, system, particle, wf), {"toy_zeta": system.zeta},
+                            own={"zeta": system.zeta, "settle_time": 2.0 * cfg.t_R},
+                            own_dims={"zeta": None, "settle_time": "time"})
 
 
 SPEC = engines.EngineSpec(name=NAME, label="free draining", method_label="Toy", builder=build,
@@ -105,6 +107,10 @@ def test_the_toy_runs_through_softprop_run_and_reports_its_key(toy, tmp_path):
     s = json.loads(r.stdout)
     assert s["engine"] == NAME and s["method"] == NAME and s["params"]["engine"] == NAME
     assert s["lattice"]["toy_zeta"] > 0 and s["mlups"] is None
+    # the engine's own block, with the units it declared: core names none of its keys
+    info, units = s["engine_info"], s["units"]["keys"]["engine_info"]
+    assert info["zeta"] == s["lattice"]["toy_zeta"] and info["rhs_evaluations"] == s["rhs_evaluations"] > 0
+    assert units["settle_time"] == "dt" and units["dt"] == "dt" and units["zeta"] is None and set(units) == set(info)
     # free draining: the cell is carried by the flow at nearly the centre-line speed, forward then backward
     v_fwd, v_bwd = s["v_over_u"]
     assert 0.8 < v_fwd <= 1.0 and 0.8 < v_bwd <= 1.0

@@ -50,7 +50,7 @@ def check_snapshot_memory(n_nodes: int, periods: int, samples_per_period: int, s
 
 def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, regime, out=None,
             restart: bool = False, extend: bool = False, progress=None, writers=None, extras=None, units=None,
-            scale=None):
+            scale=None, info=None, info_dims=None):
     """Run ``periods`` periods and return ``(state, summary)``.
 
     Parameters
@@ -80,6 +80,10 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
     scale : callable(summary) -> dict, optional
         The SI meaning of the run's units, added to the summary's ``units`` block (``scale`` and ``si``:
         :func:`softprop.config.physical.si_block`).
+    info : callable(state) -> dict, optional
+        The summary's ``engine_info`` block at the final state (:attr:`softprop.engines.protocol.Built.info`).
+    info_dims : dict, optional
+        The dimensions of its keys.
 
     Raises
     ------
@@ -138,6 +142,7 @@ def execute(engine, waveform, periods: int, opts, *, model: str, params: dict, r
         state = run(engine, waveform, periods, opts, state=state, writers=writers, on_blowup=on_blowup,
                     progress=progress)
         summary = summarise(model=model, engine=engine, params=params, regime=regime, state=state, periods=periods,
+                            engine_info=info(state) if info is not None else None, engine_info_dims=info_dims,
                             **(extras(state) if extras is not None else {}))
         if scale is not None:
             summary["units"].update(scale(summary))
@@ -166,4 +171,5 @@ def execute_built(built, periods: int, *, model: str, params: dict, out=None, re
     its engine, waveform, loop settings, regime, summary extras, units and SI scale."""
     return execute(built.engine, built.waveform, periods, built.options, model=model, params=params,
                    regime=built.regime, out=out, restart=restart, extend=extend, progress=progress, writers=writers,
-                   extras=built.extras, units=built.units, scale=built.scale)
+                   extras=built.extras, units=built.units, scale=built.scale, info=built.info,
+                   info_dims=built.info_dims)

@@ -9,8 +9,14 @@ Two keys describe the others: ``units`` (:func:`units_block`: the unit system an
 system's symbols, in the grammar of H5MD unit strings; the run adds ``scale``, what the symbols are in SI, and
 ``si``, the SI values, from which the trajectory writes SI unit strings) and ``provenance`` (:func:`provenance`: the softprop
 version, when the summary was made, and the command line of a ``softprop`` process). A reader of schema 2
-reads a schema-3 summary unchanged (keys were only added); :func:`units_block` also gives the units of a
+reads a schema-3 or -4 summary unchanged (keys were only added); :func:`units_block` also gives the units of a
 schema-2 summary, which has no such block.
+
+``engine_info`` is the engine's own block (as HOOMD's loggable quantities): what the engine's ``build`` reports
+(:attr:`softprop.engines.protocol.Built.info`) with the units it declares, e.g. the lattice's MLUPS and layout,
+a quasi-steady engine's scheme, stages and step, the boundary integral's split. Core names none of its keys. The
+older engine-specific top-level keys (``mlups``, ``lattice``, ``rhs_evaluations``) stay for the readers of
+schema 3 and the committed studies (decision 56); a new engine reports what is its own in ``engine_info`` only.
 """
 from __future__ import annotations
 
@@ -22,15 +28,15 @@ import numpy as np
 from softprop.analysis.observables import capillary_number, confinement, net_steps_minima, net_steps_stroboscopic
 from softprop.core.state import RunState
 
-#: version of the summary schema (3: ``units`` and ``provenance`` added; 2: one key set for all models; 1 was the
-#: per-engine summaries before it)
-SCHEMA_VERSION = 3
+#: version of the summary schema (4: ``engine_info`` added; 3: ``units`` and ``provenance`` added; 2: one key set
+#: for all models; 1 was the per-engine summaries before it)
+SCHEMA_VERSION = 4
 
 #: the top-level keys of every summary
 KEYS = ("schema_version", "model", "engine", "method", "params", "d0", "r0", "t_R", "C1", "C2", "chi",
         "T1_over_tR", "period", "dx", "dx_minima", "dx_over_d0", "dx_over_d0_mean", "dx_minima_over_d0",
         "minima_t", "v_over_u", "v_mean_over_u", "dy", "dy_over_d0", "volume_change", "steps", "rejected_steps",
-        "rhs_evaluations", "fast_forward", "mlups", "lattice", "wall_s", "units", "provenance")
+        "rhs_evaluations", "fast_forward", "mlups", "lattice", "engine_info", "wall_s", "units", "provenance")
 
 #: the unit systems of a summary: the symbols of its unit strings (H5MD units-module grammar: space-separated
 #: symbols with signed integer powers, ``L T-1``; ``1`` dimensionless); the summary's ``units.scale`` says what
@@ -59,7 +65,7 @@ _KEY_DIMENSIONS = {
                 "dt_over_tR": "1", "integrator": None, "stages": "1",
                 "shape": {"t": "time", "volume_change": "1", "area_change": "1", "volume_drift_per_period": "1",
                           "area_drift_per_period": "1"}},
-    "units": None, "provenance": None,
+    "engine_info": {}, "units": None, "provenance": None,
 }
 
 
@@ -76,13 +82,17 @@ def units_block(summary: dict) -> dict:
     system = unit_system(summary)
     length, time_ = _SYMBOLS[system]
 
-    def unit(dim):
-        if isinstance(dim, dict):
-            return {k: unit(v) for k, v in dim.items()}
-        return {"length": length, "time": time_}.get(dim, dim)
+    keys = {k: _unit(d, length, time_) for k, d in _KEY_DIMENSIONS.items()}
+    # the engine's own block carries the units its engine declared (a summary before schema 4 has none)
+    keys["engine_info"] = dict(((summary.get("units") or {}).get("keys") or {}).get("engine_info") or {})
+    return {"system": system, "symbols": dict(UNIT_SYSTEMS[system]), "keys": keys}
 
-    return {"system": system, "symbols": dict(UNIT_SYSTEMS[system]),
-            "keys": {k: unit(d) for k, d in _KEY_DIMENSIONS.items()}}
+
+def _unit(dim, length: str, time_: str):
+    """The unit string of dimension ``dim`` in a system's symbols (a dict: per key)."""
+    if isinstance(dim, dict):
+        return {k: _unit(v, length, time_) for k, v in dim.items()}
+    return {"length": length, "time": time_, "length-1": f"{length}-1", "rate": f"{time_}-1"}.get(dim, dim)
 
 
 #: the SI unit of a key of the SI commands' JSON (sort, design) by the suffix of its name, longest first
@@ -236,6 +246,7 @@ class Regime:
 
 def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunState, periods: int,
               volume_change: float | None = None, mlups: float | None = None, lattice: dict | None = None,
+              engine_info: dict | None = None, engine_info_dims: dict | None = None,
               command: list[str] | None = None) -> dict:
     """The summary dict of a finished run (keys :data:`KEYS`).
 
@@ -258,6 +269,11 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
         Lattice updates per second of wall time (lattice runs).
     lattice : dict, optional
         Lattice runs: the dimensionless groups, Mach number and node updates (:func:`softprop.config.lattice.plan`).
+    engine_info : dict, optional
+        The engine's own block (:attr:`softprop.engines.protocol.Built.info` at the final state).
+    engine_info_dims : dict, optional
+        The dimension of each ``engine_info`` key (as :attr:`~softprop.engines.protocol.Built.info_dims`); a key
+        without one gets None (not a quantity).
     command : list of str, optional
         The command line for ``provenance`` (default: this process's, if it is the ``softprop`` command).
     """
@@ -306,8 +322,12 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
         },
         "mlups": mlups,
         "lattice": lattice,
+        "engine_info": dict(engine_info or {}),
         "wall_s": state.wall_s,
     }
     out["units"] = units_block(out)
+    length, time_ = _SYMBOLS[out["units"]["system"]]
+    dims = engine_info_dims or {}
+    out["units"]["keys"]["engine_info"] = {k: _unit(dims.get(k), length, time_) for k in out["engine_info"]}
     out["provenance"] = provenance(command)
     return out

@@ -73,12 +73,17 @@ def make(cfg) -> BimEngine:
 
 def build(cfg) -> Built:
     """The boundary-integral run of ``cfg``; its summary's ``lattice`` block adds the split (``bim_alpha``,
-    ``bim_cutoff``)."""
+    ``bim_cutoff``), its ``engine_info`` the split and the local part's range (``alpha``, ``cutoff``,
+    ``local_range``) and the volume correction's metric (None: off)."""
     from softprop.engines.common import quasi_steady_run
 
     engine = make(cfg)
     op = engine.system.op
-    return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff})
+    return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff},
+                            own={"alpha": op.alpha, "cutoff": op.cutoff, "local_range": op.cutoff / op.alpha,
+                                 "volume_correction": engine.system.volume_correction},
+                            own_dims={"alpha": "length-1", "cutoff": "1", "local_range": "length",
+                                       "volume_correction": None})
 
 
 __all__ = ["BimEngine", "build", "make"]

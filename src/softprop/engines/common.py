@@ -119,10 +119,18 @@ def quasi_steady_engine(cfg: RbcLbmConfig, engine_cls, system, particle, wf):
                       origin=origin, rotation=rotation, rate=rate, frozen=cfg.frozen)
 
 
-def quasi_steady_run(cfg: RbcLbmConfig, engine, info: dict | None = None) -> Built:
-    """The run of a quasi-steady walled engine: the loop settings, the regime and the summary's ``lattice`` block
-    (the groups without Re, t_R, the grid's nodes, the step and scheme, the shape at the section ends, and the
-    engine's own ``info``); ``mlups`` does not apply."""
+#: the dimensions of the ``engine_info`` keys every quasi-steady walled engine reports (:func:`quasi_steady_run`)
+QUASI_STEADY_INFO_DIMS = {"integrator": None, "stages": "1", "dt": "time", "dt_over_tR": "1", "grid": None,
+                          "rhs_evaluations": "1", "rhs_per_period": "1"}
+
+
+def quasi_steady_run(cfg: RbcLbmConfig, engine, info: dict | None = None, own: dict | None = None,
+                     own_dims: dict | None = None) -> Built:
+    """The run of a quasi-steady walled engine: the loop settings, the regime, the summary's ``lattice`` block
+    (the groups without Re, t_R, the grid's nodes, the step and scheme, the shape at the section ends, and
+    ``info``, as schema 3 had it; ``mlups`` does not apply) and its ``engine_info`` (the scheme, its stages and
+    step, the grid, the right-hand sides in all and per period, and the engine's ``own`` quantities with their
+    dimensions ``own_dims``)."""
     from softprop.config.lattice import groups_of
 
     particle = engine.particle
@@ -134,9 +142,16 @@ def quasi_steady_run(cfg: RbcLbmConfig, engine, info: dict | None = None) -> Bui
     def extras(st) -> dict:
         return {"volume_change": particle.volume_change(st.x), "lattice": {**block, "shape": shape_block(st, particle)}}
 
+    def report(st) -> dict:
+        return {"integrator": engine.scheme.name, "stages": getattr(engine.scheme, "stages", None),
+                "dt": engine.dt, "dt_over_tR": engine.dt / cfg.t_R, "grid": [cfg.Sx, cfg.ny, cfg.Sz],
+                "rhs_evaluations": int(st.n_eval),
+                "rhs_per_period": st.n_eval / st.period if st.period > 0 else None, **(own or {})}
+
     return Built(engine, wf, loop_options(cfg), walled_regime(cfg, particle, wf), extras=extras,
-                 units={"length": "dx", "time": "dt"}, scale=si_scale_of(cfg))
+                 units={"length": "dx", "time": "dt"}, scale=si_scale_of(cfg), info=report,
+                 info_dims={**QUASI_STEADY_INFO_DIMS, **(own_dims or {})})
 
 
-__all__ = ["CHECK_EVERY", "check_step_cap", "loop_options", "quasi_steady_engine", "quasi_steady_run",
+__all__ = ["CHECK_EVERY", "QUASI_STEADY_INFO_DIMS", "check_step_cap", "loop_options", "quasi_steady_engine", "quasi_steady_run",
            "shape_block", "si_scale_of", "slit_workers", "walled_regime"]

@@ -202,23 +202,33 @@ class LatticeEngine:
         return SectionEnd(float(self._U[0].mean()))
 
 
-def make(cfg, particle=None) -> LatticeEngine:
+def make(cfg, particle=None, origin=None, waveform=None, threads: int | None = None) -> LatticeEngine:
     """The lattice engine of ``cfg`` (channel, particle, waveform, drive, immersed boundary): the one place a walled
-    lattice run is assembled (the run, the MLUPS measurement and Fig. S1's suspension use it).
+    lattice run is assembled (the run, the MLUPS measurement, Fig. S1's suspension, the capsule cross-check of
+    :mod:`softprop.apps.experiments.validation` and ``benchmarks/bench_lbm.py`` use it).
 
     Parameters
     ----------
     cfg : RbcLbmConfig
     particle : particle type, optional
-        Instead of ``cfg``'s (its ``make_particle``): a particle placed as it is (no origin, no rotation), e.g.
-        Fig. S1's :class:`~softprop.models.particles.suspension.Suspension` of four cells.
+        Instead of ``cfg``'s (its ``make_particle``): a particle placed at ``origin`` (None: as it is, no
+        rotation), e.g. Fig. S1's :class:`~softprop.models.particles.suspension.Suspension` of four cells.
+    origin : (3,) array_like, optional
+        Where ``particle`` is placed (dx; y from the mid-plane); only with ``particle``.
+    waveform : Waveform, optional
+        Instead of ``cfg``'s (e.g. a steady flow, :class:`softprop.flows.waveforms.Steady`).
+    threads : int, optional
+        OpenMP threads of the fluid kernel (default: ``SOFTPROP_LBM_THREADS``, else 1).
     """
     from softprop.engines.common import CHECK_EVERY, check_step_cap
     from softprop.lbm.channel import WALLS, Channel, ChannelConfig, gpu_array_module, lbm_threads
     from softprop.lbm.drive import Drive
     from softprop.lbm.ibm import ImmersedBoundary
 
-    check_step_cap(cfg, cfg.make_waveform(), 1.0, "T1")  # one lattice step per time unit
+    if origin is not None and particle is None:
+        raise ValueError("origin places a particle given to make(); cfg's own is placed by y0, x0, z0")
+    wf = cfg.make_waveform() if waveform is None else waveform
+    check_step_cap(cfg, wf, 1.0, "T1")  # one lattice step per time unit
     gpu = cfg.backend == "gpu"
     if gpu:
         gpu_array_module("backend")  # a one-line error when cupy or a device is missing
@@ -227,14 +237,14 @@ def make(cfg, particle=None) -> LatticeEngine:
     duct = domain.walled[2]
     ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
                                streaming=cfg.streaming, precision=cfg.precision,
-                               threads=1 if gpu else lbm_threads(), target="gpu" if gpu else "cpu",
+                               threads=1 if gpu else (lbm_threads() if threads is None else threads),
+                               target="gpu" if gpu else "cpu",
                                walls=WALLS[1] if duct else WALLS[0]))
     placed = particle is None
     particle = cfg.make_particle() if placed else particle
-    wf = cfg.make_waveform()
     engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive),
                            ImmersedBoundary(cfg.ny, cfg.kernel, nz=cfg.Sz if duct else None),
-                           origin=cfg.start_origin() if placed else None, check_every=CHECK_EVERY, start=cfg.start,
+                           origin=cfg.start_origin() if placed else origin, check_every=CHECK_EVERY, start=cfg.start,
                            rotation=cfg.start_rotation() if placed else None, frozen=cfg.frozen)
     engine.boundary = domain.h5md_boundary  # the trajectory's box: z is no periodic axis in a duct
     return engine
@@ -242,8 +252,9 @@ def make(cfg, particle=None) -> LatticeEngine:
 
 def build(cfg) -> Built:
     """The lattice run of ``cfg``: the engine, its loop settings (the fluid's and the membrane's checks at one
-    interval), the regime and the summary's ``mlups`` and ``lattice`` block (groups, Mach number, node updates,
-    the shape at the section ends)."""
+    interval), the regime, the summary's ``mlups`` and ``lattice`` block (groups, Mach number, node updates,
+    the shape at the section ends) and its ``engine_info`` (the fluid's layout, collision, kernel, drive, Mach
+    number and speed)."""
     from softprop.engines.common import loop_options, shape_block, si_scale_of, walled_regime
     from softprop.config.lattice import plan
 
@@ -254,24 +265,40 @@ def build(cfg) -> Built:
     p = plan(cfg)
     lattice = {k: p[k] for k in ("groups", "mach", "t_R_steps", "nodes", "node_updates")}
 
+    def mlups(st) -> float:
+        return nodes * st.steps / max(st.wall_s, 1e-9) / 1e6
+
     def extras(st) -> dict:
-        return {"volume_change": particle.volume_change(st.x),
-                "mlups": nodes * st.steps / max(st.wall_s, 1e-9) / 1e6,
+        return {"volume_change": particle.volume_change(st.x), "mlups": mlups(st),
                 "lattice": {**lattice, "shape": shape_block(st, particle)}}
 
+    ch = engine.channel.cfg
+    layout = {"collision": ch.collision, "tau": ch.tau, "streaming": ch.streaming, "precision": ch.precision,
+              "target": ch.target, "threads": ch.threads, "kernel": cfg.kernel, "drive": cfg.drive,
+              "grid": [cfg.Sx, cfg.ny, cfg.Sz], "mach": p["mach"]}
+
+    def info(st) -> dict:
+        return {**layout, "mlups": mlups(st), "node_updates": nodes * st.steps}
+
     return Built(engine, wf, loop_options(cfg, engine.check_every), walled_regime(cfg, particle, wf), extras=extras,
-                 units={"length": "dx", "time": "dt"}, scale=si_scale_of(cfg))
+                 units={"length": "dx", "time": "dt"}, scale=si_scale_of(cfg), info=info, info_dims=LATTICE_INFO_DIMS)
 
 
-def measure_mlups(cfg, steps: int = 40) -> float:
+#: the dimensions of the lattice engine's ``engine_info`` keys (:func:`build`)
+LATTICE_INFO_DIMS = {"collision": None, "tau": "1", "streaming": None, "precision": None, "target": None,
+                     "threads": "1", "kernel": None, "drive": None, "grid": None, "mach": "1",
+                     "mlups": "10+6 s-1", "node_updates": "1"}
+
+
+def measure_mlups(cfg, steps: int = 40, threads: int | None = None) -> float:
     """Lattice updates per second of the coupled step (fluid + this config's cell) on this machine: ``steps``
     steps after two warm-up steps (kernel generation and compilation excluded: the in-place pattern's odd kernel
-    and its bounce-back are first used, and compiled, in the second step)."""
+    and its bounce-back are first used, and compiled, in the second step); ``threads`` as :func:`make`."""
     import time
 
     from softprop.core.state import RunState
 
-    eng = make(cfg)
+    eng = make(cfg, threads=threads)
     wf = eng.waveform
     x = eng.initial_positions()
     eng.begin(RunState(t=0.0, x=x))
@@ -289,4 +316,4 @@ def measure_mlups(cfg, steps: int = 40) -> float:
     return cfg.Sx * cfg.ny * cfg.Sz * steps / (time.perf_counter() - t0) / 1e6
 
 
-__all__ = ["LatticeEngine", "build", "make", "measure_mlups"]
+__all__ = ["LATTICE_INFO_DIMS", "LatticeEngine", "build", "make", "measure_mlups"]

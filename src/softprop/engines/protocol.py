@@ -82,6 +82,12 @@ class Built:
         The summary's unit names (``{"length": "dx", "time": "dt"}`` on a lattice grid); None: the model's.
     scale : callable(summary) -> dict, optional
         The summary's SI block.
+    info : callable(RunState) -> dict
+        The summary's ``engine_info`` block: the engine's own quantities (its scheme, step, grid, split, speed),
+        named by the engine and reported by it alone; core knows none of them.
+    info_dims : dict
+        The dimension of each ``info`` key for the summary's ``units`` block (``length``, ``time``,
+        ``length-1``, ``1``, a literal unit, or None for what is not a quantity: names, lists of counts).
     """
 
     engine: Any
@@ -91,6 +97,8 @@ class Built:
     extras: Callable[[Any], dict] = field(default=lambda state: {})
     units: dict | None = None
     scale: Callable[[dict], dict] | None = None
+    info: Callable[[Any], dict] = field(default=lambda state: {})
+    info_dims: dict = field(default_factory=dict)
 
 
 __all__ = ["Built", "SectionEnd", "Step", "StepFailure", "relative_speed"]

@@ -143,7 +143,7 @@ def build(cfg) -> Built:
     """The slit run of ``cfg`` (:func:`softprop.engines.common.quasi_steady_run` of :func:`make`)."""
     from softprop.engines.common import quasi_steady_run
 
-    return quasi_steady_run(cfg, make(cfg))
+    return quasi_steady_run(cfg, make(cfg), own={"kernel": cfg.kernel, "precision": cfg.precision})
 
 
 __all__ = ["SlitEngine", "build", "make"]

@@ -280,12 +280,26 @@ def scale_of(cfg: RunConfig):
 
 def build(cfg: RunConfig) -> Built:
     """The Stokesian run of ``cfg`` (a :class:`~softprop.config.RunConfig`), every input checked first
-    (:func:`prepare`: step count, particle, flow, mobility, time scales, regime, snapshot memory)."""
+    (:func:`prepare`: step count, particle, flow, mobility, time scales, regime, snapshot memory); its
+    ``engine_info``: the scheme, step, tolerance, mobility, bead radius and count, right-hand sides."""
     system, opts, reg = prepare(cfg)
     particle = system.particle
+    mob = system.mobility
+
+    def info(st) -> dict:
+        return {"integrator": opts.integrator, "dt": opts.dt, "rtol": opts.rtol, "mobility": mob.kind,
+                "bead_radius": mob.a, "beads": int(particle.n_beads), "rhs_evaluations": int(st.n_eval)}
+
     return Built(StokesianEngine.from_options(system, opts), system.waveform, opts, reg,
-                 extras=lambda s: {"volume_change": particle.volume_change(s.x)}, scale=scale_of(cfg))
+                 extras=lambda s: {"volume_change": particle.volume_change(s.x)}, scale=scale_of(cfg), info=info,
+                 info_dims=STOKESIAN_INFO_DIMS)
 
 
-__all__ = ["TIME_FLOOR", "StokesianEngine", "build", "build_system", "check_time_scales", "derived",
+#: the dimensions of the Stokesian engine's ``engine_info`` keys (:func:`build`; ``dt`` is the fixed schemes'
+#: step and the adaptive ones' first trial)
+STOKESIAN_INFO_DIMS = {"integrator": None, "dt": "time", "rtol": "1", "mobility": None, "bead_radius": "length",
+                       "beads": "1", "rhs_evaluations": "1"}
+
+
+__all__ = ["STOKESIAN_INFO_DIMS", "TIME_FLOOR", "StokesianEngine", "build", "build_system", "check_time_scales", "derived",
            "driver_options", "prepare", "regime", "relative_speed", "scale_of"]

@@ -122,30 +122,30 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     kS growing as nu; to compare taus at fixed groups scale t_R_steps as 1/nu).
     Returns the steady v/u~ and Delta y / d0 of both.
     """
-    from softprop.flows.profiles import PlanePoiseuille
-    from softprop.engines.lbm import LatticeEngine
+    from softprop.config import resolve_rbc_lbm
     from softprop.core.state import RunState
-    from softprop.lbm.channel import Channel, ChannelConfig
-    from softprop.lbm.drive import Drive
+    from softprop.engines.lbm import make
+    from softprop.flows.profiles import PlanePoiseuille
     from softprop.lbm.ibm import ImmersedBoundary
     from softprop.models.particles.capsule import capsule as make_capsule, edge_for_radius
 
-    cfg = ChannelConfig(Sx=Sx, ny=ny, Sz=Sz, tau=tau, collision=collision)
+    # the walled channel of a lattice run (its fluid keys; the capsule and the steady flow are this check's own)
+    cfg = resolve_rbc_lbm({"Sx": Sx, "ny": ny, "Sz": Sz, "tau": tau, "collision": collision, "r0": r0,
+                           "subdivisions": subdivisions})
     eta = cfg.eta
     b = edge_for_radius(r0, subdivisions)
     kS = eta * r0 / t_R_steps
     # the paper's capsule ratios: kB / (kS r0^2) = 0.011, kV / kS = 15 (per length)
     p = make_capsule(a=0.2 * b, b=b, kS=kS, kB=0.0114 * kS * r0**2, kV=15.0 * kS, subdivisions=subdivisions)
-    w = cfg.w
+    w = 0.5 * ny
     u = velocity_for_capillary(C, p.r0, t_R_steps, w)
     duration = int(relax * t_R_steps)
     # lattice Boltzmann
-    ch = Channel(cfg)
     wf = Steady(u, float(duration))
     lopts = DriverOptions(samples_per_period=20, snapshot_every=20, check_every=50)
-    st = run(LatticeEngine(p, ch, wf, Drive("force"), ImmersedBoundary(ny), origin=(0.5 * Sx, 0.0, 0.5 * Sz)), wf, 1,
-             lopts)
-    U = ImmersedBoundary(ny).interpolate(ch.velocity, st.x)
+    eng = make(cfg, particle=p, origin=(0.5 * Sx, 0.0, 0.5 * Sz), waveform=wf)
+    st = run(eng, wf, 1, lopts)
+    U = ImmersedBoundary(ny).interpolate(eng.channel.velocity, st.x)
     lbm = {"v_over_u": float(U[0].mean() / u), "dy_over_d0": float((st.x[1].max() - st.x[1].min()) / p.d0)}
     # Stokesian, unbounded, same profile
     system = StokesianSystem(p, PlanePoiseuille(w), Steady(u, float(duration)), Mobility("rpy", eta, p.radius))
