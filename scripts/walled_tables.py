@@ -74,7 +74,7 @@ def describe(case: str, row: dict, edges: dict) -> dict:
             "edge_dx": edges[sub] * float(lat["r0"]), "periods": int(dx.size),
             "paper": float(dx[:PAPER_PERIODS].mean()) if dx.size >= PAPER_PERIODS else None,
             "window": window(dx, *WINDOW), "last": s, "volume_per_period": vol_end / dx.size, "dx": dx,
-            "drift": row.get("shape_drift")}
+            "drift": row.get("shape_drift"), "v_half": np.asarray(row.get("v_half_over_u") or [], float)}
 
 
 def _drift(d: dict, what: str) -> str:
@@ -188,6 +188,39 @@ def soft_side(rows: list[dict]) -> list[str]:
         err = math.hypot(ws[1], wl[1])
         out.append(f"| {label} | `{sc}` | `{lc}` | {lo}-{n} | {_pm(ws)} | {_pm(wl)} | {diff:+.4f} | "
                    f"{abs(diff) / err:.1f} |")
+    return out
+
+
+def bim_beside_slit(rows: list[dict]) -> list[str]:
+    """Each boundary-integral row beside the slit rows of the same point (C1, chi, A, T1/t_R, r0): the forward
+    v/u~ of period 1 (the same start, before any slow mode: the hydrodynamics alone) and the step over the common
+    window, the bim row the reference (issue 41: "the differences reported per row, with the bim row the
+    reference")."""
+    out = ["| bim row | nodes | periods | slit row | nodes | forward v/u~, period 1 (bim; slit - bim) | common "
+           "periods | bim mean ± sem | slit mean ± sem | (slit - bim) / bim |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    bims = [d for d in rows if d["engine"] == "bim"]
+    for b in bims:
+        same = [d for d in rows if d["engine"] == "slit" and abs(d["C1"] - b["C1"]) < 1e-6
+                and abs(d["chi"] - b["chi"]) < 1e-3 and d["A"] == b["A"] and d["r0"] == b["r0"]
+                and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0 and d["kernel"] == "peskin4"]
+        # per mesh the longest slit run
+        best: dict[int, dict] = {}
+        for d in same:
+            if d["nodes"] not in best or d["periods"] > best[d["nodes"]]["periods"]:
+                best[d["nodes"]] = d
+        for nodes in sorted(best):
+            sl = best[nodes]
+            n = min(b["periods"], sl["periods"], WINDOW[1])
+            lo = min(WINDOW[0], n)
+            wb, ws = window(b["dx"], lo, n), window(sl["dx"], lo, n)
+            vb = b["v_half"][0] if b["v_half"].size else math.nan
+            vs = sl["v_half"][0] if sl["v_half"].size else math.nan
+            rel = (ws[0] - wb[0]) / abs(wb[0]) if wb and ws and wb[0] else None
+            out.append(f"| `{b['case']}` | {b['nodes']} | {b['periods']} | `{sl['case']}` | {sl['nodes']} | "
+                       f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {_pm(ws)} | {_f(rel, '+.2f')} |")
+    if not bims:
+        out.append("| (no finished bim row yet: see \"Runs in progress\") | | | | | | | | | |")
     return out
 
 
@@ -383,6 +416,13 @@ def page(table: dict | None = None) -> str:
              "The same groups, grid (r0 = 4.5, 642 nodes), kernel and start (rest shape); the mean over the same "
              "periods of each. A ratio `difference / its error` above ~3 means the engines disagree beyond the "
              "periods' scatter.", "", *soft_side(rows), "",
+             "## The boundary-integral engine beside the slit engine", "",
+             "The same point (groups, grid r0 = 4.5, box, start, waveform; bim at rkc2 0.25 t_R) on engine=bim (the "
+             "slit single layer: no kernel, the volume kept by projection, docs/bim.md) and on the slit engine "
+             "(the immersed boundary, peskin4). The forward v/u~ of period 1 compares the hydrodynamics of the same "
+             "start; the step compares the whole method over the common periods. The slit rows of another mesh "
+             "than the bim row's differ by the mesh too (its ratio on the slit engine: \"The mesh at a fixed grid\" "
+             "above).", "", *bim_beside_slit(rows), "",
              "## The paper's protocol at the stiff end: a negative start transient", "",
              "Slit rows at C1 <= 0.03 whose 3-period mean from rest is negative (the paper's negative branch), beside"
              " their later periods:", "", *start_transient(rows), "",

@@ -201,7 +201,7 @@ QUICK_DEFAULT = True
 #: (``run --json`` is the run summary: softprop.core.summary.SCHEMA_VERSION)
 #: (2: the ``units`` block added; sort 3: per cell ``settled``, ``uncertainty``, ``basis``, ``engine``,
 #: ``mesh_nodes``, ``periods``; per pair a signed ``separation_m`` with its ``leader``; ``warnings``)
-JSON_SCHEMA_VERSIONS = {"theory": 2, "lattice": 2, "sort": 3, "design": 2, "quasistatic": 2, "orbit": 2}
+JSON_SCHEMA_VERSIONS = {"theory": 2, "lattice": 2, "sort": 3, "design": 2, "quasistatic": 2, "orbit": 3}
 
 
 def _echo_json(obj: dict, command: str) -> None:
@@ -792,7 +792,7 @@ def orbit(ctx: typer.Context,
           help_: Annotated[bool, typer.Option("--help", "-h", help="show this message and the orbit's keys, and "
                                               "exit")] = False):
     """The periodic state directly: Newton-Krylov shooting on the period map (the step per period of the orbit,
-    its residual and Floquet multipliers). Orbit keys (--set): start_periods, orbit_tol, max_maps, jvp_step,
+    its residual and Floquet multipliers). Orbit keys (--set): start_periods, start_from, orbit_tol, max_maps, jvp_step,
     multipliers, krylov_dim, solver, symmetry, trust_radius, picard_rho, half_period; every other key is MODEL's
     run key (docs/orbit.md)."""
     from softprop.api import MODELS

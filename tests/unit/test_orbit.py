@@ -166,3 +166,22 @@ def test_capsule_multipliers_inside_the_unit_circle_where_the_run_settles():
     plain = run_api("capsule", {**keys, "periods": 10}).summary["dx"]
     # the step is small here (2.3e-7 d0): the two agree to the tolerance, 1e-9 d0
     assert abs(plain[-1] / o["d0"] - o["dx_over_d0"]) <= 1e-9
+
+
+def test_search_starts_from_a_plain_runs_state(tmp_path):
+    """``start_from``: the search starts from a run folder's checkpoint of the same configuration (any number of
+    periods), here two plain periods, and finds the orbit of the search that runs those periods itself."""
+    run_api("minimal", {**FAST, "periods": 2}, out_dir=tmp_path / "plain")
+    own = find_orbit("minimal", {**FAST, "start_periods": 2, "multipliers": 0})
+    o = find_orbit("minimal", {**FAST, "start_from": str(tmp_path / "plain"), "start_periods": 0, "multipliers": 0,
+                               "periods": 7})
+    assert o["converged"] and o["start_run_periods"] == 2 and o["start_from"] == str(tmp_path / "plain")
+    assert o["dx_over_d0"] == pytest.approx(own["dx_over_d0"], rel=1e-9)
+    # it starts where the run ended: the first residual is the one after two plain periods
+    assert o["residual_history"][0] == pytest.approx(own["residual_history"][0], rel=1e-9)
+    r = cli("orbit", "minimal", *sum((["--set", f"{k}={v}"] for k, v in FAST.items()), []), "--set", "A=3",
+            "--set", f"start_from={tmp_path / 'plain'}")
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and "start_from" in lines[0] and "another configuration" in lines[0]
+    r = cli("orbit", "minimal", "--set", f"start_from={tmp_path / 'nothing'}")
+    assert r.exit_code == 2 and "start_from" in r.output

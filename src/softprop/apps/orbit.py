@@ -62,12 +62,16 @@ import numpy as np
 
 from softprop.errors import ParameterError
 
-#: version of ``softprop orbit --json`` (bumped when a key is added, removed or changes meaning)
-SCHEMA_VERSION = 2
+#: version of ``softprop orbit --json`` (bumped when a key is added, removed or changes meaning; 3: ``start_from``,
+#: ``start_run_periods``)
+SCHEMA_VERSION = 3
 
 #: the orbit's own keys (beside the model's run keys): default, type, (lo, hi), doc
 ORBIT_KEYS = {
     "start_periods": (2, int, (0, 10_000), "plain periods from the start shape before the search"),
+    "start_from": ("", str, None, "a run folder of the same configuration (any number of periods): the search "
+                                  "starts from its checkpoint's state instead of the start shape (then "
+                                  "start_periods more plain periods)"),
     "orbit_tol": (1e-9, float, (1e-15, 1.0), "residual tolerance |P(X) - X - dx e_x - dz e_z| / d0 (largest node)"),
     "max_maps": (60, int, (1, 100_000), "most period maps of the Newton search (residuals and products), start "
                                         "and multipliers not counted"),
@@ -107,7 +111,9 @@ def split_keys(values: dict) -> tuple[dict, dict]:
     opts = {}
     for k, (default, typ, rng, doc) in ORBIT_KEYS.items():
         v = values.pop(k, default)
-        if typ is str:
+        if typ is str and rng is None:
+            v = str(v)
+        elif typ is str:
             if v not in rng:
                 raise ParameterError(k, f"must be one of {', '.join(rng)}, got {v!r}")
         else:
@@ -1045,7 +1051,7 @@ KEY_DIMENSIONS = {
     "d0": "length", "t_R": "time", "C1": "1", "C2": "1", "chi": "1", "T1_over_tR": "1", "period": "time",
     "converged": None, "dx": "length", "dx_over_d0": "1", "dz_over_d0": "1", "residual_over_d0": "1",
     "residual_history": "1", "newton_steps": "1", "period_maps": "1", "start_periods": "1",
-    "multiplier_maps": "1", "multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
+    "start_from": None, "start_run_periods": "1", "multiplier_maps": "1", "multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
     "neutral": {"axis": None, "multiplier": "1", "deviation": "1"}, "max_abs_multiplier": "1", "stable": None, "marginal": "1",
     "subspace_multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
     "half_period": None, "half_step_over_d0": "1",
@@ -1094,9 +1100,39 @@ def find_orbit(model: str, values: dict | None = None, out=None, log=None) -> di
         return _search(pm, opts, out, t_wall, provenance)
 
 
+def start_state(pm: PeriodMap, folder: str) -> tuple[np.ndarray, int]:
+    """(node positions (3, N), periods run) of the checkpoint in run folder ``folder``, a run of ``pm``'s
+    configuration at any number of periods (its ``base_hash``); anything else is one ParameterError naming
+    ``start_from``."""
+    from softprop.core import writers as W
+    from softprop.io import checkpoint as ckpt_io
+
+    path = Path(folder) / W.CHECKPOINT
+    if not path.is_file():
+        raise ParameterError("start_from", f"must be a run folder with a {W.CHECKPOINT}, got {folder!r}")
+    try:
+        arrays, meta = ckpt_io.read(path, engine=pm.engine.name)
+    except ValueError as e:
+        raise ParameterError("start_from", f"{path}: {e}") from None
+    if meta.get("base_hash") != ckpt_io.base_hash(pm.params):
+        raise ParameterError("start_from", f"{path} is a run of another configuration (its parameters differ from "
+                                           "this search's in more than the number of periods)")
+    x = np.ascontiguousarray(arrays["x"], dtype=np.float64)
+    if x.shape != (3, pm.engine.particle.n_beads):
+        raise ParameterError("start_from", f"{path} holds {x.shape[1]} nodes, this configuration "
+                                           f"{pm.engine.particle.n_beads}")
+    return x, int(arrays["period"])
+
+
 def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
     d0 = pm.d0
-    x = pm.engine.initial_positions()
+    start_run = 0
+    if opts["start_from"]:
+        # the period map is autonomous in the period's phase (t = 0 at a period start), so a run's state at any
+        # period start is a start of the search
+        x, start_run = start_state(pm, opts["start_from"])
+    else:
+        x = pm.engine.initial_positions()
     for p in range(opts["start_periods"]):
         x = pm(x, f"start {p + 1}/{opts['start_periods']}")
     sh = Shooting(pm, x, opts["jvp_step"], opts["max_maps"])
@@ -1143,6 +1179,7 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
         "converged": bool(converged), "dx": float(disp[0]), "dx_over_d0": float(disp[0] / d0),
         "dz_over_d0": float(disp[2] / d0), "residual_over_d0": hist[-1], "residual_history": hist,
         "newton_steps": steps, "period_maps": maps, "start_periods": opts["start_periods"],
+        "start_from": opts["start_from"] or None, "start_run_periods": start_run,
         "multiplier_maps": mult_maps, "multipliers": mults, "neutral": neutral, "max_abs_multiplier": max_abs,
         "subspace_multipliers": None if sh.subspace is None else [
             {"real": float(z.real), "imag": float(z.imag), "abs": float(abs(z)), "phase": float(np.angle(z))}

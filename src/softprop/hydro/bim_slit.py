@@ -354,6 +354,12 @@ def _spread_gauss(P, Gw, alpha, dx, R, cutoff, beta, field):
     qx = np.empty(n)
     qy = np.empty(n)
     qz = np.empty(n)
+    # the wrapped x and z indices of the point's stencil, once per point: an integer modulo in the innermost loop
+    # cost more than the rest of it
+    kx = np.empty(n, np.int64)
+    kz = np.empty(n, np.int64)
+    az = np.empty(n)
+    bz = np.empty(n)
     for m in range(P.shape[1]):
         gx = P[0, m] / dx
         gy = P[1, m] / dx + y0
@@ -362,6 +368,8 @@ def _spread_gauss(P, Gw, alpha, dx, R, cutoff, beta, field):
         iy = int(math.floor(gy + 0.5)) - R
         iz = int(math.floor(gz + 0.5)) - R
         for s in range(n):
+            kx[s] = (ix + s) % Sx
+            kz[s] = (iz + s) % Sz
             d = (ix + s - gx) * dx
             qx[s] = a2 * d * d
             ex[s] = math.exp(-qx[s])
@@ -371,9 +379,11 @@ def _spread_gauss(P, Gw, alpha, dx, R, cutoff, beta, field):
             d = (iz + s - gz) * dx
             qz[s] = a2 * d * d
             ez[s] = math.exp(-qz[s])
+            az[s] = 2.5 + beta * (7.0 - 18.0 * qz[s])
+            bz[s] = beta * (4.0 * qz[s] - 2.0) - 1.0
         w0, w1, w2 = C * Gw[0, m], C * Gw[1, m], C * Gw[2, m]
         for sa in range(n):
-            i = (ix + sa) % Sx
+            i = kx[sa]
             for sb in range(n):
                 j = iy + sb
                 if j < 0 or j >= ny:
@@ -387,15 +397,20 @@ def _spread_gauss(P, Gw, alpha, dx, R, cutoff, beta, field):
                 c1 = min(n - 1, int(math.floor(gz + h)) - iz)
                 eab = ex[sa] * ey[sb]
                 xa, yb = qx[sa], qy[sb]
+                xy = xa + yb
+                # component c's factor g - beta (18 q_c - 7 - 4 Q q_c + 2 Q) is a_c + b_c Q, with a_c, b_c
+                # constant along z for x and y (the z component's per sc: az, bz)
+                a0 = w0 * (2.5 + beta * (7.0 - 18.0 * xa))
+                b0 = w0 * (beta * (4.0 * xa - 2.0) - 1.0)
+                a1 = w1 * (2.5 + beta * (7.0 - 18.0 * yb))
+                b1 = w1 * (beta * (4.0 * yb - 2.0) - 1.0)
                 for sc in range(c0, c1 + 1):
-                    k = (iz + sc) % Sz
-                    zc = qz[sc]
+                    k = kz[sc]
                     e = eab * ez[sc]
-                    Q = xa + yb + zc
-                    g = 2.5 - Q
-                    field[i, j, k, 0] += w0 * e * (g - beta * (18.0 * xa - 7.0 - 4.0 * Q * xa + 2.0 * Q))
-                    field[i, j, k, 1] += w1 * e * (g - beta * (18.0 * yb - 7.0 - 4.0 * Q * yb + 2.0 * Q))
-                    field[i, j, k, 2] += w2 * e * (g - beta * (18.0 * zc - 7.0 - 4.0 * Q * zc + 2.0 * Q))
+                    Q = xy + qz[sc]
+                    field[i, j, k, 0] += e * (a0 + b0 * Q)
+                    field[i, j, k, 1] += e * (a1 + b1 * Q)
+                    field[i, j, k, 2] += e * w2 * (az[sc] + bz[sc] * Q)
 
 
 @numba.njit(**_JIT)
