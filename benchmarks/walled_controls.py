@@ -127,6 +127,14 @@ CASES = {
     # at 124 t_R sickle; chi 0.381 -> the preset's 0.375, Re 0.45 instead of the example's ~0.05, which does not
     # enter the step at C1 = 0.03); half_C2 is within 0.5% of the healthy cell's C1
     "half_sickle": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "periods": 8},
+    # the soft side on both engines on equal footing (issue 38 item 6): the lattice as long as the slit rows
+    # (slit_r45_C12_long: 46 periods; slit_sickle_40: 40), from the same start (the rest shape at the box centre;
+    # the lattice fluid's start-up, 4 w^2 / (pi^2 nu) ~ 120 steps, is 0.7% of the forward section), and at half
+    # the Reynolds number (the slit engine has none: is inertia the difference?). The lattice folders are not
+    # committed between sessions but as run states of an unfinished case (7.5 MB of float32 PDFs)
+    "half_C12_46": {"preset": "half", "periods": 46},
+    "half_sickle_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "periods": 40},
+    "half_C12_Re_half_40": {"preset": "half", "Re": 0.2256, "periods": 40},
 }
 #: the slit engine's cases (their ``engine`` key added below: :data:`CASES` holds them as every other case)
 SLIT_CASES = {
@@ -371,12 +379,36 @@ def write_table(results: list[Path], path: Path) -> None:
                 if name not in best or n > len(best[name][1].get("dx_over_d0", [])):
                     best[name] = (f.name, table_row(row))
     rows = {name: {**row, "file": fname} for name, (fname, row) in sorted(best.items())}
+    orbits = dict(json.loads(path.read_text()).get("orbits", {})) if path.exists() else {}
+    for f in sorted((STUDIES / ORBITS).glob("*/orbit.json")):
+        orbits[f.parent.name] = orbit_row(json.loads(f.read_text()), f"{ORBITS}/{f.parent.name}")
     doc = {"source": "benchmarks/walled_controls.py (python -m benchmarks.walled_controls --keep --case NAME); "
-                     "the cases' parameters are its CASES over its BASE (SLIT_BASE for the slit_* cases); runs of "
-                     "2026-12-16/19 on a 2-core CPU (docs/lbm.md, docs/slit.md, studies/)", "base": BASE,
-           "bases": {"lbm": BASE, "slit": SLIT_BASE}, "rows": rows}
+                     "the cases' parameters are its CASES over its BASE (SLIT_BASE for SLIT_CASES); runs of "
+                     "2026-12-16/24 on a 2-core CPU (docs/lbm.md, docs/slit.md, studies/); the orbits are "
+                     "`softprop orbit` searches kept in studies/orbits/NAME (docs/orbit.md)", "base": BASE,
+           "bases": {"lbm": BASE, "slit": SLIT_BASE}, "rows": rows, "orbits": dict(sorted(orbits.items()))}
     write_text(path, json.dumps(doc, indent=1) + "\n")
-    print(f"{path}: {len(rows)} runs")
+    print(f"{path}: {len(rows)} runs, {len(orbits)} orbit searches")
+
+
+#: the folder of the committed orbit searches under :data:`STUDIES` (``softprop orbit ... --out``)
+ORBITS = "orbits"
+#: what the table keeps of an orbit search's ``orbit.json``
+ORBIT_ROW_KEYS = ("model", "engine", "solver", "d0", "C1", "chi", "T1_over_tR", "converged", "dx_over_d0",
+                  "dz_over_d0", "residual_over_d0", "residual_history", "newton_steps", "period_maps",
+                  "start_from", "start_run_periods", "start_periods", "multipliers", "max_abs_multiplier",
+                  "stable", "marginal", "v_over_u", "dy_over_d0", "tilt_deg", "volume_change", "plain_dx_over_d0",
+                  "tolerances")
+
+
+def orbit_row(res: dict, folder: str) -> dict:
+    """The kept form of one orbit search (``softprop orbit --json``): its regime, step, residual, cost and
+    multipliers, with the run parameters that name the point (grid, mesh, engine)."""
+    p = res["params"]
+    return {**{k: res.get(k) for k in ORBIT_ROW_KEYS},
+            "lattice": {k: p.get(k) for k in ("Sx", "ny", "Sz", "r0", "subdivisions", "kernel", "integrator",
+                                              "dt_over_tR", "A", "T1", "u1")},
+            "folder": folder}
 
 
 def resolution_tables(path=None) -> str:

@@ -70,7 +70,9 @@ def describe(case: str, row: dict, edges: dict) -> dict:
     vol_end = float(vol[-1] if isinstance(vol, list) else vol)
     return {"case": case, "engine": lat.get("engine") or "lbm", "C1": row["groups"]["C1"],
             "chi": row["groups"]["chi"], "T1_over_tR": row["groups"]["T1_over_tR"], "T1": float(lat["T1"]), "A": float(lat["A"]), "r0": float(lat["r0"]),
-            "kernel": lat.get("kernel") or "peskin4", "nodes": 10 * 4 ** sub + 2,
+            # the boundary integral has no immersed-boundary kernel (its rows carry the lattice key's default)
+            "kernel": "-" if (lat.get("engine") == "bim") else (lat.get("kernel") or "peskin4"),
+            "nodes": 10 * 4 ** sub + 2,
             "edge_dx": edges[sub] * float(lat["r0"]), "periods": int(dx.size),
             "paper": float(dx[:PAPER_PERIODS].mean()) if dx.size >= PAPER_PERIODS else None,
             "window": window(dx, *WINDOW), "last": s, "volume_per_period": vol_end / dx.size, "dx": dx,
@@ -171,23 +173,40 @@ def mesh(rows: list[dict]) -> list[str]:
     return out
 
 
+#: the soft-side pairs (label, slit row, lattice row, last period of the window or None for the shorter row's
+#: length): the earlier pairs on the lattice's 16 periods, the equal-length ones (issue 38 item 6) on all
+SOFT_PAIRS = (("C1 = 0.12", "slit_r45_C12_long", "half_long", SOFT_WINDOW[1]),
+              ("C1 = 0.12, A = 1", "slit_r45_C12_A1_long", "half_A1_long", SOFT_WINDOW[1]),
+              ("C1 = 0.09", "slit_f5_C09", "half_C09", SOFT_WINDOW[1]),
+              ("sickle cell", "slit_sickle", "half_sickle", SOFT_WINDOW[1]),
+              ("C1 = 0.12, equal length", "slit_r45_C12_long", "half_C12_46", None),
+              ("C1 = 0.12, lattice at Re / 2", "slit_r45_C12_long", "half_C12_Re_half_40", None),
+              ("sickle cell, equal length", "slit_sickle_40", "half_sickle_40", None))
+
+
 def soft_side(rows: list[dict]) -> list[str]:
     out = ["| point | slit run | lattice run | periods | slit mean ± sem | lattice mean ± sem | slit - lattice | "
-           "difference / its error |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "difference / its error | long-run slit; lattice (± correlated error) | their difference / its error |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     by = {d["case"]: d for d in rows}
-    for label, sc, lc in (("C1 = 0.12", "slit_r45_C12_long", "half_long"),
-                          ("C1 = 0.12, A = 1", "slit_r45_C12_A1_long", "half_A1_long"),
-                          ("C1 = 0.09", "slit_f5_C09", "half_C09"), ("sickle cell", "slit_sickle", "half_sickle")):
+    for label, sc, lc, hi in SOFT_PAIRS:
         if sc not in by or lc not in by:
             continue
-        n = min(by[sc]["periods"], by[lc]["periods"], SOFT_WINDOW[1])
+        n = min(by[sc]["periods"], by[lc]["periods"], hi or 10**9)
         lo = min(SOFT_WINDOW[0], n)
         ws = window(by[sc]["dx"], lo, n)
         wl = window(by[lc]["dx"], lo, n)
         diff = ws[0] - wl[0]
         err = math.hypot(ws[1], wl[1])
+        # the long-run mean over whole cycles of the slow mode, its error from the correlated series
+        # (walled.long_run); only where both rows are long enough for it and the pair is of equal length
+        ls, ll = (walled.long_run({"dx_over_d0": by[c]["dx"]}) if hi is None else None for c in (sc, lc))
+        long_text = ratio = ""
+        if ls and ll:
+            long_text = f"{_pm((ls['mean'], ls['error']))}; {_pm((ll['mean'], ll['error']))}"
+            ratio = f"{abs(ls['mean'] - ll['mean']) / math.hypot(ls['error'], ll['error']):.1f}"
         out.append(f"| {label} | `{sc}` | `{lc}` | {lo}-{n} | {_pm(ws)} | {_pm(wl)} | {diff:+.4f} | "
-                   f"{abs(diff) / err:.1f} |")
+                   f"{abs(diff) / err:.1f} | {long_text} | {ratio} |")
     return out
 
 
@@ -221,6 +240,32 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
                        f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {_pm(ws)} | {_f(rel, '+.2f')} |")
     if not bims:
         out.append("| (no finished bim row yet: see \"Runs in progress\") | | | | | | | | | |")
+    return out
+
+
+def orbit_table(table: dict, by: dict) -> list[str]:
+    """The orbit searches of the table (``orbits``: ``softprop orbit`` from a long run's state): the orbit's step
+    and residual beside the plain run it started from (its last-8 mean), the search's cost and the leading Floquet
+    multipliers."""
+    orbits = table.get("orbits") or {}
+    out = ["| search | engine | r0 | nodes | C1 | started from (periods) | converged | step / d0 | residual / d0 | "
+           "period maps | plain run, last 8 ± sem | max abs multiplier | leading multipliers, abs (phase) | stable |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name, o in orbits.items():
+        lat = o["lattice"]
+        base = Path(o["start_from"]).name if o.get("start_from") else None
+        plain = by.get(base)
+        mults = ", ".join(f"{m['abs']:.4f} ({m['phase']:+.2f})" for m in (o.get("multipliers") or [])[:4])
+        mx = o.get("max_abs_multiplier")
+        out.append(f"| `{name}` | {o['engine']} | {lat['r0']:g} | {10 * 4 ** int(lat['subdivisions'] or 3) + 2} | "
+                   f"{o['C1']:.3f} | `{base or 'start shape'}` ({o.get('start_run_periods') or 0}) | "
+                   f"{'yes' if o['converged'] else 'no'} | {o['dx_over_d0']:+.5f} | {o['residual_over_d0']:.1e} | "
+                   f"{o['period_maps']} | "
+                   + (f"{plain['last']['mean']:+.4f} ± {plain['last']['sem']:.4f}" if plain else "") + " | "
+                   f"{'' if mx is None else format(mx, '.4f')} | {mults} | "
+                   f"{'' if o.get('stable') is None else ('yes' if o['stable'] else 'no')} |")
+    if not orbits:
+        out.append("| (no orbit search in the table yet) | | | | | | | | | | | | | |")
     return out
 
 
@@ -383,13 +428,13 @@ def fill_blocks(text: str, by: dict) -> str:
 
 
 def described(table: dict) -> dict:
-    edges = {s: edge_over_r0(s) for s in (3, 4, 5)}
+    edges = {s: edge_over_r0(s) for s in (2, 3, 4, 5)}
     return {c: describe(c, r, edges) for c, r in table["rows"].items() if "error" not in r}
 
 
 def page(table: dict | None = None) -> str:
     table = walled.load() if table is None else table
-    edges = {s: edge_over_r0(s) for s in (3, 4, 5)}
+    edges = {s: edge_over_r0(s) for s in (2, 3, 4, 5)}
     rows = sorted((describe(c, r, edges) for c, r in table["rows"].items() if "error" not in r),
                   key=lambda d: (d["engine"], d["chi"], d["A"], d["C1"], d["r0"], d["nodes"], d["case"]))
     errors = sorted(c for c, r in table["rows"].items() if "error" in r)
@@ -415,7 +460,11 @@ def page(table: dict | None = None) -> str:
              "## The soft side on both engines, on the same periods", "",
              "The same groups, grid (r0 = 4.5, 642 nodes), kernel and start (rest shape); the mean over the same "
              "periods of each. A ratio `difference / its error` above ~3 means the engines disagree beyond the "
-             "periods' scatter.", "", *soft_side(rows), "",
+             "periods' scatter. The first rows compare the lattice's shorter runs on their periods; the rows of "
+             "equal length (issue 38 item 6: the lattice run as long as the slit's, from the same start, and at "
+             "half the Reynolds number) compare all periods and add the long-run mean over whole cycles of the "
+             "slow mode with the error of the correlated series (`walled.long_run`); a pair appears when both "
+             "rows are in the table.", "", *soft_side(rows), "",
              "## The boundary-integral engine beside the slit engine", "",
              "The same point (groups, grid r0 = 4.5, box, start, waveform; bim at rkc2 0.25 t_R) on engine=bim (the "
              "slit single layer: no kernel, the volume kept by projection, docs/bim.md) and on the slit engine "
@@ -423,6 +472,13 @@ def page(table: dict | None = None) -> str:
              "start; the step compares the whole method over the common periods. The slit rows of another mesh "
              "than the bim row's differ by the mesh too (its ratio on the slit engine: \"The mesh at a fixed grid\" "
              "above).", "", *bim_beside_slit(rows), "",
+             "## Periodic orbits found directly", "",
+             "`softprop orbit` (docs/orbit.md: hookstep Newton-Krylov on the period map of the node positions, "
+             "translations in x and z factored out) started from a long plain run's last state (`start_from`). "
+             "A converged search gives the periodic state's step with the residual as its error and the "
+             "Floquet multipliers (stable when all are inside the unit circle); a search that does not converge "
+             "within its maps says that no orbit was found to the tolerance near that state.", "",
+             *orbit_table(table, {d["case"]: d for d in rows}), "",
              "## The paper's protocol at the stiff end: a negative start transient", "",
              "Slit rows at C1 <= 0.03 whose 3-period mean from rest is negative (the paper's negative branch), beside"
              " their later periods:", "", *start_transient(rows), "",
