@@ -43,9 +43,10 @@ WINDOW = (5, 12)
 SOFT_WINDOW = (4, 16)
 PAPER_PERIODS = 3
 #: the pages whose walled blocks this script fills
-BLOCK_PAGES = tuple(ROOT / "docs" / n for n in ("slit.md", "lbm.md", "deviations.md"))
+BLOCK_PAGES = tuple(ROOT / "docs" / n for n in ("slit.md", "lbm.md", "deviations.md", "bim.md"))
 #: a walled block: its kind, the row names (with an optional @lo-hi period range) and the body
-BLOCK = re.compile(r"<!-- (walled-steps|walled-summary|walled-twin) ([^>]*?) -->\n.*?<!-- /\1 \2 -->", re.S)
+BLOCK = re.compile(r"<!-- (walled-steps|walled-summary|walled-twin|walled-bim) ([^>]*?) -->\n.*?<!-- /\1 \2 -->",
+                   re.S)
 
 
 def edge_over_r0(subdivisions: int) -> float:
@@ -269,6 +270,43 @@ def orbit_table(table: dict, by: dict) -> list[str]:
     return out
 
 
+#: the fixed-edge pairs of the slit series (grid r0, mesh nodes): the same mesh edge in dx (~0.58) at two grids
+FIXED_EDGE = ((4.5, 642), (9.0, 2562))
+
+
+def ib_against_bim(rows: list[dict]) -> list[str]:
+    """The immersed boundary's forward v/u~ (period 1, from the same start) along the fixed-edge slit series,
+    its first-order extrapolation in 1/r0 (the immersed boundary's order, Mori 2008; two grids, so the order is
+    assumed, not observed) and the boundary-integral value of the same point; and the same for the step."""
+    out = ["| C1 | slit, r0 = 4.5 (642) | slit, r0 = 9 (2562) | first order in 1/r0 (2 x r0 9 - r0 4.5) | bim row "
+           "(nodes) | bim | extrapolated - bim | step P5-12: slit 4.5; 9; extrapolated | bim step P5-12 |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    bims = [d for d in rows if d["engine"] == "bim" and d["A"] == 4 and d["v_half"].size]
+    for b in sorted(bims, key=lambda d: (d["C1"], d["nodes"])):
+        pair = []
+        for r0, nodes in FIXED_EDGE:
+            cands = [d for d in rows if d["engine"] == "slit" and abs(d["C1"] - b["C1"]) < 1e-6 and d["r0"] == r0
+                     and d["nodes"] == nodes and d["kernel"] == "peskin4" and d["A"] == 4
+                     and abs(d["chi"] - b["chi"]) < 0.02 and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0
+                     and d["v_half"].size]
+            if cands:
+                pair.append(max(cands, key=lambda d: d["periods"]))
+        if len(pair) < 2:
+            continue
+        (a, c), vb = pair, b["v_half"][0]
+        va, vc = a["v_half"][0], c["v_half"][0]
+        # v(r0) = v_inf - k / r0 through the two grids (r0 = 4.5, 9): v_inf = 2 v(9) - v(4.5)
+        v_inf = 2.0 * vc - va
+        wa, wc, wb = window(a["dx"], *WINDOW), window(c["dx"], *WINDOW), window(b["dx"], *WINDOW)
+        steps = (f"{wa[0]:+.4f}; {wc[0]:+.4f}; {2 * wc[0] - wa[0]:+.4f}" if wa and wc else "")
+        out.append(f"| {b['C1']:g} | {va:.5f} (`{a['case']}`) | {vc:.5f} (`{c['case']}`) | {v_inf:.5f} | "
+                   f"`{b['case']}` ({b['nodes']}) | {vb:.5f} | {v_inf - vb:+.5f} | {steps} | "
+                   f"{'' if wb is None else format(wb[0], '+.4f')} |")
+    if len(out) == 2:
+        out.append("| (no bim row with both fixed-edge slit rows yet) | | | | | | | | |")
+    return out
+
+
 def start_transient(rows: list[dict]) -> list[str]:
     """The paper's protocol at the stiff end: where the 3-period mean from rest is negative while the long run
     settles positive."""
@@ -417,12 +455,20 @@ def shape_growth(base: str, twin: str, row: dict, runs_dir: Path) -> str | None:
             f"{t[i1] / period:.1f} periods.")
 
 
+def bim_block(by: dict, tokens: list[str]) -> list[str]:
+    """A ``<!-- walled-bim beside -->`` block: the bim rows beside the slit rows (:func:`bim_beside_slit`);
+    ``<!-- walled-bim first-order -->``: the immersed boundary's extrapolation against them
+    (:func:`ib_against_bim`)."""
+    rows = list(by.values())
+    return {"beside": bim_beside_slit, "first-order": ib_against_bim}[tokens[0]](rows)
+
+
 def fill_blocks(text: str, by: dict) -> str:
     """``text`` with every walled block's body recomputed from the rows ``by`` (case -> described row)."""
     def body(m):
         kind, names = m.group(1), m.group(2)
-        lines = {"walled-steps": steps_block, "walled-summary": summary_block,
-                 "walled-twin": twin_block}[kind](by, names.split())
+        lines = {"walled-steps": steps_block, "walled-summary": summary_block, "walled-twin": twin_block,
+                 "walled-bim": bim_block}[kind](by, names.split())
         return f"<!-- {kind} {names} -->\n" + "\n".join(lines) + f"\n<!-- /{kind} {names} -->"
     return BLOCK.sub(body, text)
 
@@ -472,6 +518,15 @@ def page(table: dict | None = None) -> str:
              "start; the step compares the whole method over the common periods. The slit rows of another mesh "
              "than the bim row's differ by the mesh too (its ratio on the slit engine: \"The mesh at a fixed grid\" "
              "above).", "", *bim_beside_slit(rows), "",
+             "### The immersed boundary's first order against the boundary integral", "",
+             f"Along the fixed-edge slit series (the mesh edge {edges[3] * 4.5:.2f} dx with 642 nodes at r0 = 4.5, "
+             f"{edges[4] * 9.0:.2f} dx with 2562 at r0 = 9) the immersed boundary converges at first order in the grid (Mori 2008); its extrapolation "
+             "through the two grids is set beside the boundary integral's value of the same point, which has no "
+             "kernel. With two grids the order is assumed, not observed: the agreement of the forward v/u~ tests "
+             "that assumption and the bim engine together. The step is a difference of two nearly equal strokes and "
+             "is mesh-sensitive on both engines (the bim rows' mesh differs from the slit rows'): its columns are "
+             "for the record, not an agreement test, until the bim rows reach the slit rows' meshes.", "",
+             *ib_against_bim(rows), "",
              "## Periodic orbits found directly", "",
              "`softprop orbit` (docs/orbit.md: hookstep Newton-Krylov on the period map of the node positions, "
              "translations in x and z factored out) started from a long plain run's last state (`start_from`). "
