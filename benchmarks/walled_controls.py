@@ -128,13 +128,15 @@ CASES = {
     # enter the step at C1 = 0.03); half_C2 is within 0.5% of the healthy cell's C1
     "half_sickle": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "periods": 8},
     # the soft side on both engines on equal footing (issue 38 item 6): the lattice as long as the slit rows
-    # (slit_r45_C12_long: 46 periods; slit_sickle_40: 40), from the same start (the rest shape at the box centre;
-    # the lattice fluid's start-up, 4 w^2 / (pi^2 nu) ~ 120 steps, is 0.7% of the forward section), and at half
-    # the Reynolds number (the slit engine has none: is inertia the difference?). The lattice folders are not
-    # committed between sessions but as run states of an unfinished case (7.5 MB of float32 PDFs)
-    "half_C12_46": {"preset": "half", "periods": 46},
-    "half_sickle_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "periods": 40},
-    "half_C12_Re_half_40": {"preset": "half", "Re": 0.2256, "periods": 40},
+    # (slit_r45_C12_long: 46 periods; slit_sickle_40: 40) from the slit's start state: the rest shape at the box
+    # centre in the periodic flow of the waveform (start = periodic; half_long's fluid at rest steps 17% further
+    # in period 1 than the slit and leaves it from period 4), and at half the Reynolds number (the slit engine has
+    # none: is inertia the difference?). A lattice run folder is committed only while its case is unfinished
+    # (11 MB of float32 PDFs)
+    "half_C12_periodic_46": {"preset": "half", "start": "periodic", "periods": 46},
+    "half_sickle_periodic_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "start": "periodic",
+                                "periods": 40},
+    "half_C12_Re_half_periodic_40": {"preset": "half", "Re": 0.2256, "start": "periodic", "periods": 40},
 }
 #: the slit engine's cases (their ``engine`` key added below: :data:`CASES` holds them as every other case)
 SLIT_CASES = {

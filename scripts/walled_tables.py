@@ -180,9 +180,10 @@ SOFT_PAIRS = (("C1 = 0.12", "slit_r45_C12_long", "half_long", SOFT_WINDOW[1]),
               ("C1 = 0.12, A = 1", "slit_r45_C12_A1_long", "half_A1_long", SOFT_WINDOW[1]),
               ("C1 = 0.09", "slit_f5_C09", "half_C09", SOFT_WINDOW[1]),
               ("sickle cell", "slit_sickle", "half_sickle", SOFT_WINDOW[1]),
-              ("C1 = 0.12, equal length", "slit_r45_C12_long", "half_C12_46", None),
-              ("C1 = 0.12, lattice at Re / 2", "slit_r45_C12_long", "half_C12_Re_half_40", None),
-              ("sickle cell, equal length", "slit_sickle_40", "half_sickle_40", None))
+              ("C1 = 0.12, equal length, same start", "slit_r45_C12_long", "half_C12_periodic_46", None),
+              ("C1 = 0.12, same start, lattice at Re / 2", "slit_r45_C12_long", "half_C12_Re_half_periodic_40",
+               None),
+              ("sickle cell, equal length, same start", "slit_sickle_40", "half_sickle_periodic_40", None))
 
 
 def soft_side(rows: list[dict]) -> list[str]:
