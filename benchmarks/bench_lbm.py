@@ -85,7 +85,11 @@ def measure(shape, steps, streaming, precision, threads, bw, target="cpu"):
     mlups = nodes * steps / (time.perf_counter() - t) / 1e6
     mlups_k = nodes * steps / ch.kernel_seconds(steps) / 1e6
     # with the immersed-boundary coupling of one 642-node RBC (forces, spreading, interpolation, move): the
-    # lattice engine as a run builds it (engines.lbm.make), the paper's cell at r0 = min(9, 0.4 ny)
+    # lattice engine as a run builds it (engines.lbm.make), the paper's cell at r0 = min(9, 0.4 ny), its steps
+    # timed by the engine's own measurement (engines.lbm.measure_mlups: the coupled step without the run loop's
+    # sampling; since 2026-12-24, before which a core.loop.run period was timed). The bare channel goes first:
+    # two full lattices at once would double the memory of a large or GPU shape
+    del ch
     run_cfg = resolve_rbc_lbm({"Sx": Sx, "ny": ny, "Sz": Sz, "r0": min(9.0, 0.4 * ny), "streaming": streaming,
                                "precision": precision, "backend": target})
     mlups_ib = measure_mlups(run_cfg, steps, threads=threads)

@@ -221,6 +221,11 @@ SLIT_CASES = {
     # the long-run mean over the wandering (decision 39)
     "slit_S1_C06_T174_40": {"preset": "half", "C1": 0.06, "T1_over_tR": 174.0, "integrator": "heun", "periods": 40},
     "slit_sickle_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "integrator": "heun", "periods": 40},
+    # the fixed-edge point at r0 = 9 at the confinement of r0 = 4.5: preset half rounds 2w to whole nodes, so its
+    # r0 = 9 rows have ny = 47 (chi 0.383) where r0 = 4.5 has 24 (0.375); one period at ny = 48 (chi 0.375) gives
+    # the forward v/u~ of the same point at both grids (the immersed boundary's first order against bim)
+    "slit_r9_C03_m2562_chi375": {"preset": "half", "r0": 9.0, "chi": 0.375, "C1": 0.03, "integrator": "rkc2",
+                                 "subdivisions": 4, "periods": 1},
 }
 CASES.update({name: {"engine": "slit", **case} for name, case in SLIT_CASES.items()})
 CASES.update({
@@ -235,6 +240,8 @@ CASES.update({
 STUDIES = Path(__file__).resolve().parent.parent / "studies"
 #: the base of the slit cases (:data:`SLIT_CASES`): the engine only (the table's ``bases``)
 SLIT_BASE = {"engine": "slit"}
+#: the base of the boundary-integral cases (``bim_*``): the engine only
+BIM_BASE = {"engine": "bim"}
 
 
 def params_of(name: str) -> dict:
@@ -388,7 +395,8 @@ def write_table(results: list[Path], path: Path) -> None:
                      "the cases' parameters are its CASES over its BASE (SLIT_BASE for SLIT_CASES); runs of "
                      "2026-12-16/24 on a 2-core CPU (docs/lbm.md, docs/slit.md, studies/); the orbits are "
                      "`softprop orbit` searches kept in studies/orbits/NAME (docs/orbit.md)", "base": BASE,
-           "bases": {"lbm": BASE, "slit": SLIT_BASE}, "rows": rows, "orbits": dict(sorted(orbits.items()))}
+           "bases": {"lbm": BASE, "slit": SLIT_BASE, "bim": BIM_BASE}, "rows": rows,
+           "orbits": dict(sorted(orbits.items()))}
     write_text(path, json.dumps(doc, indent=1) + "\n")
     print(f"{path}: {len(rows)} runs, {len(orbits)} orbit searches")
 

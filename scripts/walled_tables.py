@@ -3,11 +3,13 @@
     python scripts/walled_tables.py            # rewrites docs/walled-tables.md from softprop/data/walled_study.json
     python scripts/walled_tables.py --check    # exit 1 if the page is not what the table gives (the test does this)
 
-It also fills the walled blocks of the other pages (docs/slit.md, docs/lbm.md, docs/deviations.md), so that no
-walled number in the docs is typed: a block ``<!-- walled-steps CASE CASE ... -->`` ... ``<!-- /walled-steps ... -->``
-becomes the per-period steps of those rows (``CASE@13-24`` for other periods than 1-12), and ``<!-- walled-summary
-CASE ... -->`` their one-protocol summary (paper, P5-12, last 8, settled, drift). The markers name the rows, the
-script writes the numbers.
+It also fills the walled blocks of the other pages (docs/slit.md, docs/lbm.md, docs/deviations.md, docs/bim.md),
+so that no walled number in the docs is typed: a block ``<!-- walled-steps CASE CASE ... -->`` ...
+``<!-- /walled-steps ... -->`` becomes the per-period steps of those rows (``CASE@13-24`` for other periods than
+1-12), ``<!-- walled-summary CASE ... -->`` their one-protocol summary (paper, P5-12, last 8, settled, drift),
+``<!-- walled-twin BASE TWIN -->`` a twin's divergence from its base, and ``<!-- walled-bim beside -->`` /
+``<!-- walled-bim first-order -->`` the boundary-integral rows beside the slit rows and the immersed boundary's
+first-order extrapolation against them. The markers name the rows, the script writes the numbers.
 
 Every number on the page is computed here from the rows' per-period steps (``dx_over_d0``) and their end volume
 change; nothing is typed. One protocol is applied to every row (issue 38 item 5), so that rows of different lengths
@@ -279,16 +281,18 @@ def ib_against_bim(rows: list[dict]) -> list[str]:
     """The immersed boundary's forward v/u~ (period 1, from the same start) along the fixed-edge slit series,
     its first-order extrapolation in 1/r0 (the immersed boundary's order, Mori 2008; two grids, so the order is
     assumed, not observed) and the boundary-integral value of the same point; and the same for the step."""
-    out = ["| C1 | slit, r0 = 4.5 (642) | slit, r0 = 9 (2562) | first order in 1/r0 (2 x r0 9 - r0 4.5) | bim row "
-           "(nodes) | bim | extrapolated - bim | step P5-12: slit 4.5; 9; extrapolated | bim step P5-12 |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    out = ["| C1 | chi | slit, r0 = 4.5 (642) | slit, r0 = 9 (2562) | first order in 1/r0 (2 x r0 9 - r0 4.5) | bim "
+           "row (nodes) | bim | extrapolated - bim | step P5-12: slit 4.5; 9; extrapolated | bim step P5-12 |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     bims = [d for d in rows if d["engine"] == "bim" and d["A"] == 4 and d["v_half"].size]
     for b in sorted(bims, key=lambda d: (d["C1"], d["nodes"])):
         pair = []
         for r0, nodes in FIXED_EDGE:
             cands = [d for d in rows if d["engine"] == "slit" and abs(d["C1"] - b["C1"]) < 1e-6 and d["r0"] == r0
                      and d["nodes"] == nodes and d["kernel"] == "peskin4" and d["A"] == 4
-                     and abs(d["chi"] - b["chi"]) < 0.02 and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0
+                     # the same confinement: preset half's r0 = 9 rows have ny = 47 (chi 0.383), and v/u~ moves by
+                     # ~0.5 per unit chi there (r0 = 4.5: chi 0.375 -> 0.5), more than the grid's first order
+                     and abs(d["chi"] - b["chi"]) < 1e-3 and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0
                      and d["v_half"].size]
             if cands:
                 pair.append(max(cands, key=lambda d: d["periods"]))
@@ -300,11 +304,11 @@ def ib_against_bim(rows: list[dict]) -> list[str]:
         v_inf = 2.0 * vc - va
         wa, wc, wb = window(a["dx"], *WINDOW), window(c["dx"], *WINDOW), window(b["dx"], *WINDOW)
         steps = (f"{wa[0]:+.4f}; {wc[0]:+.4f}; {2 * wc[0] - wa[0]:+.4f}" if wa and wc else "")
-        out.append(f"| {b['C1']:g} | {va:.5f} (`{a['case']}`) | {vc:.5f} (`{c['case']}`) | {v_inf:.5f} | "
-                   f"`{b['case']}` ({b['nodes']}) | {vb:.5f} | {v_inf - vb:+.5f} | {steps} | "
+        out.append(f"| {b['C1']:g} | {b['chi']:.3f} | {va:.5f} (`{a['case']}`) | {vc:.5f} (`{c['case']}`) | "
+                   f"{v_inf:.5f} | `{b['case']}` ({b['nodes']}) | {vb:.5f} | {v_inf - vb:+.5f} | {steps} | "
                    f"{'' if wb is None else format(wb[0], '+.4f')} |")
     if len(out) == 2:
-        out.append("| (no bim row with both fixed-edge slit rows yet) | | | | | | | | |")
+        out.append("| (no bim row with both fixed-edge slit rows at its confinement yet) | | | | | | | | | |")
     return out
 
 
@@ -322,6 +326,19 @@ def start_transient(rows: list[dict]) -> list[str]:
     return out
 
 
+def _tracked(folder: Path) -> set[Path] | None:
+    """The files under ``folder`` that git tracks (staged ones included), or None outside a git work tree."""
+    import subprocess
+
+    try:
+        r = subprocess.run(["git", "ls-files", "-z", "--", str(folder)], cwd=ROOT, capture_output=True, timeout=60)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if r.returncode != 0:
+        return None
+    return {(ROOT / f).resolve() for f in r.stdout.decode().split("\0") if f}
+
+
 def in_progress(runs_dir: Path | None = None) -> list[str]:
     """The unfinished runs of the study (committed checkpoints in studies/walled_runs/ short of their case's
     periods): the steps of their periods so far, from each checkpoint's stroboscopic centre positions."""
@@ -329,11 +346,13 @@ def in_progress(runs_dir: Path | None = None) -> list[str]:
     from benchmarks.walled_controls import CASES, params_of
 
     runs_dir = ROOT / "studies" / "walled_runs" if runs_dir is None else runs_dir
+    tracked = _tracked(runs_dir)
     out = ["| case | periods done / planned | r0 | nodes | kernel | steps so far (d0 per period) |",
            "| --- | --- | --- | --- | --- | --- |"]
     for d in sorted(runs_dir.iterdir()) if runs_dir.is_dir() else []:
         ck = d / "checkpoint.npz"
-        if d.name not in CASES or not ck.exists():
+        # a run started here but not committed is not on the page: a clean clone (CI) has no such checkpoint
+        if d.name not in CASES or not ck.exists() or (tracked is not None and ck.resolve() not in tracked):
             continue
         with np.load(ck) as a:
             done, strobe = int(a["period"]), np.asarray(a["strobe_x"], float)

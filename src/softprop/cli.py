@@ -475,10 +475,14 @@ def _print_summary(s: dict) -> None:
                + (f", {s['mlups']:.1f} MLUPS" if s["mlups"] is not None else ""))
     info = s.get("engine_info") or {}
     if info:
-        def shown(v):
-            return f"{v:.4g}" if isinstance(v, float) else ("x".join(map(str, v)) if isinstance(v, list) else str(v))
+        iu = ((s.get("units") or {}).get("keys") or {}).get("engine_info") or {}
 
-        typer.echo(f"  {s['engine']}: " + ", ".join(f"{k} {shown(v)}" for k, v in info.items() if v is not None))
+        def shown(k, v):
+            text = f"{v:.4g}" if isinstance(v, float) else ("x".join(map(str, v)) if isinstance(v, list) else str(v))
+            unit = iu.get(k)
+            return f"{text} {unit}" if isinstance(unit, str) and unit != "1" else text
+
+        typer.echo(f"  {s['engine']}: " + ", ".join(f"{k} {shown(k, v)}" for k, v in info.items() if v is not None))
     units = s.get("units") or {}
     if units.get("si"):
         from softprop.units import ureg

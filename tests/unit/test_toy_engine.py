@@ -73,9 +73,10 @@ def build(cfg):
     particle = cfg.make_particle()
     wf = cfg.make_waveform()
     system = FreeDraining(particle, wf, 0.5 * cfg.ny, cfg.eta)
-    return quasi_steady_run(cfg, quasi_steady_engine(cfg, ToyEngine, system, particle, wf), {"toy_zeta": system.zeta},
+    # a new engine's own quantities go into engine_info only (decision 56), with their units
+    return quasi_steady_run(cfg, quasi_steady_engine(cfg, ToyEngine, system, particle, wf),
                             own={"zeta": system.zeta, "settle_time": 2.0 * cfg.t_R},
-                            own_dims={"zeta": None, "settle_time": "time"})
+                            own_dims={"zeta": "rho dx+3 dt-1", "settle_time": "time"})
 
 
 SPEC = engines.EngineSpec(name=NAME, label="free draining", method_label="Toy", builder=build,
@@ -106,11 +107,14 @@ def test_the_toy_runs_through_softprop_run_and_reports_its_key(toy, tmp_path):
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
     assert s["engine"] == NAME and s["method"] == NAME and s["params"]["engine"] == NAME
-    assert s["lattice"]["toy_zeta"] > 0 and s["mlups"] is None
+    assert s["mlups"] is None and "zeta" not in s["lattice"]
     # the engine's own block, with the units it declared: core names none of its keys
     info, units = s["engine_info"], s["units"]["keys"]["engine_info"]
-    assert info["zeta"] == s["lattice"]["toy_zeta"] and info["rhs_evaluations"] == s["rhs_evaluations"] > 0
-    assert units["settle_time"] == "dt" and units["dt"] == "dt" and units["zeta"] is None and set(units) == set(info)
+    assert info["zeta"] > 0 and info["rhs_evaluations"] == s["rhs_evaluations"] > 0
+    # the stages of the scheme the run took (schema 3's block names only the stabilised scheme's)
+    assert info["integrator"] == s["lattice"]["integrator"] and info["grid"] == [48, 24, 48]
+    assert info["stages"] == (s["lattice"]["stages"] if info["integrator"] == "rkc2" else 2)
+    assert units["settle_time"] == "dt" and units["dt"] == "dt" and units["grid"] == "dx" and set(units) == set(info)
     # free draining: the cell is carried by the flow at nearly the centre-line speed, forward then backward
     v_fwd, v_bwd = s["v_over_u"]
     assert 0.8 < v_fwd <= 1.0 and 0.8 < v_bwd <= 1.0

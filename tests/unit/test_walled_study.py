@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from benchmarks.walled_controls import BASE, CASES, SLIT_BASE, params_of
+from benchmarks.walled_controls import BASE, BIM_BASE, CASES, SLIT_BASE, params_of
 from softprop.analysis.observables import stroke_fraction
 from softprop.cli import app
 from softprop.apps.experiments import walled
@@ -14,7 +14,7 @@ from softprop.apps.experiments import walled
 
 def test_packaged_rows_are_cases_of_the_benchmark_with_their_parameters():
     data = walled.load()
-    assert data["base"] == BASE and data["bases"] == {"lbm": BASE, "slit": SLIT_BASE}
+    assert data["base"] == BASE and data["bases"] == {"lbm": BASE, "slit": SLIT_BASE, "bim": BIM_BASE}
     for case, row in data["rows"].items():
         assert case in CASES, case
         assert row["params"] == params_of(case), case

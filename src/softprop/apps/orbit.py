@@ -1114,6 +1114,9 @@ def start_state(pm: PeriodMap, folder: str) -> tuple[np.ndarray, int]:
         arrays, meta = ckpt_io.read(path, engine=pm.engine.name)
     except ValueError as e:
         raise ParameterError("start_from", f"{path}: {e}") from None
+    if meta.get("base_hash") is None:
+        raise ParameterError("start_from", f"{path} was written before run checkpoints named their configuration "
+                                           "(no base_hash): rerun or extend it with this softprop first")
     if meta.get("base_hash") != ckpt_io.base_hash(pm.params):
         raise ParameterError("start_from", f"{path} is a run of another configuration (its parameters differ from "
                                            "this search's in more than the number of periods)")

@@ -13,7 +13,7 @@ reads a schema-3 or -4 summary unchanged (keys were only added); :func:`units_bl
 schema-2 summary, which has no such block.
 
 ``engine_info`` is the engine's own block (as HOOMD's loggable quantities): what the engine's ``build`` reports
-(:attr:`softprop.engines.protocol.Built.info`) with the units it declares, e.g. the lattice's MLUPS and layout,
+(:attr:`softprop.engines.protocol.Built.info`) with the units it declares, e.g. the lattice's layout,
 a quasi-steady engine's scheme, stages and step, the boundary integral's split. Core names none of its keys. The
 older engine-specific top-level keys (``mlups``, ``lattice``, ``rhs_evaluations``) stay for the readers of
 schema 3 and the committed studies (decision 56); a new engine reports what is its own in ``engine_info`` only.
@@ -92,7 +92,7 @@ def _unit(dim, length: str, time_: str):
     """The unit string of dimension ``dim`` in a system's symbols (a dict: per key)."""
     if isinstance(dim, dict):
         return {k: _unit(v, length, time_) for k, v in dim.items()}
-    return {"length": length, "time": time_, "length-1": f"{length}-1", "rate": f"{time_}-1"}.get(dim, dim)
+    return {"length": length, "time": time_, "length-1": f"{length}-1"}.get(dim, dim)
 
 
 #: the SI unit of a key of the SI commands' JSON (sort, design) by the suffix of its name, longest first

@@ -80,7 +80,7 @@ def build(cfg) -> Built:
     engine = make(cfg)
     op = engine.system.op
     return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff},
-                            own={"alpha": op.alpha, "cutoff": op.cutoff, "local_range": op.cutoff / op.alpha,
+                            own={"alpha": op.alpha, "cutoff": op.cutoff, "local_range": op.rc,
                                  "volume_correction": engine.system.volume_correction},
                             own_dims={"alpha": "length-1", "cutoff": "1", "local_range": "length",
                                        "volume_correction": None})

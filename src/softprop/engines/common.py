@@ -120,7 +120,7 @@ def quasi_steady_engine(cfg: RbcLbmConfig, engine_cls, system, particle, wf):
 
 
 #: the dimensions of the ``engine_info`` keys every quasi-steady walled engine reports (:func:`quasi_steady_run`)
-QUASI_STEADY_INFO_DIMS = {"integrator": None, "stages": "1", "dt": "time", "dt_over_tR": "1", "grid": None,
+QUASI_STEADY_INFO_DIMS = {"integrator": None, "stages": "1", "dt": "time", "dt_over_tR": "1", "grid": "length",
                           "rhs_evaluations": "1", "rhs_per_period": "1"}
 
 
@@ -135,17 +135,20 @@ def quasi_steady_run(cfg: RbcLbmConfig, engine, info: dict | None = None, own: d
 
     particle = engine.particle
     wf = engine.system.waveform
+    scheme = engine.scheme
+    step = {"dt": engine.dt, "dt_over_tR": engine.dt / cfg.t_R, "integrator": scheme.name}
+    # schema 3's block names the stages of the stabilised scheme only (null for heun, euler, rk4)
     block = {"groups": {k: v for k, v in groups_of(cfg).items() if k != "Re"}, "t_R_steps": cfg.t_R,
-             "nodes": cfg.Sx * cfg.ny * cfg.Sz, "dt": engine.dt, "dt_over_tR": engine.dt / cfg.t_R,
-             "integrator": engine.scheme.name, "stages": getattr(engine.scheme, "stages", None), **(info or {})}
+             "nodes": cfg.Sx * cfg.ny * cfg.Sz, **step, "stages": scheme.stages if scheme.name == "rkc2" else None,
+             **(info or {})}
 
     def extras(st) -> dict:
         return {"volume_change": particle.volume_change(st.x), "lattice": {**block, "shape": shape_block(st, particle)}}
 
     def report(st) -> dict:
-        return {"integrator": engine.scheme.name, "stages": getattr(engine.scheme, "stages", None),
-                "dt": engine.dt, "dt_over_tR": engine.dt / cfg.t_R, "grid": [cfg.Sx, cfg.ny, cfg.Sz],
-                "rhs_evaluations": int(st.n_eval),
+        # the scheme at the run's end: the stability recheck may have added RKC stages on the way
+        return {**step, "integrator": engine.scheme.name, "stages": engine.scheme.stages,
+                "grid": [cfg.Sx, cfg.ny, cfg.Sz], "rhs_evaluations": int(st.n_eval),
                 "rhs_per_period": st.n_eval / st.period if st.period > 0 else None, **(own or {})}
 
     return Built(engine, wf, loop_options(cfg), walled_regime(cfg, particle, wf), extras=extras,

@@ -254,7 +254,7 @@ def build(cfg) -> Built:
     """The lattice run of ``cfg``: the engine, its loop settings (the fluid's and the membrane's checks at one
     interval), the regime, the summary's ``mlups`` and ``lattice`` block (groups, Mach number, node updates,
     the shape at the section ends) and its ``engine_info`` (the fluid's layout, collision, kernel, drive, Mach
-    number and speed)."""
+    number and node updates)."""
     from softprop.engines.common import loop_options, shape_block, si_scale_of, walled_regime
     from softprop.config.lattice import plan
 
@@ -273,21 +273,22 @@ def build(cfg) -> Built:
                 "lattice": {**lattice, "shape": shape_block(st, particle)}}
 
     ch = engine.channel.cfg
+    # what the run computed, not how fast or on how many threads (a resumed run's engine_info is the
+    # uninterrupted one's; the speed is the top-level mlups)
     layout = {"collision": ch.collision, "tau": ch.tau, "streaming": ch.streaming, "precision": ch.precision,
-              "target": ch.target, "threads": ch.threads, "kernel": cfg.kernel, "drive": cfg.drive,
-              "grid": [cfg.Sx, cfg.ny, cfg.Sz], "mach": p["mach"]}
+              "target": ch.target, "kernel": cfg.kernel, "drive": cfg.drive, "grid": [cfg.Sx, cfg.ny, cfg.Sz],
+              "mach": p["mach"]}
 
     def info(st) -> dict:
-        return {**layout, "mlups": mlups(st), "node_updates": nodes * st.steps}
+        return {**layout, "node_updates": nodes * st.steps}
 
     return Built(engine, wf, loop_options(cfg, engine.check_every), walled_regime(cfg, particle, wf), extras=extras,
                  units={"length": "dx", "time": "dt"}, scale=si_scale_of(cfg), info=info, info_dims=LATTICE_INFO_DIMS)
 
 
 #: the dimensions of the lattice engine's ``engine_info`` keys (:func:`build`)
-LATTICE_INFO_DIMS = {"collision": None, "tau": "1", "streaming": None, "precision": None, "target": None,
-                     "threads": "1", "kernel": None, "drive": None, "grid": None, "mach": "1",
-                     "mlups": "10+6 s-1", "node_updates": "1"}
+LATTICE_INFO_DIMS = {"collision": None, "tau": "time", "streaming": None, "precision": None, "target": None,
+                     "kernel": None, "drive": None, "grid": "length", "mach": "1", "node_updates": "1"}
 
 
 def measure_mlups(cfg, steps: int = 40, threads: int | None = None) -> float:
@@ -306,9 +307,11 @@ def measure_mlups(cfg, steps: int = 40, threads: int | None = None) -> float:
     try:
         for n in range(2):
             x = eng.step(float(n), x, float(cfg.T1)).x
+        eng.channel.synchronize()
         t0 = time.perf_counter()
         for n in range(2, steps + 2):
             x = eng.step(float(n), x, float(cfg.T1)).x
+        eng.channel.synchronize()  # a GPU's kernels run asynchronously: time them to their end
     except StepFailure as e:
         # the explicit membrane update is unstable for these lattice moduli (they grow as nu^2 at fixed groups)
         raise SimulationError(f"these lattice values are unstable ({e}) within the {steps + 2} steps of the "

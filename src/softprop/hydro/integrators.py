@@ -18,6 +18,8 @@ import numpy as np
 class Scheme:
     name = "scheme"
     order = 0
+    #: right-hand sides per step (an adaptive scheme's per attempted step; RKC2's per instance)
+    stages = 0
     adaptive = False
     #: the stability interval (-stability, 0] of h * lambda on the negative real axis (None: not a fixed bound)
     stability = None
@@ -31,6 +33,7 @@ class Euler(Scheme):
 
     name = "euler"
     order = 1
+    stages = 1
     stability = 2.0
 
     def step(self, f, t, x, h, k1=None):
@@ -44,6 +47,7 @@ class Heun(Scheme):
 
     name = "heun"
     order = 2
+    stages = 2
     stability = 2.0
 
     def step(self, f, t, x, h, k1=None):
@@ -58,6 +62,7 @@ class RK4(Scheme):
 
     name = "rk4"
     order = 4
+    stages = 4
     stability = 2.785
 
     def step(self, f, t, x, h, k1=None):
@@ -74,6 +79,7 @@ class DormandPrince(Scheme):
 
     name = "dopri5"
     order = 5
+    stages = 7  # six new right-hand sides per accepted step (first same as last)
     adaptive = True
     c = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
     a = [

@@ -143,7 +143,7 @@ def capsule_lbm_vs_stokes(C: float = 0.5, ny: int = 60, Sx: int = 64, Sz: int = 
     # lattice Boltzmann
     wf = Steady(u, float(duration))
     lopts = DriverOptions(samples_per_period=20, snapshot_every=20, check_every=50)
-    eng = make(cfg, particle=p, origin=(0.5 * Sx, 0.0, 0.5 * Sz), waveform=wf)
+    eng = make(cfg, particle=p, origin=(0.5 * Sx, 0.0, 0.5 * Sz), waveform=wf, threads=1)
     st = run(eng, wf, 1, lopts)
     U = ImmersedBoundary(ny).interpolate(eng.channel.velocity, st.x)
     lbm = {"v_over_u": float(U[0].mean() / u), "dy_over_d0": float((st.x[1].max() - st.x[1].min()) / p.d0)}
