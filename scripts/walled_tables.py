@@ -135,9 +135,9 @@ def resolution(rows: list[dict]) -> list[str]:
         if not series:
             continue
         out += [f"**C1 = {c1:g}** (slit, 642 nodes: the mesh edge grows with r0)", "",
-                "| r0 | edge/dx | longest run | periods | paper (P1-3) | P5-12 | difference to the coarser grid "
+                "| r0 | chi | edge/dx | longest run | periods | paper (P1-3) | P5-12 | difference to the coarser grid "
                 "(P5-12) | last 8 ± sem | settled |",
-                "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         prev, diffs = None, []
         for d in series:
             w = d["window"]
@@ -145,7 +145,8 @@ def resolution(rows: list[dict]) -> list[str]:
             if diff is not None:
                 diffs.append(diff)
             s = d["last"]
-            out.append(f"| {d['r0']:g} | {d['edge_dx']:.2f} | `{d['case']}` | {d['periods']} | {_f(d['paper'])} | "
+            out.append(f"| {d['r0']:g} | {d['chi']:.3f} | {d['edge_dx']:.2f} | `{d['case']}` | {d['periods']} | "
+                       f"{_f(d['paper'])} | "
                        f"{_pm(w)} | {_f(diff)} | {s['mean']:+.4f} ± {s['sem']:.4f} | "
                        f"{'yes' if s['settled'] else 'no'} |")
             prev = d
@@ -517,7 +518,10 @@ def page(table: dict | None = None) -> str:
              f"`_40`, `_45`: the longer row repeats the shorter one's periods).", "",
              "## The resolution series (slit engine)", "",
              "At a fixed 642-node mesh the grid and the mesh are refined together only in the sense that the mesh "
-             "edge in dx grows with r0; these are not continuum series. The presets hold `kV_over_kS` (kV/kS in "
+             "edge in dx grows with r0; these are not continuum series. Nor is the confinement held: the channel "
+             "is a whole number of nodes, so chi moves along each series (its column), and the forward v/u~ falls "
+             "steeply with chi (the chi = 0.375 and 0.5 rows at r0 = 4.5 in \"Every row\"): the chi shift at r0 = "
+             "6.75 and 9 moves v/u~ by about as much as the grid's own difference there. The presets hold `kV_over_kS` (kV/kS in "
              "lattice units) fixed, so the dimensionless volume stiffness kV r0/kS grows with r0 (decision 44: "
              "doubling it moves the step at r0 = 4.5 by 0.2% after period 1).", "", *resolution(rows),
              "## The mesh at a fixed grid", "",
