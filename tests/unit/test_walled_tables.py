@@ -28,7 +28,7 @@ def test_a_changed_row_makes_the_page_stale_and_moves_its_numbers():
     after = mod.page(table)
     assert after != before
     # every window of the row moves by the shift: the page is computed, not typed
-    line = next(ln for ln in after.splitlines() if ln.startswith("| 4.5 | 0.58 | `slit_r45_C03_48`"))
+    line = next(ln for ln in after.splitlines() if ln.startswith("| 4.5 | 0.375 | 0.58 | `slit_r45_C03_48`"))
     assert "+0.0233 ± 0.0012" in line and "+0.0339 ± 0.0003" in line
 
 
