@@ -283,8 +283,9 @@ def ib_against_bim(rows: list[dict]) -> list[str]:
     its first-order extrapolation in 1/r0 (the immersed boundary's order, Mori 2008; two grids, so the order is
     assumed, not observed) and the boundary-integral value of the same point; and the same for the step."""
     out = ["| C1 | chi | slit, r0 = 4.5 (642) | slit, r0 = 9 (2562) | first order in 1/r0 (2 x r0 9 - r0 4.5) | bim "
-           "row (nodes) | bim | extrapolated - bim | step P5-12: slit 4.5; 9; extrapolated | bim step P5-12 |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "row (nodes) | bim | extrapolated - bim | order that would meet bim | step P5-12: slit 4.5; 9; "
+           "extrapolated | bim step P5-12 |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     bims = [d for d in rows if d["engine"] == "bim" and d["A"] == 4 and d["v_half"].size]
     for b in sorted(bims, key=lambda d: (d["C1"], d["nodes"])):
         pair = []
@@ -303,13 +304,16 @@ def ib_against_bim(rows: list[dict]) -> list[str]:
         va, vc = a["v_half"][0], c["v_half"][0]
         # v(r0) = v_inf - k / r0 through the two grids (r0 = 4.5, 9): v_inf = 2 v(9) - v(4.5)
         v_inf = 2.0 * vc - va
+        # the order p whose two-grid extrapolation v(9) + (v(9) - v(4.5)) / (2^p - 1) is the bim value
+        order = (math.log2(1.0 + (vc - va) / (vb - vc)) if (vb - vc) * (vc - va) > 0 else None)
         wa, wc, wb = window(a["dx"], *WINDOW), window(c["dx"], *WINDOW), window(b["dx"], *WINDOW)
         steps = (f"{wa[0]:+.4f}; {wc[0]:+.4f}; {2 * wc[0] - wa[0]:+.4f}" if wa and wc else "")
         out.append(f"| {b['C1']:g} | {b['chi']:.3f} | {va:.5f} (`{a['case']}`) | {vc:.5f} (`{c['case']}`) | "
-                   f"{v_inf:.5f} | `{b['case']}` ({b['nodes']}) | {vb:.5f} | {v_inf - vb:+.5f} | {steps} | "
+                   f"{v_inf:.5f} | `{b['case']}` ({b['nodes']}) | {vb:.5f} | {v_inf - vb:+.5f} | "
+                   f"{_f(order, '.2f')} | {steps} | "
                    f"{'' if wb is None else format(wb[0], '+.4f')} |")
     if len(out) == 2:
-        out.append("| (no bim row with both fixed-edge slit rows at its confinement yet) | | | | | | | | | |")
+        out.append("| (no bim row with both fixed-edge slit rows at its confinement yet) | | | | | | | | | | |")
     return out
 
 
