@@ -75,7 +75,7 @@ def describe(case: str, row: dict, edges: dict) -> dict:
             "chi": row["groups"]["chi"], "T1_over_tR": row["groups"]["T1_over_tR"], "T1": float(lat["T1"]), "A": float(lat["A"]), "r0": float(lat["r0"]),
             # the boundary integral has no immersed-boundary kernel (its rows carry the lattice key's default)
             "kernel": "-" if (lat.get("engine") == "bim") else (lat.get("kernel") or "peskin4"),
-            "nodes": 10 * 4 ** sub + 2,
+            "nodes": walled.mesh_nodes(lat),
             "edge_dx": edges[sub] * float(lat["r0"]), "periods": int(dx.size),
             "paper": float(dx[:PAPER_PERIODS].mean()) if dx.size >= PAPER_PERIODS else None,
             "window": window(dx, *WINDOW), "last": s, "volume_per_period": vol_end / dx.size, "dx": dx,
@@ -215,6 +215,15 @@ def soft_side(rows: list[dict]) -> list[str]:
     return out
 
 
+def _slit_at(b: dict, rows: list[dict]) -> list[dict]:
+    """The slit rows (peskin4) at bim row ``b``'s point: its C1, A, T1/t_R and confinement. The same chi to 1e-3:
+    preset half's r0 = 9 rows have ny = 47 (chi 0.383), and v/u~ moves by ~0.5 per unit chi there (r0 = 4.5:
+    chi 0.375 -> 0.5), more than the grid's first order between r0 = 4.5 and 9."""
+    return [d for d in rows if d["engine"] == "slit" and abs(d["C1"] - b["C1"]) < 1e-6 and d["A"] == b["A"]
+            and abs(d["chi"] - b["chi"]) < 1e-3 and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0
+            and d["kernel"] == "peskin4"]
+
+
 def bim_beside_slit(rows: list[dict]) -> list[str]:
     """Each boundary-integral row beside the slit rows of the same point (C1, chi, A, T1/t_R, r0): the forward
     v/u~ of period 1 (the same start, before any slow mode: the hydrodynamics alone) and the step over the common
@@ -225,9 +234,7 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     bims = [d for d in rows if d["engine"] == "bim"]
     for b in bims:
-        same = [d for d in rows if d["engine"] == "slit" and abs(d["C1"] - b["C1"]) < 1e-6
-                and abs(d["chi"] - b["chi"]) < 1e-3 and d["A"] == b["A"] and d["r0"] == b["r0"]
-                and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0 and d["kernel"] == "peskin4"]
+        same = [d for d in _slit_at(b, rows) if d["r0"] == b["r0"]]
         # per mesh the longest slit run
         best: dict[int, dict] = {}
         for d in same:
@@ -262,7 +269,7 @@ def orbit_table(table: dict, by: dict) -> list[str]:
         plain = by.get(base)
         mults = ", ".join(f"{m['abs']:.4f} ({m['phase']:+.2f})" for m in (o.get("multipliers") or [])[:4])
         mx = o.get("max_abs_multiplier")
-        out.append(f"| `{name}` | {o['engine']} | {lat['r0']:g} | {10 * 4 ** int(lat['subdivisions'] or 3) + 2} | "
+        out.append(f"| `{name}` | {o['engine']} | {lat['r0']:g} | {walled.mesh_nodes(lat)} | "
                    f"{o['C1']:.3f} | `{base or 'start shape'}` ({o.get('start_run_periods') or 0}) | "
                    f"{'yes' if o['converged'] else 'no'} | {o['dx_over_d0']:+.5f} | {o['residual_over_d0']:.1e} | "
                    f"{o['period_maps']} | "
@@ -290,12 +297,7 @@ def ib_against_bim(rows: list[dict]) -> list[str]:
     for b in sorted(bims, key=lambda d: (d["C1"], d["nodes"])):
         pair = []
         for r0, nodes in FIXED_EDGE:
-            cands = [d for d in rows if d["engine"] == "slit" and abs(d["C1"] - b["C1"]) < 1e-6 and d["r0"] == r0
-                     and d["nodes"] == nodes and d["kernel"] == "peskin4" and d["A"] == 4
-                     # the same confinement: preset half's r0 = 9 rows have ny = 47 (chi 0.383), and v/u~ moves by
-                     # ~0.5 per unit chi there (r0 = 4.5: chi 0.375 -> 0.5), more than the grid's first order
-                     and abs(d["chi"] - b["chi"]) < 1e-3 and abs(d["T1_over_tR"] - b["T1_over_tR"]) < 1.0
-                     and d["v_half"].size]
+            cands = [d for d in _slit_at(b, rows) if d["r0"] == r0 and d["nodes"] == nodes and d["v_half"].size]
             if cands:
                 pair.append(max(cands, key=lambda d: d["periods"]))
         if len(pair) < 2:
@@ -366,7 +368,7 @@ def in_progress(runs_dir: Path | None = None) -> list[str]:
             continue
         r0 = float(p.get("r0", 4.5))
         steps = np.diff(strobe) / (2 * r0)
-        out.append(f"| `{d.name}` | {done} / {p['periods']} | {r0:g} | {10 * 4 ** int(p.get('subdivisions', 3)) + 2} "
+        out.append(f"| `{d.name}` | {done} / {p['periods']} | {r0:g} | {walled.mesh_nodes(p)} "
                    f"| {p.get('kernel', 'peskin4')} | {', '.join(f'{v:+.4f}' for v in steps)} |")
     return out
 

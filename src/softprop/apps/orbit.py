@@ -1063,18 +1063,12 @@ KEY_DIMENSIONS = {
 
 def units_of(walled: bool) -> dict:
     """The ``units`` block of the orbit's JSON (the summary's systems and symbols)."""
-    from softprop.core.summary import UNIT_SYSTEMS
+    from softprop.core.summary import UNIT_SYSTEMS, unit_string
 
     system = "softprop-lattice" if walled else "softprop-simulation"
     length, time_ = ("dx", "dt") if walled else ("L", "T")
-
-    def unit(d):
-        if isinstance(d, dict):
-            return {k: unit(v) for k, v in d.items()}
-        return {"length": length, "time": time_}.get(d, d)
-
     return {"system": system, "symbols": dict(UNIT_SYSTEMS[system]),
-            "keys": {k: unit(d) for k, d in KEY_DIMENSIONS.items()}}
+            "keys": {k: unit_string(d, length, time_) for k, d in KEY_DIMENSIONS.items()}}
 
 
 def find_orbit(model: str, values: dict | None = None, out=None, log=None) -> dict:

@@ -82,16 +82,17 @@ def units_block(summary: dict) -> dict:
     system = unit_system(summary)
     length, time_ = _SYMBOLS[system]
 
-    keys = {k: _unit(d, length, time_) for k, d in _KEY_DIMENSIONS.items()}
+    keys = {k: unit_string(d, length, time_) for k, d in _KEY_DIMENSIONS.items()}
     # the engine's own block carries the units its engine declared (a summary before schema 4 has none)
     keys["engine_info"] = dict(((summary.get("units") or {}).get("keys") or {}).get("engine_info") or {})
     return {"system": system, "symbols": dict(UNIT_SYSTEMS[system]), "keys": keys}
 
 
-def _unit(dim, length: str, time_: str):
-    """The unit string of dimension ``dim`` in a system's symbols (a dict: per key)."""
+def unit_string(dim, length: str, time_: str):
+    """The unit string of dimension ``dim`` (``length``, ``time``, ``length-1``, a literal unit, or None) in a
+    system's symbols ``length`` and ``time``; a dict: per key. The run summary's and the orbit's JSON use it."""
     if isinstance(dim, dict):
-        return {k: _unit(v, length, time_) for k, v in dim.items()}
+        return {k: unit_string(v, length, time_) for k, v in dim.items()}
     return {"length": length, "time": time_, "length-1": f"{length}-1"}.get(dim, dim)
 
 
@@ -328,6 +329,6 @@ def summarise(*, model: str, engine, params: dict, regime: Regime, state: RunSta
     out["units"] = units_block(out)
     length, time_ = _SYMBOLS[out["units"]["system"]]
     dims = engine_info_dims or {}
-    out["units"]["keys"]["engine_info"] = {k: _unit(dims.get(k), length, time_) for k in out["engine_info"]}
+    out["units"]["keys"]["engine_info"] = {k: unit_string(dims.get(k), length, time_) for k in out["engine_info"]}
     out["provenance"] = provenance(command)
     return out
