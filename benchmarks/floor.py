@@ -143,7 +143,7 @@ def relax(params: dict, relax_tR: float, samples: int = 200) -> dict:
     x = engine.initial_positions()
     c = x.mean(axis=1, keepdims=True)
     x = np.ascontiguousarray(c + np.diag([1.0, squeeze, 1.0 / squeeze]) @ (x - c))
-    h = cfg.dt_over_tR * cfg.t_R
+    h = cfg.engine_config.dt_over_tR * cfg.t_R
     rate = system.max_rate(x)
     scheme = RKC2.for_rate(h, rate)
     n = max(samples, math.ceil(relax_tR * cfg.t_R / h))
@@ -170,7 +170,7 @@ def relax(params: dict, relax_tR: float, samples: int = 200) -> dict:
     rises = np.diff(e)
     late = np.linalg.norm(cc[-1] - cc[q]) / d0 / (t_s[-1] - t_s[q])
     return {"t_over_tR": t_s, "energy": e_s, "centre": c_s, "extent_y": dy_s, "extent_z": dz_s, "d0": d0,
-            "dt_over_tR": cfg.dt_over_tR, "stages": scheme.stages, "rate_tR": rate * cfg.t_R,
+            "dt_over_tR": cfg.engine_config.dt_over_tR, "stages": scheme.stages, "rate_tR": rate * cfg.t_R,
             "squeeze": squeeze, "energy_reference": p.energy(engine.initial_positions()),
             "energy_drop": float(e[0] - e[-1]),
             "energy_max_rise_over_drop": float(max(rises.max(), 0.0) / (e[0] - e[-1])),

@@ -36,7 +36,7 @@ def main(argv=None) -> dict:
     s = sysm.solver
     sysm.solver = SlitStokes(s.Sx, s.ny, s.Sz, s.eta, s.precision, s.workers, xz=a.xz)
     sysm._field = sysm.solver.field()
-    opts = DriverOptions(integrator=cfg.integrator, dt=eng.dt, samples_per_period=cfg.samples_per_period,
+    opts = DriverOptions(integrator=cfg.engine_config.integrator, dt=eng.dt, samples_per_period=cfg.samples_per_period,
                          snapshot_every=cfg.snapshot_every)
     params = {**cfg.as_dict(), "xz": a.xz}
     _, summ = execute(eng, wf, cfg.periods, opts, model="rbc", params=params,

@@ -137,6 +137,14 @@ CASES = {
     "half_sickle_periodic_40": {"preset": "half", "C1": 0.139, "T1_over_tR": 124.0, "start": "periodic",
                                 "periods": 40},
     "half_C12_Re_half_periodic_40": {"preset": "half", "Re": 0.2256, "start": "periodic", "periods": 40},
+    # the separating case of the soft-side difference (the start and inertia are excluded, docs/slit.md): the
+    # lattice at tau = 1 (3x the steps per period, a third of the lattice viscosity and Mach number at the same
+    # groups: the fluid solver's and the coupling's time errors shrink) from the same periodic start
+    "half_C12_tau1_periodic": {"preset": "half", "tau": 1.0, "start": "periodic", "periods": 6},
+    # ... and the same pair at r0 = 6.75 (slit_r675_C12 beside it): the time steps of both engines excluded, does
+    # their per-period difference shrink with the grid (the fluid solvers' spatial discretisation)?
+    "r675_C12_periodic": {"preset": "half", "r0": 6.75, "chi": 0.375, "C1": 0.12, "start": "periodic",
+                          "periods": 6},
 }
 #: the slit engine's cases (their ``engine`` key added below: :data:`CASES` holds them as every other case)
 SLIT_CASES = {
@@ -188,6 +196,11 @@ SLIT_CASES = {
     "slit_r9_C03_24": {"preset": "half", "r0": 9.0, "C1": 0.03, "integrator": "rkc2", "periods": 24},
     # the slow shape mode (item 2): >= 2e4 t_R (46 periods of 435 t_R) on the soft side, A = 4 and A = 1
     "slit_r45_C12_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "periods": 46},
+    # ... at a quarter of its step (0.03 t_R, its own 0.1177): the slit's time error on the soft side, the other
+    # half of the separating pair with half_C12_tau1_periodic
+    "slit_r45_C12_dt4": {"preset": "half", "C1": 0.12, "integrator": "heun", "dt_over_tR": 0.03, "periods": 6},
+    # the soft-side pair at r0 = 6.75 (r675_C12_periodic on the lattice): the slit's side
+    "slit_r675_C12": {"preset": "half", "r0": 6.75, "chi": 0.375, "C1": 0.12, "integrator": "heun", "periods": 6},
     "slit_r45_C12_A1_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "A": 1.0, "periods": 46},
     "slit_r45_C12_tilt_long": {"preset": "half", "C1": 0.12, "integrator": "heun", "tilt": 5.0, "periods": 46},
     # ... at a second resolution (r0 = 3.375: does the wandering change with the grid?) and at C1 = 0.2
@@ -235,6 +248,11 @@ CASES.update({
     **{f"bim_r45_C{tag}{m}": {"engine": "bim", "preset": "half", "C1": c1, "integrator": "rkc2",
                               **({"subdivisions": 2} if m else {}), "periods": 12}
        for tag, c1 in (("015", 0.015), ("03", 0.03), ("06", 0.06), ("12", 0.12)) for m in ("", "_m162")},
+    # the step of the time scheme (issue 41: its accuracy, the slit rows' rkc2 0.25 t_R): bim_r45_C03_m162 at half
+    # and twice its step, two periods each (its step is constant to 1e-6 d0 from period 2)
+    **{f"bim_r45_C03_m162_dt{tag}": {"engine": "bim", "preset": "half", "C1": 0.03, "integrator": "rkc2",
+                                     "subdivisions": 2, "dt_over_tR": dt, "periods": 2}
+       for tag, dt in (("0125", 0.125), ("05", 0.5))},
 })
 #: the committed long studies (finished rows and resumable run states; studies/README.md)
 STUDIES = Path(__file__).resolve().parent.parent / "studies"

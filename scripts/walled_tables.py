@@ -79,7 +79,11 @@ def describe(case: str, row: dict, edges: dict) -> dict:
             "edge_dx": edges[sub] * float(lat["r0"]), "periods": int(dx.size),
             "paper": float(dx[:PAPER_PERIODS].mean()) if dx.size >= PAPER_PERIODS else None,
             "window": window(dx, *WINDOW), "last": s, "volume_per_period": vol_end / dx.size, "dx": dx,
-            "drift": row.get("shape_drift"), "v_half": np.asarray(row.get("v_half_over_u") or [], float)}
+            "drift": row.get("shape_drift"), "v_half": np.asarray(row.get("v_half_over_u") or [], float),
+            # the step the run took (t_R): its period over its steps per period (the config's 0 is the default)
+            "dt_given": float(lat.get("dt_over_tR") or 0.0),
+            "dt_taken": dx.size * (1.0 + float(lat["A"])) * row["groups"]["T1_over_tR"] / row["steps"]
+            if row.get("steps") and lat.get("waveform", "rectangular") == "rectangular" else None}
 
 
 def _drift(d: dict, what: str) -> str:
@@ -232,7 +236,8 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
     out = ["| bim row | nodes | periods | slit row | nodes | forward v/u~, period 1 (bim; slit - bim) | common "
            "periods | bim mean ± sem | slit mean ± sem | (slit - bim) / bim |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    bims = [d for d in rows if d["engine"] == "bim"]
+    # the time-step variants are bim_dt's (their base row is the reference here)
+    bims = [d for d in rows if d["engine"] == "bim" and not d["dt_given"]]
     for b in bims:
         same = [d for d in _slit_at(b, rows) if d["r0"] == b["r0"]]
         # per mesh the longest slit run
@@ -252,6 +257,32 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
                        f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {_pm(ws)} | {_f(rel, '+.2f')} |")
     if not bims:
         out.append("| (no finished bim row yet: see \"Runs in progress\") | | | | | | | | | |")
+    return out
+
+
+def bim_dt(rows: list[dict]) -> list[str]:
+    """The boundary integral's time step: each bim row run at a given step beside its base row (the same case at
+    the default step, rkc2 0.25 t_R), per period; the base row the reference."""
+    out = ["| bim row | nodes | dt / t_R (taken) | forward v/u~, period 1 | step, period 1 | step, period 2 | "
+           "period 2: row - base | (row - base) / base |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    by = {d["case"]: d for d in rows}
+    bases = sorted({c.rsplit("_dt", 1)[0] for c, d in by.items() if d["engine"] == "bim" and d["dt_given"]})
+    for base in bases:
+        if base not in by:
+            continue
+        group = [by[base]] + sorted((d for c, d in by.items() if c.startswith(base + "_dt")),
+                                    key=lambda d: d["dt_given"])
+        b2 = by[base]["dx"][1] if by[base]["dx"].size > 1 else math.nan
+        for d in sorted(group, key=lambda d: d["dt_taken"] or 0.0):
+            p2 = d["dx"][1] if d["dx"].size > 1 else math.nan
+            v1 = d["v_half"][0] if d["v_half"].size else math.nan
+            ref = d is by[base]
+            out.append(f"| `{d['case']}` | {d['nodes']} | {d['dt_taken']:.4g} | {v1:.6f} | {d['dx'][0]:+.6f} | "
+                       f"{p2:+.6f} | {'(base)' if ref else f'{p2 - b2:+.2e}'} | "
+                       f"{'' if ref else f'{(p2 - b2) / abs(b2):+.1e}'} |")
+    if len(out) == 2:
+        out.append("| (no time-step variant of a bim row yet) | | | | | | | |")
     return out
 
 
@@ -448,11 +479,11 @@ def twin_block(by: dict, tokens: list[str]) -> list[str]:
     return out + ["", line + ("" if growth is None else " " + growth)]
 
 
-def shape_growth(base: str, twin: str, row: dict, runs_dir: Path) -> str | None:
-    """The growth of the twins' shape difference (node positions about their centroids, largest over the nodes, in
-    d0) from the snapshots of their committed run states: the plateau it starts on, where it leaves it, and its
-    e-folding time in t_R (a line through log difference from 10x the plateau to 1e-2 d0). None without both
-    states."""
+def shape_fit(base: str, twin: str, row: dict, runs_dir: Path) -> dict | None:
+    """The twins' shape difference (node positions about their centroids, largest over the nodes, in d0) from the
+    snapshots of their committed run states: its plateau, the periods it covers, and where it grows, the period it
+    leaves the plateau (10x), the e-folding rate per t_R of a line through log difference from there to 1e-2 d0
+    and the difference it reaches. None without both states (or a growth of under three snapshots)."""
     pa, pb = runs_dir / base / "checkpoint.npz", runs_dir / twin / "checkpoint.npz"
     if not (pa.exists() and pb.exists()):
         return None
@@ -467,19 +498,83 @@ def shape_growth(base: str, twin: str, row: dict, runs_dir: Path) -> str | None:
     period = float(row["T1"]) * (1.0 + row["A"])
     plateau = float(np.median(diff[1:max(3, n // 8)]))
     up = np.flatnonzero((diff > 10 * plateau) & (np.arange(n) > 0))
+    fit = {"plateau": plateau, "max": float(diff[1:].max()), "periods": t[-1] / period, "period_tR": period / t_R}
     if plateau <= 0 or up.size == 0:
-        return (f"The shape difference stays at {diff[1:].max():.1e} d0 over {t[-1] / period:.1f} periods (the "
-                "perturbation neither grows nor decays beyond round-off): no sensitive dependence in this window.")
+        return {**fit, "grows": False}
     i0 = int(up[0])
     top = np.flatnonzero(diff[i0:] > 1e-2)
     i1 = i0 + (int(top[0]) if top.size else n - 1 - i0)
     if i1 - i0 < 2:
         return None
     rate = float(np.polyfit(t[i0:i1 + 1] / t_R, np.log(diff[i0:i1 + 1]), 1)[0])
-    return (f"The shape difference (about the centroids) stays at ~{plateau:.0e} d0 until t = "
-            f"{t[i0] / period:.1f} periods, then grows with an e-folding time of {1 / rate:.0f} t_R "
-            f"({period / t_R / (1 / rate):.1f} e-foldings per period) to {diff[i1]:.1e} d0 at "
-            f"{t[i1] / period:.1f} periods.")
+    return {**fit, "grows": True, "onset": t[i0] / period, "rate_tR": rate, "reached": float(diff[i1]),
+            "at": t[i1] / period}
+
+
+def shape_growth(base: str, twin: str, row: dict, runs_dir: Path) -> str | None:
+    """:func:`shape_fit` in words (the line under a twin table)."""
+    f = shape_fit(base, twin, row, runs_dir)
+    if f is None:
+        return None
+    if not f["grows"]:
+        return (f"The shape difference stays at {f['max']:.1e} d0 over {f['periods']:.1f} periods (the "
+                "perturbation neither grows nor decays beyond round-off): no sensitive dependence in this window.")
+    return (f"The shape difference (about the centroids) stays at ~{f['plateau']:.0e} d0 until t = "
+            f"{f['onset']:.1f} periods, then grows with an e-folding time of {1 / f['rate_tR']:.0f} t_R "
+            f"({f['period_tR'] * f['rate_tR']:.1f} e-foldings per period) to {f['reached']:.1e} d0 at "
+            f"{f['at']:.1f} periods.")
+
+
+#: the twin pairs of the study (base row, twin: the same run started 1e-6 dx off along x)
+TWINS = (("slit_r3_C03", "slit_r3_C03_twin"), ("slit_r45_C03", "slit_r45_C03_twin"),
+         ("slit_r3_C12_45", "slit_r3_C12_twin"), ("slit_r45_C12_long", "slit_r45_C12_twin_46"))
+
+
+def classes(by: dict, table: dict, runs_dir: Path | None = None) -> list[str]:
+    """What the long-time state of each twinned point is (issue 40: "is there an orbit ... a classification of the
+    soft side"), from three measurements: whether the plain run settles (decision 40), whether a perturbation far
+    below every floor grows (the twins' shape difference: a growth rate is a finite-time estimate of the largest
+    Lyapunov exponent), and the orbit searches at the point. A settled run whose perturbation neither grows nor
+    decays is a stable periodic state (its multipliers inside the unit circle, the x-translation aside); a
+    perturbation that grows exponentially by decades rules out a stable periodic state near the trajectory."""
+    runs_dir = ROOT / "studies" / "walled_runs" if runs_dir is None else runs_dir
+    orbits = table.get("orbits") or {}
+    out = ["| point | plain run (periods) | settled (last 8) | twin | perturbation growth | orbit search | class |",
+           "| --- | --- | --- | --- | --- | --- | --- |"]
+    twins = {t for _, t in TWINS}
+    for base, twin in TWINS:
+        if base not in by or twin not in by:
+            continue
+        d = by[base]
+        longest = max((r for r in by.values() if r["engine"] == d["engine"] and r["r0"] == d["r0"]
+                       and r["nodes"] == d["nodes"] and abs(r["C1"] - d["C1"]) < 1e-9 and r["A"] == d["A"]
+                       and r["kernel"] == d["kernel"] and abs(r["chi"] - d["chi"]) < 1e-9
+                       and abs(r["T1_over_tR"] - d["T1_over_tR"]) < 1e-6 * d["T1_over_tR"]
+                       and r["case"] not in twins and not r["dt_given"]),
+                      key=lambda r: r["periods"])
+        f = shape_fit(base, twin, d, runs_dir)
+        if f is None:
+            growth = "(no run states)"
+        elif f["grows"]:
+            growth = (f"from period {f['onset']:.1f}: {f['period_tR'] * f['rate_tR']:.2f} e-foldings per period "
+                      f"({f['plateau']:.0e} -> {f['reached']:.0e} d0)")
+        else:
+            growth = f"none over {f['periods']:.0f} periods (stays <= {f['max']:.0e} d0)"
+        search = [o for o in orbits.values() if o.get("start_from") and Path(o["start_from"]).name == longest["case"]]
+        orbit = "; ".join(f"{'converged' if o.get('converged') else 'not converged'}, residual "
+                          f"{o.get('residual_over_d0', float('nan')):.1e} d0 in {o.get('period_maps')} maps"
+                          for o in search) or "none"
+        settled = longest["last"]["settled"]
+        if f is not None and f["grows"]:
+            kind = "sensitive dependence: no stable periodic state (a chaotic or transient wandering)"
+        elif f is not None and settled:
+            kind = "stable periodic state (settles; a perturbation does not grow)"
+        else:
+            kind = "undecided"
+        out.append(f"| C1 = {d['C1']:.2f}, r0 = {d['r0']:g} ({d['engine']}, {d['nodes']}) | `{longest['case']}` "
+                   f"({longest['periods']}) | {'yes' if settled else 'no'} | `{twin}` | {growth} | {orbit} | "
+                   f"{kind} |")
+    return out
 
 
 def bim_block(by: dict, tokens: list[str]) -> list[str]:
@@ -487,7 +582,7 @@ def bim_block(by: dict, tokens: list[str]) -> list[str]:
     ``<!-- walled-bim first-order -->``: the immersed boundary's extrapolation against them
     (:func:`ib_against_bim`)."""
     rows = list(by.values())
-    return {"beside": bim_beside_slit, "first-order": ib_against_bim}[tokens[0]](rows)
+    return {"beside": bim_beside_slit, "first-order": ib_against_bim, "dt": bim_dt}[tokens[0]](rows)
 
 
 def fill_blocks(text: str, by: dict) -> str:
@@ -564,6 +659,12 @@ def page(table: dict | None = None) -> str:
              "Floquet multipliers (stable when all are inside the unit circle); a search that does not converge "
              "within its maps says that no orbit was found to the tolerance near that state.", "",
              *orbit_table(table, {d["case"]: d for d in rows}), "",
+             "### What the long-time state is", "",
+             "Per twinned point (issue 40's classification): does the plain run settle, does a perturbation far "
+             "below every floor grow (the twin, started 1e-6 dx off: its shape difference's e-folding rate is a "
+             "finite-time estimate of the largest Lyapunov exponent), and what the orbit search found. A "
+             "perturbation growing exponentially over decades rules out a stable periodic state near the run.", "",
+             *classes({d["case"]: d for d in rows}, table), "",
              "## The paper's protocol at the stiff end: a negative start transient", "",
              "Slit rows at C1 <= 0.03 whose 3-period mean from rest is negative (the paper's negative branch), beside"
              " their later periods:", "", *start_transient(rows), "",

@@ -611,6 +611,7 @@ def lattice(set_: SetOpt = None, config: ConfigOpt = None, json_: JsonOpt = Fals
     from softprop.engines.lbm import measure_mlups
 
     cfg = resolve("rbc", _gather(config, set_, "rbc"))
+    plan(cfg)  # an engine without a fluid lattice is refused before anything is measured
     p = plan(cfg, measure_mlups(cfg) if measure else None)
     if json_:
         _echo_json(p, "lattice")

@@ -57,9 +57,9 @@ def test_run_config_any_value_for_any_key(model, data):
 @FUZZ
 @given(data=st.data())
 def test_lattice_config_any_value_for_any_key(data):
-    from softprop.config import RbcLbmConfig, resolve_rbc_lbm as resolve
+    from softprop.config import resolve_rbc_lbm as resolve, walled_fields
 
-    k = data.draw(st.sampled_from([*RbcLbmConfig.model_fields, "preset", "nope"]))
+    k = data.draw(st.sampled_from([*walled_fields(), "preset", "nope"]))
     v = data.draw(st.one_of(values, texts))
     try:
         cfg = resolve({"preset": "quick", k: v})
@@ -84,25 +84,32 @@ def test_accepted_lattice_values_are_a_run(values):
 
     cfg = resolve({"preset": "quick", **values})
     assert_accepted_lattice_config(cfg)
+    have = cfg.flat_dump()  # the engine's section flat beside the other keys
     for k, v in values.items():  # and the run is the one asked for
         if k in cfg.as_dict() and k not in ("levels", "durations"):
-            assert str(getattr(cfg, k)) == str(type(getattr(cfg, k))(v)), (k, getattr(cfg, k), v)
+            assert str(have[k]) == str(type(have[k])(v)), (k, have[k], v)
 
 
 def assert_accepted_lattice_config(cfg):
-    from softprop.config.lattice import plan
-    from softprop.config import MACH_MAX, RbcLbmConfig, resolve_rbc_lbm as resolve
+    from softprop.config.lattice import groups_of, plan
+    from softprop.config import CS, MACH_MAX, resolve_rbc_lbm as resolve, walled_fields
+    from softprop.engines import fluid_lattice_engines
 
     params = cfg.as_dict()
+    fields = walled_fields()
     for name, x in params.items():
-        kind = RbcLbmConfig.model_fields[name].annotation
+        kind = fields[name].annotation
         if kind in (int, float, str, bool):
             assert type(x) is kind, (name, x, kind)
         assert not (isinstance(x, float) and not math.isfinite(x)), (name, x)
-    p = plan(cfg)
-    assert all(math.isfinite(g) for g in p["groups"].values()), p["groups"]
-    assert 0 <= p["mach"] <= MACH_MAX and p["t_R_steps"] > 0 and p["node_updates"] > 0, p
-    assert resolve(params) == cfg
+    if cfg.engine in fluid_lattice_engines():
+        p = plan(cfg)
+        assert 0 <= p["mach"] <= MACH_MAX and p["t_R_steps"] > 0 and p["node_updates"] > 0, p
+    assert all(math.isfinite(g) for g in groups_of(cfg).values()), groups_of(cfg)
+    assert 0 <= abs(cfg.u1) / CS <= MACH_MAX and cfg.t_R > 0
+    # the SI scale (radius, viscosity, modulus) is no parameter of the physics: given beside them, the same run
+    scale = {k: getattr(cfg, k) for k in ("radius", "viscosity", "modulus")}
+    assert resolve(params).as_dict() == params and resolve({**params, **scale}) == cfg
 
 
 def _assert_clean(r):

@@ -50,7 +50,7 @@ def test_bim_keys_belong_to_bim():
     with pytest.raises(ParameterError, match="bim_alpha: belongs to engine=bim"):
         resolve("rbc", {"engine": "slit", "bim_alpha": 0.5})
     # the time scheme is shared by the quasi-steady engines, and refused on the lattice
-    assert resolve("rbc", {"engine": "bim", "integrator": "heun"}).integrator == "heun"
+    assert resolve("rbc", {"engine": "bim", "integrator": "heun"}).engine_config.integrator == "heun"
     with pytest.raises(ParameterError, match="integrator: belongs to engine=slit"):
         resolve("rbc", {"engine": "lbm", "integrator": "heun"})
 

@@ -35,8 +35,8 @@ from typer.testing import CliRunner
 from softprop import api
 from softprop.cli import app
 from softprop.engines import walled_engines
-from softprop.config import (CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, RbcLbmConfig, RunConfig,
-                             base_type, field_meta, walled_keys)
+from softprop.config import (CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, RunConfig, base_type, field_meta,
+                             walled_fields, walled_keys)
 from softprop.errors import ParameterError
 
 runner = CliRunner()
@@ -123,13 +123,12 @@ def cli_text(v) -> str | None:
 
 def float_keys(model: str) -> list[tuple[str | None, str, object]]:
     """(engine, key, field info) of every float key of ``model``: its config's (the schema: RunConfig.valid_keys
-    and the concerns' fields, or RbcLbmConfig's for rbc on each walled engine) and, for a model that also runs on
+    and the concerns' fields, or the walled config's flat keys for rbc on each walled engine) and, for a model that also runs on
     the walled engines, the walled keys on each of them."""
     out = []
     if model == "rbc":
         for engine in walled_engines():
-            out += [(engine, k, i) for k, i in RbcLbmConfig.model_fields.items()
-                    if base_type(i.annotation)[0] is float]
+            out += [(engine, k, i) for k, i in walled_fields().items() if base_type(i.annotation)[0] is float]
         return out
     fields = {}
     for c in (*CONCERNS.values(), PARTICLE_CONFIGS[model]):
@@ -147,18 +146,20 @@ def float_keys(model: str) -> list[tuple[str | None, str, object]]:
 def validate(model: str, params: dict):
     """The API's validation path of ``softprop run``: the resolved config and every derived quantity of its run
     before the first step; returns the derived numbers (to check they are finite)."""
-    from softprop.config.lattice import plan
+    from softprop.config.lattice import groups_of, plan
     from softprop.core.simulate import derived, prepare
+    from softprop.engines import fluid_lattice_engines
 
     cfg = api.resolve(model, params)
     if isinstance(cfg, RunConfig):
         system, opts, reg = prepare(cfg)
         return [*derived(cfg, system).values(), *vars(reg).values()]
+    if cfg.engine not in fluid_lattice_engines():  # no lattice to size: the groups and time scales of the run
+        return [*groups_of(cfg).values(), cfg.t_R, cfg.period, cfg.eta]
     p = plan(cfg)
-    if cfg.engine == "lbm":
-        from softprop.engines.common import check_step_cap
+    from softprop.engines.common import check_step_cap
 
-        check_step_cap(cfg, cfg.make_waveform(), 1.0, "T1")  # what the lattice engine checks first
+    check_step_cap(cfg, cfg.make_waveform(), 1.0, "T1")  # what the lattice engine checks first
     return [*p["groups"].values(), p["mach"], p["t_R_steps"], p["steps"], p["node_updates"], p["field_bytes"]]
 
 
@@ -299,7 +300,7 @@ def test_lattice_every_float_key_and_group():
 
     keys = [k for _, k, _ in float_keys("rbc")] + list(GROUPS)
     for key in dict.fromkeys(keys):
-        info = RbcLbmConfig.model_fields.get(key)
+        info = walled_fields().get(key)
         for v in [*HOSTILE, *(boundaries(info) if info is not None else [])]:
             text = cli_text(v)
             if text is None:
@@ -588,10 +589,11 @@ def test_a_signal_during_the_start_up_is_one_line(tmp_path, sig, code, name):
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}
     # `python -m softprop` once the interpreter has started (its own start-up, before any instruction of
     # softprop, takes 20-60 ms on a loaded machine: a signal there is the interpreter's): "up" on stdout, then
-    # runpy runs softprop's __main__ as -m does; 2000 periods outlast the last delay (3 finished inside 0.5 s on an
-    # unloaded machine, and the signal then met a finished run)
+    # runpy runs softprop's __main__ as -m does; 500 periods outlast the last delay (3 finished inside 0.5 s on an
+    # unloaded machine, and the signal then met a finished run) and stay under max_steps (2000 periods at dt = 2e-5
+    # were refused before the run started: on a fast machine that refusal, exit 2, came before the 0.5 s signal)
     script = ("import runpy, sys; sys.stdout.write('up\\n'); sys.stdout.flush(); "
-              "sys.argv = ['softprop', 'run', 'minimal', '--set', 'periods=2000']; "
+              "sys.argv = ['softprop', 'run', 'minimal', '--set', 'periods=500']; "
               "runpy.run_module('softprop', run_name='__main__', alter_sys=True)")
     for delay in (0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5):
         p = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -85,7 +85,7 @@ def test_half_preset_is_the_paper_point_at_half_resolution():
     paper = groups_of(resolve_rbc_lbm({"preset": "paper"}))
     half = resolve_rbc_lbm({"preset": "half"})
     g = groups_of(half)
-    assert (half.r0, half.tau, half.collision, half.subdivisions) == (4.5, 2.0, "trt", 3)
+    assert (half.r0, half.tau, half.engine_config.collision, half.subdivisions) == (4.5, 2.0, "trt", 3)
     assert (half.Sx, half.ny, half.Sz) == (64, 24, 64)
     for k in ("Re", "C1", "kalpha_over_kS", "kB_over_kS_r0sq", "kV_over_kS"):
         assert g[k] == pytest.approx(paper[k], rel=1e-6), k

@@ -130,6 +130,47 @@ def test_engine_keys_are_refused_for_the_other_engine():
         resolve_rbc_lbm({"engine": "lattice"})
 
 
+def test_engine_sections_hold_each_engines_keys():
+    """Decision 57: each walled engine's keys are its section (engine_config); another engine's key at its default
+    changes nothing (a duct run from a complete template too), a quantity in a section key gets the lattice-units
+    refusal, and `softprop lattice` refuses an engine without a fluid lattice in one line, measurement or not."""
+    from typer.testing import CliRunner
+
+    from softprop.cli import app
+    from softprop.engines.bim import BimSection
+    from softprop.engines.lbm import LbmSection
+    from softprop.engines.slit import SlitSection
+
+    kinds = {e: type(resolve_rbc_lbm({"preset": "quick", "engine": e}).engine_config) for e in ("lbm", "slit", "bim")}
+    assert kinds == {"lbm": LbmSection, "slit": SlitSection, "bim": BimSection}
+    assert resolve_rbc_lbm({"preset": "half", "engine": "slit"}).as_dict().get("collision") is None
+    duct = resolve_rbc_lbm({"preset": "quick", "domain": "duct", "aspect": 1.0, "integrator": "auto",
+                            "bim_alpha": 0.0})
+    assert duct.engine == "lbm" and duct.Sz == duct.ny
+    with pytest.raises(ParameterError, match="^dt_over_tR: is in lattice units"):
+        resolve_rbc_lbm({"preset": "quick", "engine": "slit", "dt_over_tR": "0.1 s"})
+    for measure in ("--measure", "--no-measure"):
+        r = CliRunner().invoke(app, ["lattice", "--set", "engine=slit", measure])
+        assert r.exit_code == 2 and "engine: must step a fluid lattice" in r.output, r.output
+
+
+def test_a_config_file_takes_each_engines_table(tmp_path):
+    """[lbm] / [slit] / [bim] tables (softprop config rbc writes them) load as the flat keys; a section key in
+    another engine's table is hinted to its own."""
+    from softprop.config import load_toml, template_toml
+
+    path = tmp_path / "t.toml"
+    path.write_text(template_toml("rbc"))
+    flat = load_toml(path, "rbc")
+    assert flat["collision"] == "bgk" and flat["integrator"] == "auto" and flat["bim_alpha"] == 0.0
+    for engine in ("lbm", "slit", "bim"):
+        cfg = resolve_rbc_lbm({**flat, "engine": engine})
+        assert cfg.engine == engine
+    path.write_text('[rbc]\nengine = "slit"\n[slit]\ncollision = "trt"\n')
+    with pytest.raises(ParameterError, match=r"collision: is not a key of \[slit\] \(it belongs in \[lbm\]\)"):
+        load_toml(path, "rbc")
+
+
 def test_lattice_config_hash_unchanged_by_the_engine_keys():
     """The slit keys stay out of a lattice run's parameters (its checkpoints and caches keep their keys)."""
     d = resolve_rbc_lbm({"preset": "quick"}).as_dict()

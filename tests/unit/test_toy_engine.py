@@ -6,7 +6,9 @@ and a free-draining membrane carried by the flow.
 
 The toy is the free-draining (no hydrodynamic interaction) membrane between the slit walls: node velocity =
 Poiseuille flow at the node + F / zeta. Quasi-steady, so it reuses the slit engine's stepper and the walled
-engines' shared helpers (softprop.engines.common), as a contributor's engine would.
+engines' shared helpers (softprop.engines.common), as a contributor's engine would. It has a key of its own,
+``drag`` (its config section, decision 57), which no file of the package names: the section's key is set, refused
+with the other engines, written into the run's parameters and the config template as the built-in engines' are.
 """
 from __future__ import annotations
 
@@ -19,9 +21,9 @@ from typer.testing import CliRunner
 
 from softprop import engines
 from softprop.cli import app
+from softprop.config import P
 from softprop.engines.common import quasi_steady_engine, quasi_steady_run
-from softprop.engines.registry import SLIT_ONLY_KEYS
-from softprop.engines.slit import SlitEngine
+from softprop.engines.slit import SlitEngine, SlitSection
 from softprop.hydro.slit import largest_rate
 
 NAME = "toy"
@@ -34,10 +36,16 @@ class Walls:
         self.w = w
 
 
+class ToySection(SlitSection):
+    """The toy's own keys: the slit engine's time scheme, and the nodes' drag in units of the sphere's."""
+
+    drag: float = P(1.0, "1", "engine=toy: the nodes' drag in units of a sphere of half the mean edge", lo=0)
+
+
 class FreeDraining:
     """dX/dt = u_Poiseuille(y) e_x + F / zeta at every node (the right-hand side protocol of the slit engine)."""
 
-    def __init__(self, particle, waveform, w: float, eta: float):
+    def __init__(self, particle, waveform, w: float, eta: float, drag: float = 1.0):
         self.particle = particle
         self.waveform = waveform
         self.eta = eta
@@ -45,7 +53,7 @@ class FreeDraining:
         self.frozen = False
         self.n_eval = 0
         # a node's drag: a sphere of half the mean edge (free draining: the membrane's own flow is local)
-        self.zeta = 6.0 * math.pi * eta * 0.5 * particle.d0 / math.sqrt(particle.n_beads)
+        self.zeta = drag * 6.0 * math.pi * eta * 0.5 * particle.d0 / math.sqrt(particle.n_beads)
         self._F = np.zeros((3, particle.n_beads))
 
     def disturbance(self, x, F):
@@ -72,7 +80,7 @@ class ToyEngine(SlitEngine):
 def build(cfg):
     particle = cfg.make_particle()
     wf = cfg.make_waveform()
-    system = FreeDraining(particle, wf, 0.5 * cfg.ny, cfg.eta)
+    system = FreeDraining(particle, wf, 0.5 * cfg.ny, cfg.eta, cfg.engine_config.drag)
     # a new engine's own quantities go into engine_info only (decision 56), with their units
     return quasi_steady_run(cfg, quasi_steady_engine(cfg, ToyEngine, system, particle, wf),
                             own={"zeta": system.zeta, "settle_time": 2.0 * cfg.t_R},
@@ -81,7 +89,7 @@ def build(cfg):
 
 SPEC = engines.EngineSpec(name=NAME, label="free draining", method_label="Toy", builder=build,
                           description="RBC between the slit walls, free draining (a test's engine)", walls=True,
-                          own_keys=SLIT_ONLY_KEYS, figure_presets=("quick", "quick"),
+                          section=ToySection, figure_presets=("quick", "quick"),
                           markers={"0.375": ("grey", "x"), "0.500": ("black", "+")})
 #: a small, fast walled run: the quick preset's grid and 162-node mesh at a short T1
 TINY = {"preset": "quick", "T1": 2400, "periods": 2, "samples_per_period": 40, "snapshot_every": 10,
@@ -196,3 +204,38 @@ def test_the_toy_draws_a_walled_figure(toy, tmp_path):
 def test_without_the_entry_the_toy_is_unknown():
     r = CliRunner().invoke(app, ["run", "rbc", "--set", f"engine={NAME}"])
     assert r.exit_code == 2 and "engine: must be one of" in r.output and NAME not in engines.ENGINES
+
+
+def test_the_toys_own_key_is_a_key_of_its_runs(toy, tmp_path):
+    """``drag`` (the toy's section, no package file names it): set flat, in the run's parameters (another hash),
+    refused with another engine, listed in the config template under [toy], read from a [toy] table."""
+    from softprop.config import resolve_rbc_lbm, template_toml
+    from softprop.hashing import digest
+
+    plain, heavy = (resolve_rbc_lbm({"engine": NAME, **TINY, "drag": d}) for d in (1.0, 2.0))
+    assert heavy.engine_config.drag == 2.0 and heavy.as_dict()["drag"] == 2.0
+    assert digest(plain.as_dict()) != digest(heavy.as_dict())
+    with pytest.raises(Exception, match="^drag: belongs to engine=toy; this run has engine=slit"):
+        resolve_rbc_lbm({"engine": "slit", "drag": 2.0})
+    # the other engines' parameters do not carry it (their hashes are the ones without the toy)
+    assert "drag" not in resolve_rbc_lbm({"engine": "slit"}).as_dict()
+    text = template_toml("rbc")
+    assert "\n[toy]\n" in text and "drag = 1.0" in text
+    path = tmp_path / "toy.toml"
+    path.write_text('[rbc]\nengine = "toy"\npreset = "quick"\nT1 = 2400\nperiods = 1\n[toy]\ndrag = 3.0\n')
+    r = CliRunner().invoke(app, ["run", "rbc", "--config", str(path), "--set", "samples_per_period=40",
+                                 "--set", "snapshot_every=10", "--json"])
+    assert r.exit_code == 0, r.output
+    s = json.loads(r.stdout)
+    assert s["params"]["drag"] == 3.0
+    # three times the drag: the membrane's own velocity F / zeta a third of the default's
+    assert s["engine_info"]["zeta"] == pytest.approx(3.0 * plain_zeta(), rel=1e-12)
+
+
+def plain_zeta() -> float:
+    """The toy's node drag at drag = 1 on the TINY run's cell (the sphere of half the mean edge)."""
+    from softprop.config import resolve_rbc_lbm
+
+    cfg = resolve_rbc_lbm({"engine": NAME, **TINY})
+    p = cfg.make_particle()
+    return 6.0 * math.pi * cfg.eta * 0.5 * p.d0 / math.sqrt(p.n_beads)

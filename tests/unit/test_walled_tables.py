@@ -4,6 +4,7 @@ protocol) without regenerating the page fails here."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from tests.scripts import load_script
@@ -68,3 +69,31 @@ def test_a_block_naming_a_missing_row_is_refused():
         assert "no_such_row" in str(e)
     else:
         raise AssertionError("a block naming a missing row was filled")
+
+
+def test_the_twin_fit_reads_an_exponential_growth_and_a_plateau(tmp_path):
+    """shape_fit on two synthetic run states: a shape difference held at 1e-9 d0 and then multiplied by e every
+    100 t_R is read as that rate (and as 4.35 e-foldings per period of 435 t_R); a difference that stays at its
+    plateau is no growth, and the classification says so."""
+    import numpy as np
+
+    mod = _script()
+    row = {"r0": 4.5, "T1": 870.0, "T1_over_tR": 87.0, "A": 4.0}  # t_R = 10 time units, period = 435 t_R
+    t = np.linspace(0.0, 8 * 4350.0, 161)
+    base = np.random.default_rng(0).standard_normal((t.size, 3, 42))
+    onset = 2 * 4350.0
+    amp = 9.0 * 1e-9 * np.exp(np.clip(t - onset, 0.0, None) / (100.0 * 10.0))  # d0 = 9: 1e-9 d0 at the plateau
+    for name, grow in (("grows", True), ("flat", False)):
+        twin = base.copy()
+        twin[:, 0, 0] += np.where(grow, amp, 9e-9)
+        for case, x in ((f"{name}_a", base), (f"{name}_b", twin)):
+            (tmp_path / case).mkdir()
+            np.savez(tmp_path / case / "checkpoint.npz", snap_t=t, snap_x=x)
+    f = mod.shape_fit("grows_a", "grows_b", row, tmp_path)
+    # it leaves the plateau where it passes ten times it: ln(10) e-folding times after the onset
+    assert f["grows"] and abs(f["rate_tR"] - 1e-2) < 1e-4
+    assert abs(f["onset"] - (2.0 + math.log(10.0) * 100.0 / 435.0)) < 0.06
+    assert abs(f["period_tR"] * f["rate_tR"] - 4.35) < 0.05
+    flat = mod.shape_fit("flat_a", "flat_b", row, tmp_path)
+    assert not flat["grows"] and abs(flat["max"] - 1e-9 * 41 / 42) < 1e-12  # about the centroid: 41/42 of it
+    assert mod.shape_fit("grows_a", "missing", row, tmp_path) is None

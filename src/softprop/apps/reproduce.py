@@ -122,16 +122,17 @@ def lattice_updates(points: list) -> tuple[int, float]:
     """(number, node updates) of the walled-lattice points among ``points``, each point counted once (Fig. 1's run
     is also a Fig. 5 point, the sickle example's lattice rows are Fig. 5's): the size of a run before it starts.
     A four-cell run (Fig. S1) counts its lattice once."""
-    from softprop.config import RbcLbmConfig
+    from softprop.config import RbcLbmConfig, walled_fields
     from softprop.config.lattice import plan
 
     seen: dict[str, float] = {}
+    fields = walled_fields()
     for p in points:
         r = dict(p.resolved or {})
         if (r.pop("model", None) not in ("rbc", "rbc-suspension") or p.key in seen
                 or not _on_fluid_lattice(r)):
             continue  # not a lattice point (a Stokesian one, or a walled run on the slit engine)
-        cfg = RbcLbmConfig(**{k: v for k, v in r.items() if k in RbcLbmConfig.model_fields})
+        cfg = RbcLbmConfig(**{k: v for k, v in r.items() if k in fields})
         seen[p.key] = float(plan(cfg)["node_updates"])
     return len(seen), sum(seen.values())
 

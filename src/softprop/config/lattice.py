@@ -174,13 +174,17 @@ def plan(cfg, mlups: float | None = None) -> dict:
     """What a run of ``cfg`` is: its lattice values, groups, Mach number, node updates, the bytes of its fluid
     fields (:attr:`~softprop.lbm.channel.ChannelConfig.field_bytes`: the memory a device needs at least) and
     (with a measured ``mlups``) the estimated wall time."""
+    from softprop.engines import fluid_lattice_engines
     from softprop.lbm.channel import ChannelConfig
 
+    if cfg.engine not in fluid_lattice_engines():
+        raise ParameterError("engine", f"must step a fluid lattice ({', '.join(fluid_lattice_engines())}) to be sized "
+                                       f"in node updates; engine={cfg.engine} steps none")
     # the lattice takes whole unit steps: a period of a fractional length (T1 * (1 + A)) ends at the next step
     steps = math.ceil(cfg.periods * cfg.period - 1e-9)
     nodes = cfg.Sx * cfg.ny * cfg.Sz
     updates = nodes * steps
-    fields = ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, streaming=cfg.streaming,
+    fields = ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, streaming=cfg.engine_config.streaming,
                            precision=cfg.precision).field_bytes
     return {"lattice": cfg.as_dict(), "groups": groups_of(cfg), "A": cfg.A, "t_R_steps": cfg.t_R,
             "mach": abs(cfg.u1) / CS, "nodes": nodes, "steps": steps, "node_updates": updates,

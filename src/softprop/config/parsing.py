@@ -10,7 +10,9 @@ import tomllib
 from typing import Any
 
 from softprop.config.physical import SCALE_KEYS
-from softprop.config.schema import CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, RbcLbmConfig, walled_keys
+from softprop.config.schema import (CONCERNS, PARTICLE_CONFIGS, WALLED_MODELS, engine_section, walled_fields,
+                                    walled_keys)
+from softprop.engines import walled_engines
 from softprop.errors import ParameterError
 
 
@@ -34,7 +36,11 @@ def read_toml(path) -> dict[str, Any]:
 def table_keys(model: str) -> dict[str, set[str]]:
     """The tables a run config file of ``model`` may hold, and the keys each may hold."""
     if model == "rbc":
-        return {"rbc": set(RbcLbmConfig.model_fields) | {"preset"}}
+        # the run's own keys in [rbc] (every flat key, as before the sections), and each walled engine's section
+        # in a table of its name ([lbm] collision = "trt", [slit] integrator = "heun": decision 57)
+        tables = {"rbc": set(walled_fields()) | {"preset"}}
+        tables.update({name: set(engine_section(name).model_fields) for name in walled_engines()})
+        return tables
     tables = {name: set(c.model_fields) for name, c in CONCERNS.items()}
     tables["flow"].add("table")  # a CSV trace, read into table_t / table_u (expand_table)
     tables["particle"] = set(PARTICLE_CONFIGS[model].model_fields)
@@ -76,7 +82,9 @@ def load_toml(path, model: str | None = None) -> dict[str, Any]:
                 if isinstance(vv, dict):
                     raise ParameterError(f"{k}.{kk}", "nested tables are not part of a run config")
                 if tables is not None and kk not in tables[k]:
-                    owner = [t for t, keys in tables.items() if kk in keys]
+                    # an engine's key is hinted to its engine's table ([lbm] collision), not to [rbc], which
+                    # takes every key flat
+                    owner = sorted((t for t, keys in tables.items() if kk in keys), key=lambda t: t == "rbc")
                     hint = f" (it belongs in [{owner[0]}])" if owner else ""
                     raise ParameterError(kk, f"is not a key of [{k}]{hint}")
                 put(f"units.{kk}" if k == "units" else kk, vv, f"[{k}]")

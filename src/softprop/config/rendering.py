@@ -8,7 +8,7 @@ from typing import Any
 
 from softprop.config.fields import base_type, field_meta, range_text
 from softprop.config.schema import (CAPSULE_WALLED_DEFAULTS, WALLED_MODELS, RunConfig, WalledSection,
-                                    resolve_rbc_lbm, walled_keys)
+                                    engine_section, resolve_rbc_lbm, walled_keys)
 from softprop.engines import DEFAULT_UNBOUNDED, walled_engines
 from softprop.config.lattice import GROUP_SETS
 
@@ -46,8 +46,21 @@ def describe(model: str, walled: bool = False) -> list[dict[str, Any]]:
                      "doc": "named lattice values every other key starts from (paper: the paper's parameter list; "
                             "quick: half the lengths, T1 = 10 t_R; chi05: ny = 36; half: the paper's groups at r0 = "
                             "4.5, TRT, tau = 2); a key given overrides its value"})
+    if model == "rbc":
+        # each walled engine's section in a table of its name (decision 57), at the values its run of the paper
+        # preset has; a key two engines share (slit's and bim's scheme) is listed under the first
+        seen: set[str] = set()
+        for name in walled_engines():
+            section = cfg.engine_config if name == cfg.engine else resolve_rbc_lbm({"engine": name}).engine_config
+            fresh = {k: v for k, v in type(section).model_fields.items() if k not in seen}
+            seen.update(fresh)
+            if fresh:
+                parts[name] = (section, fresh)
     for table, part in parts.items():
-        for name, info in type(part).model_fields.items():
+        part, fields = part if isinstance(part, tuple) else (part, type(part).model_fields)
+        for name, info in fields.items():
+            if name == "engine_config":
+                continue  # written as the engines' tables below it
             m = field_meta(info)
             rows.append({"table": table, "key": name, "type": _type_name(info.annotation),
                          "default": getattr(part, name), "unit": m.get("unit", "-"),
@@ -99,10 +112,18 @@ def template_toml(model: str) -> str:
     """
     lines = [f"# softprop run {model} --config THIS_FILE", f'model = "{model}"']
     table = None
-    for r in describe(model):
+    rows = describe(model)
+    for r in rows:
         if r["table"] != table:
             table = r["table"]
             lines += ["", f"[{table}]"]
+            if model == "rbc" and table in walled_engines():
+                # a key this engine shares with one listed before (bim's time scheme, under [slit]) is listed once
+                shared = [k for k in engine_section(table).model_fields
+                          if any(x["key"] == k and x["table"] != table for x in rows)]
+                if shared:
+                    lines.append(f"# engine={table} also reads {', '.join(shared)} (listed above; give them in "
+                                 f"this table or that one, once)")
         lines.append(f"# {r['doc']} [{unit_text(r['unit'])}; {r['type']}; {r['range']}]")
         if r["default"] is None:
             lines.append(f"# {r['key']} =")

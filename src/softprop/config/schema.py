@@ -20,9 +20,6 @@ from softprop.config.fields import (MAX_SAMPLES, MAX_SAMPLES_PER_PERIOD, P, Soft
                                     number_text, short_value)
 from softprop.engines import DEFAULT_WALLED, engine_keys, walled_engines
 from softprop.engines import get as engine_spec
-from softprop.engines.registry import BIM_ONLY_KEYS as BIM_KEYS
-from softprop.engines.registry import LATTICE_ONLY_KEYS as LATTICE_KEYS
-from softprop.engines.registry import SLIT_ONLY_KEYS as QUASI_STEADY_KEYS
 from softprop.errors import ParameterError, did_you_mean
 from softprop.flows.domain import DOMAINS
 from softprop.config.lattice import CS, GROUPS, MACH_MAX, MAX_AXIS, MAX_STEPS, apply_groups, lattice_viscosity
@@ -493,8 +490,50 @@ SLIT_INTEGRATORS = ("auto", "euler", "heun", "rk4", "rkc2")
 #: and ``engine`` itself; the engines and the keys only each one reads are the registry's, read when a config is
 #: checked (softprop.engines.walled_engines, engine_keys), so an engine registered at run time is one too
 DEFAULT_ENGINE = DEFAULT_WALLED
-#: keys of the lattice engine, of the quasi-steady ones (slit, bim) and of bim alone (the registry's)
-LATTICE_ONLY_KEYS, SLIT_ONLY_KEYS, BIM_ONLY_KEYS = LATTICE_KEYS, QUASI_STEADY_KEYS, BIM_KEYS
+
+
+class EngineSection(Validated):
+    """The config section of one walled engine: the keys that engine alone reads (its own fields, with units,
+    ranges and docs), as a member of the walled config's discriminated union (decision 57).
+
+    Each engine declares its section in its own module (:class:`softprop.engines.lbm.LbmSection`,
+    :class:`softprop.engines.slit.SlitSection`, :class:`softprop.engines.bim.BimSection`) and names it in its
+    registry entry (``EngineSpec.section``); :class:`RbcLbmConfig` holds the section of its ``engine`` (the
+    discriminator) as ``engine_config``, takes the section's keys flat (``--set collision=trt``, or a ``[lbm]``
+    table of a config file) and writes them flat into its parameters, so a run's hash is the one it had before the
+    sections. An engine without keys of its own has this empty section.
+
+    A config is frozen: a variant with another section value is resolved anew (``resolve_rbc_lbm`` of its
+    parameters with the key changed); ``model_copy(update={"integrator": ...})`` would set no field of the run.
+    The field is typed ``Any`` and its member checked against the registry when a config is validated (a static
+    union could not hold an engine registered at run time).
+    """
+
+    def check_run(self, cfg: "RbcLbmConfig") -> None:
+        """The rules that tie this section to the rest of the run ``cfg`` (raise ParameterError); none by default."""
+
+
+def engine_section(engine: str) -> type[EngineSection]:
+    """The section class of walled engine ``engine`` (the registry's ``EngineSpec.section``; the empty
+    :class:`EngineSection` for an engine without keys of its own)."""
+    return engine_spec(engine).section_model() or EngineSection
+
+
+def section_fields() -> dict[str, Any]:
+    """``{key: field}`` of every walled engine's section, in registry order (a key two engines share, as slit and
+    bim share the time scheme, is listed once, with the first engine's field)."""
+    out: dict[str, Any] = {}
+    for name in walled_engines():
+        for k, info in engine_section(name).model_fields.items():
+            out.setdefault(k, info)
+    return out
+
+
+def walled_fields() -> dict[str, Any]:
+    """``{key: field}`` of every flat key of the walled config: :class:`RbcLbmConfig`'s own fields and every walled
+    engine's section fields (:func:`section_fields`), as ``--set`` and a config file give them."""
+    own = {k: v for k, v in RbcLbmConfig.model_fields.items() if k != "engine_config"}
+    return {**own, **section_fields()}
 
 
 def foreign_keys(engine: str) -> dict[str, str]:
@@ -558,15 +597,9 @@ class RbcLbmConfig(Validated):
     durations: tuple[float, ...] | None = P(None, "T1", "piecewise: section lengths in units of T1 (whole steps)")
     periods: int = P(3, "1", "flow periods", lo=1, lo_open=False)
     kernel: str = P("peskin4", "-", "immersed-boundary kernel", choices=("peskin4", "roma3", "hat2"))
-    collision: str = P("bgk", "-", "collision operator: bgk (the paper's) or trt (magic 3/16: the wall at +-w "
-                       "for every tau)", choices=("bgk", "trt"))
-    streaming: str = P("aa", "-", "streaming pattern: aa (in place, one PDF array) or pull (two arrays); the same "
-                       "flow to round-off, aa 1.1-1.6x faster here", choices=("aa", "pull"))
     precision: str = P("double", "-", "floating point of the fluid: double, or single (float32, zero-centred "
                        "PDFs: 1.6x faster, ~4e-6 d0 error per period on the step, docs/lbm.md)",
                        choices=("double", "single"))
-    start: str = P("rest", "-", "fluid at t = 0: rest (the paper's) or periodic (the periodic flow of the waveform: "
-                   "no start-up transient)", choices=("rest", "periodic"))
     y0: float = P(0.0, "dx", "start of the cell's centre off the mid-plane, along the wall normal y (|y0| + r0 < "
                   "ny/2)")
     tilt: float = P(0.0, "deg", "start orientation: the cell's axis (the flow direction x at 0) turned about z "
@@ -585,8 +618,6 @@ class RbcLbmConfig(Validated):
                     "(walls in y and z, width Sz = aspect * ny; engine=lbm, backend=cpu)", choices=DUCT_DOMAINS)
     aspect: float | None = P(None, "1", "domain=duct: the duct's width / height (along z / along y); sets Sz = "
                              "aspect * ny, a whole number of nodes", lo=0)
-    drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
-    backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
     samples_per_period: int = P(400, "1", "centre samples per period", lo=2, lo_open=False,
                                 hi=MAX_SAMPLES_PER_PERIOD, hi_open=False)
     snapshot_every: int = P(40, "1", "bead positions stored every this many samples", lo=1, lo_open=False)
@@ -598,15 +629,10 @@ class RbcLbmConfig(Validated):
     engine: str = P(DEFAULT_WALLED, "-", "hydrodynamic engine: lbm (lattice Boltzmann, the paper's), slit (steady "
                     "slit Stokes on the same grid, no fluid lattice: docs/slit.md) or bim (the slit walls by the "
                     "boundary-integral method, no kernel: docs/bim.md)", choices="walled_engines")
-    integrator: str = P("auto", "-", "engine=slit or bim: time-integration scheme of the node positions (auto: heun "
-                        "where its stable step is >= 0.1 t_R, else rkc2; docs/slit.md)", choices=SLIT_INTEGRATORS)
-    dt_over_tR: float = P(0.0, "t_R", "engine=slit or bim: time step in units of t_R (0: heun/euler/rk4 at 80% of the "
-                          "scheme's stability limit, from the membrane's largest relaxation rate at the start; rkc2 "
-                          "at 0.25 t_R, its stages from that rate; either at most a wall shear strain of 0.1 per step)", lo=0, lo_open=False, hi=10,
-                          hi_open=False)
-    bim_alpha: float = P(0.0, "1/dx", "engine=bim: the split parameter of the slit single layer (the Gaussian's "
-                         "width is 1/bim_alpha; 0: 4 / (ny/2 - 1.3 r0), the shortest local part that fits between "
-                         "the wall and the cell; docs/bim.md)", lo=0, lo_open=False, hi=1, hi_open=False)
+    # the engine's own keys (its EngineSection, the discriminated union over the registry): built from the flat keys
+    # by _engine_section, written flat by as_dict
+    engine_config: Any = Field(default=None, description="the section of `engine`: the keys only that engine reads "
+                               "(softprop.engines: LbmSection, SlitSection, BimSection)")
     # the SI scale (SCALE_KEYS): what dx, dt and the lattice viscosity stand for; never in the parameters (the
     # physics is in the groups, docs/decisions.md 48), as a Stokesian run's units.length, ...
     radius: float = P(4.0, "length", "SI scale: the cell's physical radius, which r0 lattice spacings stand for (dx = "
@@ -622,12 +648,10 @@ class RbcLbmConfig(Validated):
         return self.particle, self.as_dict(), self.periods
 
     def as_dict(self) -> dict[str, Any]:
-        """The fields as a plain dict, without the keys of the other engines (:func:`foreign_keys`); a lattice
-        run also without ``engine`` (so that its hash, and every checkpoint and cache key made before the slit
-        engine existed, stays the same)."""
-        d = self.model_dump()
-        for k in foreign_keys(self.engine):
-            d.pop(k, None)  # another engine's keys do not describe this run
+        """The run's parameters: the fields as a plain dict with the engine's section written flat (the only
+        engine keys it holds are its engine's); a lattice run also without ``engine`` (so that its hash, and every
+        checkpoint and cache key made before the slit engine existed, stays the same)."""
+        d = self.flat_dump()  # the section's keys flat, as before the sections: every hash stays
         if self.engine == DEFAULT_ENGINE:
             d.pop("engine")
         if self.particle == WALLED_PARTICLES[0]:
@@ -643,6 +667,53 @@ class RbcLbmConfig(Validated):
         for k in WALLED_SCALE_KEYS:
             d.pop(k)  # the SI scale is no parameter of the physics: every hash and checkpoint stays
         return _without_default_bending(d)
+
+    @field_serializer("engine_config")
+    def _section_params(self, section):
+        return section.model_dump()
+
+    def flat_dump(self) -> dict[str, Any]:
+        """Every field with the engine's section written flat (its keys beside the others, as ``--set`` gives
+        them)."""
+        d = self.model_dump()
+        d.update(d.pop("engine_config"))
+        return d
+
+    @model_validator(mode="before")
+    @classmethod
+    def _engine_section(cls, data):
+        """The section of ``engine`` (:class:`EngineSection`) from the flat keys it owns, or as given
+        (``engine_config``: the section, or a mapping of its keys); a key of another engine is refused naming
+        the engine that reads it."""
+        if not isinstance(data, dict):
+            return data
+        engine = data.get("engine", cls.model_fields["engine"].default)
+        if not isinstance(engine, str):
+            return data  # the field's own check names it
+        section = engine_section(engine)  # an unknown engine: one line naming `engine`
+        data = dict(data)
+        given = data.pop("engine_config", None)
+        mine = {k: data.pop(k) for k in section.model_fields if k in data}
+        for k, owner in foreign_keys(engine).items():
+            if k in data:
+                raise ParameterError(k, f"belongs to engine={owner}; this run has engine={engine} (remove {k}, or "
+                                        f"set engine={owner})")
+        if isinstance(given, EngineSection):
+            if type(given) is not section:
+                raise ParameterError("engine_config", f"is a {type(given).__name__}; engine={engine} takes its "
+                                                      f"{section.__name__}")
+            if mine:
+                raise ParameterError(next(iter(mine)), "is given twice: as a key and in engine_config (give one)")
+            data["engine_config"] = given
+        elif given is not None and not isinstance(given, dict):
+            raise ParameterError("engine_config", f"must be the {section.__name__} of engine={engine} or a mapping "
+                                                  f"of its keys, got {short_value(given)}")
+        else:
+            twice = sorted(set(mine) & set(given or {}))
+            if twice:
+                raise ParameterError(twice[0], "is given twice: as a key and in engine_config (give one)")
+            data["engine_config"] = section(**{**(given or {}), **mine})
+        return data
 
     def si_scale(self):
         """The SI meaning of the lattice units (:func:`softprop.units.lattice_units`): dx = radius / r0, the
@@ -696,7 +767,7 @@ class RbcLbmConfig(Validated):
         from softprop.errors import checked, extreme_key
         from softprop.config.lattice import groups_of
 
-        key = extreme_key(self.model_dump()) or "tau"
+        key = extreme_key(self.flat_dump()) or "tau"
         try:
             groups = groups_of(self)
         except (OverflowError, ZeroDivisionError) as e:
@@ -706,6 +777,9 @@ class RbcLbmConfig(Validated):
             checked(key, v, f"the group {g}", zero=g in ("kB_over_kS_r0sq", "kV_over_kS"))
 
     def check(self) -> None:
+        if type(self.engine_config) is not engine_section(self.engine):
+            raise ParameterError("engine_config", f"must be the {engine_section(self.engine).__name__} of "
+                                                  f"engine={self.engine}, got {type(self.engine_config).__name__}")
         self.si_scale()  # a scale that is no finite normal number: one line naming the key
         if self.particle != WALLED_PARTICLES[0] and self.bending != BENDINGS[0]:
             raise ParameterError("bending", f"chooses the RBC's bending; the {self.particle} has its dihedral "
@@ -736,6 +810,7 @@ class RbcLbmConfig(Validated):
         elif self.aspect is not None:
             raise ParameterError("aspect", "is the duct's width/height: set domain=duct, or remove aspect (a slit is "
                                            "periodic in z)")
+        self.engine_config.check_run(self)  # the engine's own rules against the run (a duct's backend, ...)
         wf = self.make_waveform()
         if wf.peak() >= MACH_MAX * CS:
             if self.levels is None:  # u1 alone passed above: the backward velocity u1/A is the fast one
@@ -764,11 +839,6 @@ class RbcLbmConfig(Validated):
             able = " or ".join(f"engine={n}" for n in walled_engines() if self.domain in engine_spec(n).domains)
             raise ParameterError("domain", f"{self.domain} needs {able} (walls in z by bounce-back); "
                                            f"engine={self.engine} is periodic in z (remove domain, or change engine)")
-        if self.backend == "gpu":
-            raise ParameterError("domain", "duct runs on backend=cpu: the GPU coupling wraps z over the box")
-        if self.start != "rest":
-            raise ParameterError("start", f"{self.start} is the slit's periodic flow; a duct starts at rest "
-                                          "(start=rest)")
         if self.Sz != round(self.aspect * self.ny):
             raise ParameterError("Sz", f"is the duct's width aspect * ny = {self.aspect * self.ny:.6g} with "
                                        f"domain=duct, got {self.Sz}")
@@ -855,7 +925,8 @@ def walled_keys() -> dict[str, Any]:
     """The keys a walled run of a Stokesian model (:data:`WALLED_MODELS`) takes besides the model's:
     ``{key: field info}`` (softprop.config.walled_models maps the model onto the walled config)."""
     fields = dict(WalledSection.model_fields)
-    fields.update({k: RbcLbmConfig.model_fields[k] for k in walled_passed_keys()})
+    every = walled_fields()
+    fields.update({k: every[k] for k in walled_passed_keys()})
     return fields
 
 
@@ -883,7 +954,7 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
     for k in WALLED_SCALE_KEYS:  # the SI scale: a quantity, or a number in um, mPa s, uN/m
         if has_unit(values.get(k)):
             values[k] = lab_units().to_sim(values[k], WALLED_SCALE_DIMENSIONS[k], k)
-    refuse_quantities(values, RbcLbmConfig.model_fields)
+    refuse_quantities(values, walled_fields())
     # a duct's width is aspect * ny: Sz or box_z given too must be that width (a run's own parameters), else refused
     duct = str(values.get("domain", "")).strip().lower() == DUCT_DOMAINS[1]
     widths = {k: values.pop(k) for k in ("Sz", "box_z") if k in values} if duct else {}
@@ -898,27 +969,33 @@ def resolve_rbc_lbm(values: dict) -> RbcLbmConfig:
         raise ParameterError("engine", f"must be one of {', '.join(walled_engines())} (or {DEFAULT_UNBOUNDED}: the "
                                        f"RBC in unbounded Stokesian flow, model {unbounded}), got "
                                        f"{short_value(engine)}")
-    fields = RbcLbmConfig.model_fields
+    fields = walled_fields()
     foreign = {k: owner for k, owner in foreign_keys(engine).items() if k in values}
     if foreign:
         # a key that changes nothing is accepted: its default (a complete template from `softprop config rbc`), or
-        # the value the run has without it (a run's own parameters, e.g. a slit run's tau from its preset)
-        plain = _resolve_rbc({k: v for k, v in values.items() if k not in foreign})
+        # the value its engine's run of the same keys has (the preset's: half sets collision = trt)
+        rest = {k: v for k, v in values.items() if k not in foreign}
+        sections: dict[str, Any] = {}  # the preset's section per owning engine, resolved once
         for k, owner in foreign.items():
-            same = k in fields and coerce(k, values[k], fields[k].annotation) in (fields[k].default, getattr(plain, k))
+            if owner not in sections:
+                try:
+                    sections[owner] = _resolve_rbc({"preset": values.get("preset", "paper"),
+                                                    "engine": owner}).engine_config
+                except ParameterError:
+                    sections[owner] = None  # the preset refused (an unknown one is named by the run's own resolve)
+            preset = getattr(sections[owner], k, None)
+            same = k in fields and coerce(k, values[k], fields[k].annotation) in (fields[k].default, preset)
             if not same:
                 raise ParameterError(k, f"belongs to engine={owner}; this run has engine={engine} (remove {k}, or "
                                         f"set engine={owner})")
-        values = {k: v for k, v in values.items() if k not in foreign}
+        values = rest
     cfg = _resolve_rbc(values)
     for k, v in widths.items():
         have = cfg.Sz if k == "Sz" else cfg.Sz / (2.0 * cfg.r0)
         if coerce(k, v, float) != have:
             raise ParameterError(k, f"is the duct's width with domain=duct (Sz = aspect * ny = {cfg.Sz}, box_z = "
                                     f"{cfg.Sz / (2.0 * cfg.r0):.6g}): set aspect, or remove {k}")
-    # another engine's keys at their defaults: they do not describe this run (nor enter its parameters)
-    idle = {k: fields[k].default for k in foreign_keys(engine) if k in fields}
-    return cfg.model_copy(update=idle) if idle else cfg
+    return cfg
 
 
 def _resolve_rbc(values: dict) -> RbcLbmConfig:
@@ -935,27 +1012,36 @@ def _resolve_rbc(values: dict) -> RbcLbmConfig:
                 raise ParameterError(key, f"preset {preset!r} is defined by its groups: set {g} instead")
         spec = dict(RBC_LBM_GROUP_PRESETS[preset])
         source = spec.pop("groups")
+        engine = values.get("engine", DEFAULT_ENGINE)
+        if isinstance(engine, str) and engine in walled_engines():
+            # the presets are the lattice's: a key of theirs (half's collision) that this run's engine does not read
+            # is not this run's; a user's such key is refused (resolve_rbc_lbm has kept those that change nothing)
+            spec = {k: v for k, v in spec.items() if k not in foreign_keys(engine)}
         groups = {g: v for g, v in groups_of(_resolve_rbc({"preset": source})).items() if g not in values}
         return _resolve_rbc({"preset": source, **spec, **groups, **values})
-    types = {name: info.annotation for name, info in RbcLbmConfig.model_fields.items()}
+    types = {name: info.annotation for name, info in walled_fields().items()}
+    engine = values.get("engine", DEFAULT_ENGINE)
+    # as the group presets': the lattice preset's keys that this run's engine does not read are not this run's
+    foreign = foreign_keys(engine) if isinstance(engine, str) and engine in walled_engines() else {}
 
-    def typed(d: dict) -> dict:
+    def typed(d: dict, drop=()) -> dict:
         kw = {}
         for k, v in d.items():
             if k not in types:
                 raise ParameterError(k or "''", "unknown parameter for model 'rbc'; valid keys: preset, "
                                      + ", ".join(sorted(types)) + "; groups: " + ", ".join(GROUPS))
-            kw[k] = coerce(k, v, types[k])
+            if k not in drop:
+                kw[k] = coerce(k, v, types[k])
         return kw
 
     given = {k: coerce(k, values.pop(k), float) for k in GROUPS if k in values}
     explicit = typed(values)
     if not given:
-        return RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **explicit})
+        return RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset], foreign), **explicit})
     # groups given: the other groups are those of the preset with the explicit lattice values applied (at the
     # preset's tau), and the lattice values follow from the groups at this run's tau (softprop.config.lattice): tau is
     # the knob that rescales a run at fixed physics
-    base = RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset]), **{k: v for k, v in explicit.items() if k != "tau"}})
+    base = RbcLbmConfig(**{**typed(RBC_LBM_PRESETS[preset], foreign), **{k: v for k, v in explicit.items() if k != "tau"}})
     derived = apply_groups(base, given, explicit)
     try:
         return RbcLbmConfig(**{**base.as_dict(), **explicit, **derived})

@@ -6,8 +6,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from softprop.config import P
 from softprop.engines.protocol import Built, StepFailure
-from softprop.engines.slit import SlitEngine
+from softprop.engines.slit import SlitEngine, SlitSection
+
+
+class BimSection(SlitSection):
+    """The boundary-integral engine's own keys (``engine = bim``; a ``[bim]`` table): the slit engine's time scheme
+    and step, and the split parameter of the slit single layer."""
+
+    bim_alpha: float = P(0.0, "1/dx", "engine=bim: the split parameter of the slit single layer (the Gaussian's "
+                         "width is 1/bim_alpha; 0: 4 / (ny/2 - 1.3 r0), the shortest local part that fits between "
+                         "the wall and the cell; docs/bim.md)", lo=0, lo_open=False, hi=1, hi_open=False)
 
 
 class BimEngine(SlitEngine):
@@ -53,7 +63,7 @@ def make(cfg) -> BimEngine:
 
     particle = cfg.make_particle()
     wf = cfg.make_waveform()
-    alpha = cfg.bim_alpha if cfg.bim_alpha > 0 else default_alpha(0.5 * cfg.ny, cfg.r0)
+    alpha = cfg.engine_config.bim_alpha if cfg.engine_config.bim_alpha > 0 else default_alpha(0.5 * cfg.ny, cfg.r0)
     if alpha > 1.0:
         raise ParameterError("bim_alpha", f"must be <= 1 per grid spacing (the grid resolves the Gaussian): the "
                                           f"channel's {cfg.ny} spacings leave too little room for r0 = {cfg.r0:g} "

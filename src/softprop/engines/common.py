@@ -92,8 +92,9 @@ def quasi_steady_engine(cfg: RbcLbmConfig, engine_cls, system, particle, wf):
     origin = cfg.start_origin()
     rotation = cfg.start_rotation()
     rate = None
-    scheme = cfg.integrator
-    if cfg.dt_over_tR == 0 or scheme in ("rkc2", "auto"):
+    opts = cfg.engine_config  # the quasi-steady engines' section: integrator, dt_over_tR
+    scheme = opts.integrator
+    if opts.dt_over_tR == 0 or scheme in ("rkc2", "auto"):
         rate = system.max_rate(particle.instance(origin, rotation))
         system.n_eval = 0  # the estimate's solves are not part of the run
     # the flow's own time scale: a step shears the cell by at most SLIT_MAX_WALL_STRAIN at the wall (binding for
@@ -103,18 +104,18 @@ def quasi_steady_engine(cfg: RbcLbmConfig, engine_cls, system, particle, wf):
         # heun while its stable step resolves the relaxation (>= HEUN_MIN_DT_OVER_TR t_R) or the flow's limit and,
         # for a step given, is at least that step; else the stabilised scheme
         heun_dt = 0.8 * INTEGRATORS["heun"].stability / rate
-        if cfg.dt_over_tR > 0:
-            need = cfg.dt_over_tR * cfg.t_R  # the step given is the step taken
+        if opts.dt_over_tR > 0:
+            need = opts.dt_over_tR * cfg.t_R  # the step given is the step taken
         else:
             need = min(max(HEUN_MIN_DT_OVER_TR * cfg.t_R, heun_dt), flow_dt)
         scheme = "heun" if heun_dt >= need else "rkc2"
-    if cfg.dt_over_tR > 0:
-        dt = cfg.dt_over_tR * cfg.t_R
+    if opts.dt_over_tR > 0:
+        dt = opts.dt_over_tR * cfg.t_R
     elif scheme == "rkc2":
         dt = min(RKC_DT_OVER_TR * cfg.t_R, flow_dt)
     else:
         dt = min(0.8 * INTEGRATORS[scheme].stability / rate, flow_dt)
-    check_step_cap(cfg, wf, min(dt, float(cfg.T1)), "dt_over_tR" if cfg.dt_over_tR > 0 else "periods")
+    check_step_cap(cfg, wf, min(dt, float(cfg.T1)), "dt_over_tR" if opts.dt_over_tR > 0 else "periods")
     return engine_cls(system, scheme, dt=min(dt, float(cfg.T1)), fast_forward=cfg.fast_forward,
                       origin=origin, rotation=rotation, rate=rate, frozen=cfg.frozen)
 

@@ -12,8 +12,34 @@ import math
 
 import numpy as np
 
+from softprop.config import EngineSection, P
 from softprop.engines.protocol import Built, SectionEnd, Step, StepFailure, relative_speed
 from softprop.errors import ParameterError, SimulationError
+
+
+class LbmSection(EngineSection):
+    """The lattice engine's own keys (``engine = lbm``; ``--set collision=trt`` or a ``[lbm]`` table): the fluid's
+    collision, streaming, driving, backend and start state. The lattice's Reynolds number ``Re`` is its own group
+    (``EngineSpec.own_groups``)."""
+
+    collision: str = P("bgk", "-", "collision operator: bgk (the paper's) or trt (magic 3/16: the wall at +-w "
+                       "for every tau)", choices=("bgk", "trt"))
+    streaming: str = P("aa", "-", "streaming pattern: aa (in place, one PDF array) or pull (two arrays); the same "
+                       "flow to round-off, aa 1.1-1.6x faster here", choices=("aa", "pull"))
+    start: str = P("rest", "-", "fluid at t = 0: rest (the paper's) or periodic (the periodic flow of the waveform: "
+                   "no start-up transient)", choices=("rest", "periodic"))
+    drive: str = P("force", "-", "driving of u~(t)", choices=("force", "pi"))
+    backend: str = P("cpu", "-", "cpu, or gpu (needs cupy and a CUDA GPU)", choices=("cpu", "gpu"))
+
+    def check_run(self, cfg) -> None:
+        """A duct (walls in z too) runs on the CPU from rest: the GPU coupling wraps z over the box, and the
+        periodic start is the slit's flow."""
+        if cfg.make_domain().walled[2]:
+            if self.backend == "gpu":
+                raise ParameterError("domain", "duct runs on backend=cpu: the GPU coupling wraps z over the box")
+            if self.start != "rest":
+                raise ParameterError("start", f"{self.start} is the slit's periodic flow; a duct starts at rest "
+                                              "(start=rest)")
 
 
 class LatticeEngine:
@@ -229,22 +255,26 @@ def make(cfg, particle=None, origin=None, waveform=None, threads: int | None = N
         raise ValueError("origin places a particle given to make(); cfg's own is placed by y0, x0, z0")
     wf = cfg.make_waveform() if waveform is None else waveform
     check_step_cap(cfg, wf, 1.0, "T1")  # one lattice step per time unit
-    gpu = cfg.backend == "gpu"
+    opts = cfg.engine_config
+    if not isinstance(opts, LbmSection):
+        raise ParameterError("engine", f"must be a fluid-lattice engine to build the lattice channel; this run has "
+                                       f"engine={cfg.engine}")
+    gpu = opts.backend == "gpu"
     if gpu:
         gpu_array_module("backend")  # a one-line error when cupy or a device is missing
     # a duct (domain=duct) has walls in z too: bounce-back there, and an immersed boundary that does not wrap z
     domain = cfg.make_domain()
     duct = domain.walled[2]
-    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=cfg.collision,
-                               streaming=cfg.streaming, precision=cfg.precision,
+    ch = Channel(ChannelConfig(Sx=cfg.Sx, ny=cfg.ny, Sz=cfg.Sz, tau=cfg.tau, collision=opts.collision,
+                               streaming=opts.streaming, precision=cfg.precision,
                                threads=1 if gpu else (lbm_threads() if threads is None else threads),
                                target="gpu" if gpu else "cpu",
                                walls=WALLS[1] if duct else WALLS[0]))
     placed = particle is None
     particle = cfg.make_particle() if placed else particle
-    engine = LatticeEngine(particle, ch, wf, Drive(cfg.drive),
+    engine = LatticeEngine(particle, ch, wf, Drive(opts.drive),
                            ImmersedBoundary(cfg.ny, cfg.kernel, nz=cfg.Sz if duct else None),
-                           origin=cfg.start_origin() if placed else origin, check_every=CHECK_EVERY, start=cfg.start,
+                           origin=cfg.start_origin() if placed else origin, check_every=CHECK_EVERY, start=opts.start,
                            rotation=cfg.start_rotation() if placed else None, frozen=cfg.frozen)
     engine.boundary = domain.h5md_boundary  # the trajectory's box: z is no periodic axis in a duct
     return engine
@@ -276,7 +306,7 @@ def build(cfg) -> Built:
     # what the run computed, not how fast or on how many threads (a resumed run's engine_info is the
     # uninterrupted one's; the speed is the top-level mlups)
     layout = {"collision": ch.collision, "tau": ch.tau, "streaming": ch.streaming, "precision": ch.precision,
-              "target": ch.target, "kernel": cfg.kernel, "drive": cfg.drive, "grid": [cfg.Sx, cfg.ny, cfg.Sz],
+              "target": ch.target, "kernel": cfg.kernel, "drive": cfg.engine_config.drive, "grid": [cfg.Sx, cfg.ny, cfg.Sz],
               "mach": p["mach"]}
 
     def info(st) -> dict:

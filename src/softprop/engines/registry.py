@@ -46,9 +46,15 @@ class EngineSpec:
         fluid's memory.
     quasi_steady : bool
         No fluid memory: the node positions at a period's start determine the period (``softprop orbit`` needs it).
-    own_keys : tuple of str
-        Config keys this engine reads (refused, naming an engine that reads it, with an engine that does not; left
-        out of the parameters and hash of an engine that does not read them). Two engines may share a key.
+    section : str or type, optional
+        The engine's config section (``"module:Class"``, imported on first use, or the class): a
+        :class:`softprop.config.EngineSection` whose fields are the keys only this engine reads, with their
+        defaults, units, ranges and docs (decision 57). A walled run holds it as ``engine_config``; its keys are
+        refused, naming an engine that reads them, with an engine that does not, and left out of that engine's
+        parameters and hash. Two engines may share a key (bim's section extends slit's). None: no keys of its own.
+    own_groups : tuple of str
+        Dimensionless groups only this engine reads (the lattice's Reynolds number ``Re``): given with another
+        engine, refused as its keys are.
     numerics_keys : tuple of str
         Keys that change the numerics, not the physics (the walled report compares such variants with their base
         as numerics checks).
@@ -81,7 +87,8 @@ class EngineSpec:
     walls: bool
     fluid_lattice: bool = False
     quasi_steady: bool = True
-    own_keys: tuple[str, ...] = ()
+    section: str | type | None = None
+    own_groups: tuple[str, ...] = ()
     numerics_keys: tuple[str, ...] = ()
     figure_presets: tuple[str, str] | None = None
     markers: dict = field(default_factory=dict)
@@ -97,19 +104,26 @@ class EngineSpec:
         fn = self.builder
         if fn is None:
             raise ValueError(f"engine {self.name!r} has no builder")
-        if isinstance(fn, str):
-            mod, _, attr = fn.partition(":")
-            fn = getattr(importlib.import_module(mod), attr or "build")
-        return fn(cfg)
+        return _load(fn, "build")(cfg)
+
+    def section_model(self) -> type | None:
+        """The engine's config section class (:attr:`section`, imported now), or None where it has none."""
+        return None if self.section is None else _load(self.section, "Section")
+
+    @property
+    def own_keys(self) -> tuple[str, ...]:
+        """The keys only this engine reads: its section's fields and its own groups."""
+        section = self.section_model()
+        return (*(section.model_fields if section is not None else ()), *self.own_groups)
 
 
-#: keys that only the lattice engine reads (tau is not one: it is the viscosity of the lattice units both walled
-#: engines share, and with the lattice values given explicitly it changes a slit run's physics too)
-LATTICE_ONLY_KEYS = ("collision", "streaming", "drive", "backend", "start", "Re")
-#: keys that only the quasi-steady walled engines (slit, bim) read: their time scheme and step
-SLIT_ONLY_KEYS = ("integrator", "dt_over_tR")
-#: keys that only the boundary-integral engine reads
-BIM_ONLY_KEYS = ("bim_alpha",)
+def _load(obj, default: str):
+    """``obj`` itself, or the attribute a ``"module:attr"`` string names (imported now)."""
+    if not isinstance(obj, str):
+        return obj
+    mod, _, attr = obj.partition(":")
+    return getattr(importlib.import_module(mod), attr or default)
+
 
 #: every engine, in the order the package lists them (the first walled one is the walled runs' default)
 ENGINES: dict[str, EngineSpec] = {}
@@ -187,18 +201,20 @@ register(EngineSpec(
 register(EngineSpec(
     name="lbm", builder="softprop.engines.lbm:build", label="lattice", method_label="LBM",
     description="RBC in the walled lattice-Boltzmann channel at the preset's T1", walls=True, fluid_lattice=True,
-    quasi_steady=False, own_keys=LATTICE_ONLY_KEYS, figure_presets=("quick", "paper"), domains=("slit", "duct"),
+    quasi_steady=False, section="softprop.engines.lbm:LbmSection", own_groups=("Re",),
+    figure_presets=("quick", "paper"), domains=("slit", "duct"),
     markers={"0.375": ("tab:red", "o"), "0.500": ("tab:blue", "s")}))
 register(EngineSpec(
     name="slit", builder="softprop.engines.slit:build", label="slit", method_label="slit Stokes",
     description="RBC in the walled slit (steady Stokes) channel at the preset's T1", walls=True,
-    own_keys=SLIT_ONLY_KEYS, numerics_keys=("integrator", "dt_over_tR"), figure_presets=("half", "paper"),
+    section="softprop.engines.slit:SlitSection", numerics_keys=("integrator", "dt_over_tR"),
+    figure_presets=("half", "paper"),
     domains=("slit",),
     markers={"0.375": ("darkred", "^"), "0.500": ("navy", "v")}, filled=True))
 register(EngineSpec(
     name="bim", builder="softprop.engines.bim:build", label="boundary integral", method_label="BIM",
     description="RBC between the slit walls by the boundary-integral method at the preset's T1", walls=True,
-    own_keys=SLIT_ONLY_KEYS + BIM_ONLY_KEYS, numerics_keys=("integrator", "dt_over_tR", "bim_alpha"),
+    section="softprop.engines.bim:BimSection", numerics_keys=("integrator", "dt_over_tR", "bim_alpha"),
     figure_presets=("half", "paper"), markers={"0.375": ("darkgreen", "D"), "0.500": ("olive", "d")}, filled=True,
     domains=("slit",),
     experimental="no walled-study rows yet (a period at 2562 nodes costs hours), and its mesh convergence is "
@@ -213,7 +229,5 @@ DEFAULT_UNBOUNDED = next(n for n, s in ENGINES.items() if not s.walls)
 #: sets ``engine``: the slit engine runs the paper's T1 = 87 t_R at r0 = 4.5 in minutes per point (decision 41)
 FIGURE_ENGINE = "slit"
 
-__all__ = ["BIM_ONLY_KEYS", "DEFAULT_UNBOUNDED", "DEFAULT_WALLED", "ENGINES", "FIGURE_ENGINE", "LATTICE_ONLY_KEYS",
-           "SLIT_ONLY_KEYS",
-           "EngineSpec", "canonical", "engine_keys", "fluid_lattice_engines", "get", "model_aliases", "register",
+__all__ = ["DEFAULT_UNBOUNDED", "DEFAULT_WALLED", "ENGINES", "FIGURE_ENGINE", "EngineSpec", "canonical", "engine_keys", "fluid_lattice_engines", "get", "model_aliases", "register",
            "unregister", "walled_engines"]

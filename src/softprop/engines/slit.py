@@ -12,9 +12,23 @@ import math
 
 import numpy as np
 
+from softprop.config import SLIT_INTEGRATORS, EngineSection, P
 from softprop.engines.protocol import Built, StepFailure
 from softprop.engines.stokes import StokesianEngine
 from softprop.errors import ParameterError
+
+
+class SlitSection(EngineSection):
+    """The quasi-steady walled engines' own keys (``engine = slit``, and bim's :class:`~softprop.engines.bim.BimSection`
+    extends it; ``--set integrator=heun`` or a ``[slit]`` table): the time scheme of the node positions and its
+    step."""
+
+    integrator: str = P("auto", "-", "engine=slit or bim: time-integration scheme of the node positions (auto: heun "
+                        "where its stable step is >= 0.1 t_R, else rkc2; docs/slit.md)", choices=SLIT_INTEGRATORS)
+    dt_over_tR: float = P(0.0, "t_R", "engine=slit or bim: time step in units of t_R (0: heun/euler/rk4 at 80% of the "
+                          "scheme's stability limit, from the membrane's largest relaxation rate at the start; rkc2 "
+                          "at 0.25 t_R, its stages from that rate; either at most a wall shear strain of 0.1 per "
+                          "step)", lo=0, lo_open=False, hi=10, hi_open=False)
 
 
 class SlitEngine(StokesianEngine):
