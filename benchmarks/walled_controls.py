@@ -239,6 +239,11 @@ SLIT_CASES = {
     # the forward v/u~ of the same point at both grids (the immersed boundary's first order against bim)
     "slit_r9_C03_m2562_chi375": {"preset": "half", "r0": 9.0, "chi": 0.375, "C1": 0.03, "integrator": "rkc2",
                                  "subdivisions": 4, "periods": 1},
+    # the bim_r45_C*_m162 rows' protocol on the immersed boundary: the same mesh (162 nodes), time scheme and step
+    # (rkc2 at 0.25 t_R), groups and start, so that the two rows differ in the hydrodynamics alone (docs/bim.md
+    # "The same mesh on both engines")
+    **{f"slit_r45_C{tag}_m162": {"preset": "half", "C1": c1, "integrator": "rkc2", "subdivisions": 2, "periods": 12}
+       for tag, c1 in (("03", 0.03), ("12", 0.12))},
 }
 CASES.update({name: {"engine": "slit", **case} for name, case in SLIT_CASES.items()})
 CASES.update({
@@ -386,6 +391,21 @@ def run_case(name: str, folder: Path | None = None) -> dict:
             "centre_t": tc.tolist(), "centre": c.tolist(), "shape": shape}
 
 
+def refresh_shape(row: dict, folder: Path) -> dict:
+    """``row`` with the volume and area per section (``shape_drift``, ``shape``) recomputed from the kept run state
+    in ``folder`` (the run continued with no period to go: it writes the summary of its final state, a function of
+    the state only). The step per period must come out identical: a folder that is not the row's run is refused.
+    The row's steps, wall time and rate stay those of the run that produced it."""
+    if "error" in row:
+        raise SystemExit(f"{row['case']}: an error row has no finished state")
+    if not (folder / "checkpoint.npz").exists():
+        raise SystemExit(f"{row['case']}: no kept run state in {folder}")
+    new = run_case(row["case"], folder)
+    if new["dx_over_d0"] != row["dx_over_d0"]:
+        raise SystemExit(f"{row['case']}: the kept state in {folder} is not this row's run (its steps differ)")
+    return {**row, "shape_drift": new["shape_drift"], "shape": row.get("shape") or new["shape"]}
+
+
 def write_table(results: list[Path], path: Path) -> None:
     """The study's table from every ``walled_*.json`` in the folders ``results`` and the rows already in the table at
     ``path`` (the lattice runs' result files are not kept in the repository; the table is): per case the longest
@@ -502,6 +522,10 @@ def main() -> None:
     ap.add_argument("--resolution", metavar="TABLE", nargs="?", const="",
                     help="print the resolution tables (step per period against r0, per engine and C1, with the "
                     "continuum estimate) of the study table TABLE (default: the packaged one) as markdown (no runs)")
+    ap.add_argument("--refresh-shape", action="store_true",
+                    help="for the finished rows of --out whose kept run folder holds their final checkpoint: "
+                    "write the volume and area per section (shape_drift) from that state, keeping the row's "
+                    "steps and cost (rows from before the summary had them; no new periods)")
     args = ap.parse_args()
     out = Path(args.out)
     if args.resolution is not None:
@@ -511,6 +535,14 @@ def main() -> None:
         write_table([out.parent, STUDIES], Path(args.table))
         return
     rows = json.loads(out.read_text()) if out.exists() else {}
+    if args.refresh_shape:
+        for name in args.case or list(rows):
+            rows[name] = refresh_shape(rows[name], out.parent / "walled_runs" / name)
+            out.write_text(json.dumps(rows, indent=1))
+            d = rows[name]["shape_drift"] or {}
+            print(f"{name}: volume drift per period {d.get('volume_drift_per_period')}, area "
+                  f"{d.get('area_drift_per_period')}", flush=True)
+        return
     if args.report:
         for name, row in rows.items():
             if "error" in row:

@@ -81,14 +81,16 @@ def describe(case: str, row: dict, edges: dict) -> dict:
             "window": window(dx, *WINDOW), "last": s, "volume_per_period": vol_end / dx.size, "dx": dx,
             "drift": row.get("shape_drift"), "v_half": np.asarray(row.get("v_half_over_u") or [], float),
             # the step the run took (t_R): its period over its steps per period (the config's 0 is the default)
-            "dt_given": float(lat.get("dt_over_tR") or 0.0),
+            "dt_given": float(lat.get("dt_over_tR") or 0.0), "integrator": lat.get("integrator"),
             "dt_taken": dx.size * (1.0 + float(lat["A"])) * row["groups"]["T1_over_tR"] / row["steps"]
             if row.get("steps") and lat.get("waveform", "rectangular") == "rectangular" else None}
 
 
 def _drift(d: dict, what: str) -> str:
     """A row's drift of volume (or area) per period: from its section ends where the row has them (runs since
-    2026-12-24), else the volume's end change over its periods (marked ``end``); no area for the older rows."""
+    2026-12-24, and every slit row, recomputed from its committed run state by ``benchmarks.walled_controls
+    --refresh-shape``), else the volume's end change over its periods (marked ``end``): the lattice rows, whose run
+    states are not kept, have no area."""
     dr = d["drift"]
     if dr is not None and dr.get(f"{what}_drift_per_period") is not None:
         return f"{dr[f'{what}_drift_per_period']:+.1e}"
@@ -257,6 +259,35 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
                        f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {_pm(ws)} | {_f(rel, '+.2f')} |")
     if not bims:
         out.append("| (no finished bim row yet: see \"Runs in progress\") | | | | | | | | | |")
+    return out
+
+
+def same_protocol(rows: list[dict]) -> list[str]:
+    """Each boundary-integral row beside the slit row of the same point, r0, mesh, time scheme and step (the same
+    start and periods): the two differ in the hydrodynamics alone. ``spread`` is the largest minus the smallest
+    step over periods 5-12: a settled row's is its round-off, a slow shape mode's its amplitude."""
+    out = ["| C1 | nodes | scheme | engine | row | P1 | P2 | P5-12 mean ± sem | spread P5-12 | trend (last 8) | "
+           "settled | forward v/u~, P1 |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    n = 0
+    for b in sorted((d for d in rows if d["engine"] == "bim" and not d["dt_given"]),
+                    key=lambda d: (d["C1"], d["nodes"])):
+        same = [d for d in _slit_at(b, rows) if d["r0"] == b["r0"] and d["nodes"] == b["nodes"]
+                and d["integrator"] == b["integrator"] and d["dt_given"] == b["dt_given"]
+                and d["periods"] >= b["periods"]]
+        if not same or b["periods"] < WINDOW[1]:
+            continue
+        n += 1
+        for d in (b, min(same, key=lambda d: d["periods"])):
+            w = d["dx"][WINDOW[0] - 1:WINDOW[1]]
+            s = d["last"]
+            v = d["v_half"][0] if d["v_half"].size else math.nan
+            out.append(f"| {b['C1']:.3f} | {b['nodes']} | {b['integrator']} | {d['engine']} | `{d['case']}` | "
+                       f"{d['dx'][0]:+.4f} | {d['dx'][1]:+.4f} | {_pm(window(d['dx'], *WINDOW))} | "
+                       f"{float(w.max() - w.min()):.1e} | {s['trend']:+.4f} | {'yes' if s['settled'] else 'no'} | "
+                       f"{v:.5f} |")
+    if not n:
+        out.append("| (no bim row with a slit row of the same protocol yet) | | | | | | | | | | | |")
     return out
 
 
@@ -643,6 +674,12 @@ def page(table: dict | None = None) -> str:
              "start; the step compares the whole method over the common periods. The slit rows of another mesh "
              "than the bim row's differ by the mesh too (its ratio on the slit engine: \"The mesh at a fixed grid\" "
              "above).", "", *bim_beside_slit(rows), "",
+             "### The same mesh, scheme and step on both engines", "",
+             "The bim rows beside slit rows run with the same mesh, time scheme, step, start and periods (the "
+             "`slit_r45_C*_m162` cases): what differs is the hydrodynamics alone (the single layer of the "
+             "membrane's force density, or the immersed boundary's kernel on the grid). A slow shape mode on one "
+             "engine and none on the other at the same point is the engines' difference, not the mesh's, the "
+             "scheme's or the start's.", "", *same_protocol(rows), "",
              "### The immersed boundary's first order against the boundary integral", "",
              f"Along the fixed-edge slit series (the mesh edge {edges[3] * 4.5:.2f} dx with 642 nodes at r0 = 4.5, "
              f"{edges[4] * 9.0:.2f} dx with 2562 at r0 = 9) the immersed boundary converges at first order in the grid (Mori 2008); its extrapolation "

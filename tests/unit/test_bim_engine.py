@@ -63,3 +63,24 @@ def test_bim_refuses_a_split_that_does_not_fit_the_channel():
 def test_slit_and_lattice_hashes_ignore_the_bim_key():
     for engine in ("slit", "lbm"):
         assert "bim_alpha" not in resolve("rbc", {"engine": engine}).as_dict()
+
+
+def test_a_state_at_the_wall_is_a_step_failure_not_a_parameter():
+    """A state whose membrane comes within the split's local range of a wall (a stage inside a step, or an orbit
+    search's trial state) is the run failing, not the user's parameter: the engine raises StepFailure (the loop's
+    numerical stop, its last state written; an orbit search refuses the trial), with the reason in one line. At
+    the build, the same condition on the start shape stays a ParameterError on bim_alpha (above)."""
+    from softprop.engines.bim import make
+    from softprop.engines.protocol import StepFailure
+
+    cfg = resolve("rbc", {**QUICK, "engine": "bim"})
+    eng = make(cfg)
+    x = eng.particle.instance(cfg.start_origin(), cfg.start_rotation())
+    op = eng.system.op
+    for gap in (0.5 * op.rc, -0.1):  # within the local range; through the wall
+        xs = x.copy()
+        xs[1] += op.W - xs[1].max() - gap
+        with pytest.raises(StepFailure, match="bim_alpha") as e:
+            eng.step(0.0, xs, float(cfg.T1))
+        assert "\n" not in str(e.value)
+    assert "reaches a wall" in str(e.value) and "inf" not in str(e.value)

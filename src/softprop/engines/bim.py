@@ -34,8 +34,19 @@ class BimEngine(SlitEngine):
     method = "bim"
 
     def step(self, t: float, x: np.ndarray, te: float):
-        s = super().step(t, x, te)
+        from softprop.errors import ParameterError
+
         op = self.system.op
+        try:
+            s = super().step(t, x, te)
+        except ParameterError as e:
+            # the operator refuses a state whose membrane is within cutoff/alpha of a wall (or wider than the
+            # box); met inside a step (a stage, or a start state such as an orbit search's trial) that is the
+            # state failing, not the user's parameter: the run stops as a numerical failure with its last state
+            if e.name not in ("alpha", "x"):
+                raise
+            raise StepFailure(f"in the step from t = {t:.6g} a stage's membrane left the split's admissible region "
+                              f"({e}): set a larger bim_alpha (at most 1 per grid spacing)") from None
         metric = self.system.volume_correction
         if metric is not None and not self.frozen:
             from softprop.hydro.bim_slit import restore_volume

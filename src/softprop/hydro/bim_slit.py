@@ -601,8 +601,10 @@ class SlitSingleLayer:
         """:class:`ParameterError` on ``alpha`` if a node lies within cutoff/alpha of a wall (the local part would
         leak through it and the Gaussian be cut), or on ``x`` if the membrane does not fit the box."""
         ymax = float(np.abs(x[1]).max())
+        if ymax >= self.W:
+            raise ParameterError("x", f"the membrane reaches a wall: max|y| = {ymax:.4g} >= W = {self.W:g}")
         if ymax + self.rc > self.W:
-            need = self.cutoff / (self.W - ymax) if ymax < self.W else math.inf
+            need = self.cutoff / (self.W - ymax)
             raise ParameterError("alpha", f"must be >= cutoff / (W - max|y|) = {need:.4g} (the membrane within "
                                           f"cutoff/alpha of a wall), got {self.alpha:g}")
         span = x.max(axis=1) - x.min(axis=1)
