@@ -43,7 +43,10 @@ def test_bim_orbit_converges_in_a_few_maps():
     """The RBC between walls on the boundary-integral engine (preset quick): Newton-Krylov from one start period
     reaches 1e-9 d0 in two steps (one leading multiplier near 1, 0.998, the next below 0.45: observed 3.3e-12 d0
     after 10 maps), and the plain run's step after the start lies within its own distance from the orbit."""
-    name = next(e for e in QUASI_STEADY if get(e).method == "bim")
+    from softprop.engines.bim import BimEngine
+
+    name = BimEngine.name
+    assert name in QUASI_STEADY
     keys = {"preset": "quick", "engine": name}
     o = find_orbit("rbc", {**keys, "start_periods": 1, "multipliers": 0, "orbit_tol": 1e-9, "max_maps": 14})
     assert o["converged"] and o["residual_over_d0"] <= 1e-9 and o["newton_steps"] <= 3, o["residual_history"]
