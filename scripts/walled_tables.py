@@ -430,8 +430,10 @@ def in_progress(runs_dir: Path | None = None) -> list[str]:
             continue
         r0 = float(p.get("r0", 4.5))
         steps = np.diff(strobe) / (2 * r0)
+        # the boundary integral has no immersed-boundary kernel (as describe's rows)
+        kernel = "-" if p.get("engine") == "bim" else p.get("kernel", "peskin4")
         out.append(f"| `{d.name}` | {done} / {p['periods']} | {r0:g} | {walled.mesh_nodes(p)} "
-                   f"| {p.get('kernel', 'peskin4')} | {', '.join(f'{v:+.4f}' for v in steps)} |")
+                   f"| {kernel} | {', '.join(f'{v:+.4f}' for v in steps)} |")
     return out
 
 
