@@ -65,6 +65,12 @@ def window(dx: np.ndarray, lo: int, hi: int) -> tuple[float, float] | None:
     return float(w.mean()), float(w.std(ddof=1) / math.sqrt(w.size))
 
 
+def kernel_of(p: dict) -> str:
+    """The immersed-boundary kernel of a row's lattice block or a case's parameters; "-" for the boundary integral,
+    which has none (its rows carry the lattice key's default)."""
+    return "-" if p.get("engine") == "bim" else (p.get("kernel") or "peskin4")
+
+
 def describe(case: str, row: dict, edges: dict) -> dict:
     lat, dx = row["lattice"], np.asarray(row["dx_over_d0"], float)
     sub = int(lat.get("subdivisions") or 3)
@@ -73,8 +79,7 @@ def describe(case: str, row: dict, edges: dict) -> dict:
     vol_end = float(vol[-1] if isinstance(vol, list) else vol)
     return {"case": case, "engine": lat.get("engine") or "lbm", "C1": row["groups"]["C1"],
             "chi": row["groups"]["chi"], "T1_over_tR": row["groups"]["T1_over_tR"], "T1": float(lat["T1"]), "A": float(lat["A"]), "r0": float(lat["r0"]),
-            # the boundary integral has no immersed-boundary kernel (its rows carry the lattice key's default)
-            "kernel": "-" if (lat.get("engine") == "bim") else (lat.get("kernel") or "peskin4"),
+            "kernel": kernel_of(lat),
             "nodes": walled.mesh_nodes(lat),
             "edge_dx": edges[sub] * float(lat["r0"]), "periods": int(dx.size),
             "paper": float(dx[:PAPER_PERIODS].mean()) if dx.size >= PAPER_PERIODS else None,
@@ -430,10 +435,8 @@ def in_progress(runs_dir: Path | None = None) -> list[str]:
             continue
         r0 = float(p.get("r0", 4.5))
         steps = np.diff(strobe) / (2 * r0)
-        # the boundary integral has no immersed-boundary kernel (as describe's rows)
-        kernel = "-" if p.get("engine") == "bim" else p.get("kernel", "peskin4")
         out.append(f"| `{d.name}` | {done} / {p['periods']} | {r0:g} | {walled.mesh_nodes(p)} "
-                   f"| {kernel} | {', '.join(f'{v:+.4f}' for v in steps)} |")
+                   f"| {kernel_of(p)} | {', '.join(f'{v:+.4f}' for v in steps)} |")
     return out
 
 
