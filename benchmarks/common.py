@@ -25,6 +25,16 @@ def marked_block(mark: str, body: str) -> str:
     return f"<!-- {mark} -->\n{body}\n<!-- /{mark} -->"
 
 
+def write_blocks_from_json(doc: Path, json_path, tables: dict) -> None:
+    """Regenerate the page ``doc``'s marked blocks from a benchmark's JSON: ``tables`` maps each block's mark to
+    the function that renders its body from the loaded JSON (the ``--docs`` step of a benchmark)."""
+    import json
+
+    data = json.loads(Path(json_path).read_text())
+    for mark, render in tables.items():
+        write_marked_block(doc, mark, render(data))
+
+
 def write_marked_block(doc: Path, mark: str, body: str) -> None:
     """Replace the block of ``mark`` in the page ``doc`` by ``body`` (the page must have the block)."""
     text = Path(doc).read_text()

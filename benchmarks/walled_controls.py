@@ -253,6 +253,18 @@ CASES.update({
     **{f"bim_r45_C{tag}{m}": {"engine": "bim", "preset": "half", "C1": c1, "integrator": "rkc2",
                               **({"subdivisions": 2} if m else {}), "periods": 12}
        for tag, c1 in (("015", 0.015), ("03", 0.03), ("06", 0.06), ("12", 0.12)) for m in ("", "_m162")},
+    # the soft side on the boundary integral (issue 40 item 5: C1 = 0.09 and the sickle example's point, beside
+    # bim_r45_C12_m162), the 162-node rows' protocol: is there a periodic state without the immersed boundary
+    "bim_r45_C09_m162": {"engine": "bim", "preset": "half", "C1": 0.09, "integrator": "rkc2", "subdivisions": 2,
+                         "periods": 12},
+    "bim_r45_sickle_m162": {"engine": "bim", "preset": "half", "C1": 0.139, "T1_over_tR": 124.0,
+                            "integrator": "rkc2", "subdivisions": 2, "periods": 12},
+    # the grid floor (issue 41: the grid separately): bim_r45_C*_m162 with the smooth part's grid refined twice
+    # (dx 1/2, alpha dx 0.33 instead of 0.65; the same split, mesh, step and start), two periods each (the rows'
+    # step is constant to 1e-6 d0 from period 2)
+    **{f"bim_r45_C{tag}_m162_grid2": {"engine": "bim", "preset": "half", "C1": c1, "integrator": "rkc2",
+                                      "subdivisions": 2, "bim_grid": 2, "periods": 2}
+       for tag, c1 in (("03", 0.03), ("12", 0.12))},
     # the step of the time scheme (issue 41: its accuracy, the slit rows' rkc2 0.25 t_R): bim_r45_C03_m162 at half
     # and twice its step, two periods each (its step is constant to 1e-6 d0 from period 2)
     **{f"bim_r45_C03_m162_dt{tag}": {"engine": "bim", "preset": "half", "C1": 0.03, "integrator": "rkc2",
@@ -444,7 +456,8 @@ ORBITS = "orbits"
 #: what the table keeps of an orbit search's ``orbit.json``
 ORBIT_ROW_KEYS = ("model", "engine", "solver", "d0", "C1", "chi", "T1_over_tR", "converged", "dx_over_d0",
                   "dz_over_d0", "residual_over_d0", "residual_history", "newton_steps", "period_maps",
-                  "start_from", "start_run_periods", "start_periods", "multipliers", "max_abs_multiplier",
+                  "start_from", "start_run_periods", "start_periods", "multipliers", "multiplier_bounds",
+                  "max_abs_multiplier",
                   "stable", "marginal", "v_over_u", "dy_over_d0", "tilt_deg", "volume_change", "plain_dx_over_d0",
                   "tolerances")
 

@@ -87,8 +87,25 @@ def describe(case: str, row: dict, edges: dict) -> dict:
             "drift": row.get("shape_drift"), "v_half": np.asarray(row.get("v_half_over_u") or [], float),
             # the step the run took (t_R): its period over its steps per period (the config's 0 is the default)
             "dt_given": float(lat.get("dt_over_tR") or 0.0), "integrator": lat.get("integrator"),
+            # the bim engine's smooth-part grid (bim_grid; 1 for every other engine and the rows before the key)
+            "grid": int(lat.get("bim_grid") or 1), "alpha": _split_of(lat),
             "dt_taken": dx.size * (1.0 + float(lat["A"])) * row["groups"]["T1_over_tR"] / row["steps"]
             if row.get("steps") and lat.get("waveform", "rectangular") == "rectangular" else None}
+
+
+def _split_of(lat: dict) -> float | None:
+    """A bim row's split parameter (its bim_alpha; 0 is the engine's default, the same rule); None off bim."""
+    if lat.get("engine") != "bim":
+        return None
+    from softprop.hydro.bim_slit import default_alpha
+
+    return float(lat.get("bim_alpha") or default_alpha(0.5 * float(lat["ny"]), float(lat["r0"])))
+
+
+def is_variant(d: dict) -> bool:
+    """A numerical variant of a row (a given time step, or a refined bim grid): compared with its base row in
+    :func:`bim_dt`, left out of the tables that compare points."""
+    return bool(d["dt_given"]) or d["grid"] != 1
 
 
 def _drift(d: dict, what: str) -> str:
@@ -243,8 +260,8 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
     out = ["| bim row | nodes | periods | slit row | nodes | forward v/u~, period 1 (bim; slit - bim) | common "
            "periods | bim mean ± sem | slit mean ± sem | (slit - bim) / bim |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    # the time-step variants are bim_dt's (their base row is the reference here)
-    bims = [d for d in rows if d["engine"] == "bim" and not d["dt_given"]]
+    # the time-step and grid variants are bim_dt's (their base row is the reference here)
+    bims = [d for d in rows if d["engine"] == "bim" and not is_variant(d)]
     for b in bims:
         same = [d for d in _slit_at(b, rows) if d["r0"] == b["r0"]]
         # per mesh the longest slit run
@@ -275,7 +292,7 @@ def same_protocol(rows: list[dict]) -> list[str]:
            "settled | forward v/u~, P1 |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     n = 0
-    for b in sorted((d for d in rows if d["engine"] == "bim" and not d["dt_given"]),
+    for b in sorted((d for d in rows if d["engine"] == "bim" and not is_variant(d)),
                     key=lambda d: (d["C1"], d["nodes"])):
         same = [d for d in _slit_at(b, rows) if d["r0"] == b["r0"] and d["nodes"] == b["nodes"]
                 and d["integrator"] == b["integrator"] and d["dt_given"] == b["dt_given"]
@@ -297,28 +314,36 @@ def same_protocol(rows: list[dict]) -> list[str]:
 
 
 def bim_dt(rows: list[dict]) -> list[str]:
-    """The boundary integral's time step: each bim row run at a given step beside its base row (the same case at
-    the default step, rkc2 0.25 t_R), per period; the base row the reference."""
-    out = ["| bim row | nodes | dt / t_R (taken) | forward v/u~, period 1 | step, period 1 | step, period 2 | "
-           "period 2: row - base | (row - base) / base |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    """The boundary integral's numerical floor in time and grid: each bim row run at a given step (``_dt``) or on a
+    refined smooth-part grid (``_grid``, bim_grid) beside its base row (the same case at the default step, rkc2
+    0.25 t_R, and grid), per period; the base row the reference."""
+    out = ["| bim row | nodes | dt / t_R (taken) | grid: bim_grid (alpha dx) | forward v/u~, period 1 | "
+           "step, period 1 | step, period 2 | period 2: row - base | (row - base) / base |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     by = {d["case"]: d for d in rows}
-    bases = sorted({c.rsplit("_dt", 1)[0] for c, d in by.items() if d["engine"] == "bim" and d["dt_given"]})
+
+    def base_of(case: str) -> str:
+        for tag in ("_dt", "_grid"):
+            case = case.rsplit(tag, 1)[0]
+        return case
+
+    bases = sorted({base_of(c) for c, d in by.items() if d["engine"] == "bim" and is_variant(d)})
     for base in bases:
         if base not in by:
             continue
-        group = [by[base]] + sorted((d for c, d in by.items() if c.startswith(base + "_dt")),
-                                    key=lambda d: d["dt_given"])
+        group = [by[base]] + sorted((d for c, d in by.items() if c != base and base_of(c) == base),
+                                    key=lambda d: (d["grid"], d["dt_given"]))
         b2 = by[base]["dx"][1] if by[base]["dx"].size > 1 else math.nan
-        for d in sorted(group, key=lambda d: d["dt_taken"] or 0.0):
+        for d in sorted(group, key=lambda d: (d["grid"], d["dt_taken"] or 0.0)):
             p2 = d["dx"][1] if d["dx"].size > 1 else math.nan
             v1 = d["v_half"][0] if d["v_half"].size else math.nan
             ref = d is by[base]
-            out.append(f"| `{d['case']}` | {d['nodes']} | {d['dt_taken']:.4g} | {v1:.6f} | {d['dx'][0]:+.6f} | "
-                       f"{p2:+.6f} | {'(base)' if ref else f'{p2 - b2:+.2e}'} | "
+            adx = f" ({d['alpha'] / d['grid']:.3f})" if d["alpha"] else ""
+            out.append(f"| `{d['case']}` | {d['nodes']} | {d['dt_taken']:.4g} | {d['grid']}{adx} | {v1:.6f} | "
+                       f"{d['dx'][0]:+.6f} | {p2:+.6f} | {'(base)' if ref else f'{p2 - b2:+.2e}'} | "
                        f"{'' if ref else f'{(p2 - b2) / abs(b2):+.1e}'} |")
     if len(out) == 2:
-        out.append("| (no time-step variant of a bim row yet) | | | | | | | |")
+        out.append("| (no time-step or grid variant of a bim row yet) | | | | | | | | |")
     return out
 
 
@@ -586,7 +611,7 @@ def classes(by: dict, table: dict, runs_dir: Path | None = None) -> list[str]:
                        and r["nodes"] == d["nodes"] and abs(r["C1"] - d["C1"]) < 1e-9 and r["A"] == d["A"]
                        and r["kernel"] == d["kernel"] and abs(r["chi"] - d["chi"]) < 1e-9
                        and abs(r["T1_over_tR"] - d["T1_over_tR"]) < 1e-6 * d["T1_over_tR"]
-                       and r["case"] not in twins and not r["dt_given"]),
+                       and r["case"] not in twins and not is_variant(r)),
                       key=lambda r: r["periods"])
         f = shape_fit(base, twin, d, runs_dir)
         if f is None:

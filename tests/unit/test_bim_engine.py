@@ -84,3 +84,50 @@ def test_a_state_at_the_wall_is_a_step_failure_not_a_parameter():
             eng.step(0.0, xs, float(cfg.T1))
         assert "\n" not in str(e.value)
     assert "reaches a wall" in str(e.value) and "inf" not in str(e.value)
+
+
+def test_bim_grid_refines_the_smooth_part_alone_and_keeps_every_hash():
+    """``bim_grid`` (the grid floor, docs/bim.md "The grid floor"): at its default the key is not in a run's
+    parameters (every committed bim run keeps its hash and checkpoint); at k the smooth part's grid has k times the
+    lattice's cells per axis in the same box and walls, with the same split, so that only the grid's error
+    changes; a split finer than the grid is refused naming bim_alpha."""
+    from softprop.engines.bim import make
+
+    base = resolve("rbc", {"preset": "half", "engine": "bim"})
+    assert "bim_grid" not in base.as_dict()
+    two = resolve("rbc", {"preset": "half", "engine": "bim", "bim_grid": 2})
+    assert two.as_dict()["bim_grid"] == 2
+    o1, o2 = make(base).system.op, make(two).system.op
+    assert (o2.Sx, o2.ny, o2.Sz) == (2 * o1.Sx, 2 * o1.ny, 2 * o1.Sz) and o2.dx == 0.5
+    assert (o2.W, o2.Lx, o2.Lz, o2.alpha) == (o1.W, o1.Lx, o1.Lz, o1.alpha)
+    with pytest.raises(ParameterError, match="^bim_alpha: must be <= 1 per grid spacing"):
+        make(resolve("rbc", {"preset": "half", "engine": "bim", "bim_alpha": 1.5}))
+    assert make(resolve("rbc", {"preset": "half", "engine": "bim", "bim_alpha": 1.5, "bim_grid": 2})).system.op.alpha \
+        == 1.5
+    with pytest.raises(ParameterError, match="^bim_grid: must be in"):
+        resolve("rbc", {"engine": "bim", "bim_grid": 5})
+
+
+def test_the_engines_grid_error_falls_at_second_order():
+    """The disturbance velocity of a deformed cell (preset quick, 162 nodes, its forces) on the smooth part's grid
+    at bim_grid = 1, 2, 3 (alpha dx = 0.65, 0.33, 0.22): the grid's error at the engine's default is ~2.6% of the
+    largest disturbance velocity (max norm; measured 2.59% against grid 3, 0.35% for grid 2), and the three give
+    an observed order near 2 (measured 2.2): the grid floor docs/bim.md reports for the walled rows."""
+    from scipy.optimize import brentq
+
+    from softprop.engines.bim import make
+
+    v = {}
+    for k in (1, 2, 3):
+        cfg = resolve("rbc", {"preset": "quick", "engine": "bim", "C1": 0.12, "subdivisions": 2, "bim_grid": k})
+        system = make(cfg).system
+        x = np.ascontiguousarray(system.particle.instance(cfg.start_origin(), cfg.start_rotation()))
+        c = x.mean(axis=1, keepdims=True)
+        x = c + (x - c) * (1.0 + 0.1 * np.sin((x[0:1] - c[0:1]) / 3.0))
+        v[k] = system.disturbance(x, system.particle.forces(x))
+    scale = np.abs(v[3]).max()
+    e1, e2 = np.abs(v[1] - v[3]).max() / scale, np.abs(v[2] - v[3]).max() / scale
+    assert 0.01 < e1 < 0.05 and e2 < e1 / 4, (e1, e2)
+    # e_k = E (k^-p - 3^-p): the ratio e1 / e2 fixes p
+    p = brentq(lambda q: (1 - 3.0**-q) / (2.0**-q - 3.0**-q) - e1 / e2, 0.5, 6.0)
+    assert 1.5 < p < 3.0, p

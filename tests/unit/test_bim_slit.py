@@ -493,3 +493,59 @@ def test_docs_tables_are_generated_from_the_benchmark_json():
         if r["sections"] == 2:
             assert (abs(r["volume_change"]) <= 1e-4) == (r["correction"] is not None), r
     assert all(r["ratio_cells_over_flat"] > 1 for r in cost["rows"])
+
+
+def test_capsule_between_far_walls_tends_to_the_free_space_capsule():
+    """The capsule in shear through the bim engine's slit single layer (plane Couette flow between walls at
+    y = +-W moving with the shear; docs/bim.md "The capsule between far walls"): Neo-Hookean, 162 nodes, Ca = 0.2,
+    strain 4, the same Heun steps as the free-space capsule. Confinement deforms it more (D(W=3) > D(W=6) >
+    D_free; measured 0.5444, 0.5285, 0.5276 at alpha dx = 0.5), and at W = 6 r0 the slit operator's D is within
+    0.5% of the free-space operator's (measured +0.17%; the grid-converged wall excess, benchmarks/
+    bim_capsule_walls.py, falls as W^-3)."""
+    from softprop.apps.experiments.validation import capsule_shear_bim
+
+    free = capsule_shear_bim()
+    far, near = capsule_shear_bim(half_gap=6.0), capsule_shear_bim(half_gap=3.0)
+    assert far["grid"] == [42, 21, 42] and far["alpha_dx"] <= 0.5
+    assert near["D"] > far["D"] > free["D"], (near["D"], far["D"], free["D"])
+    assert far["D"] - free["D"] < 5e-3 * free["D"]
+    assert abs(far["angle_deg"] - free["angle_deg"]) < 1.0
+    with pytest.raises(ParameterError, match="^margin"):
+        capsule_shear_bim(half_gap=1.2)
+
+
+def test_capsule_walls_table_is_generated_from_its_json_and_holds_its_claims():
+    """docs/bim.md's capsule-between-walls block is benchmarks/bim_capsule_walls.py's table of its JSON, and the
+    JSON holds what the docs say: at every wall distance D converges monotonically in the grid (successive
+    differences of one sign, shrinking); by either extrapolation (D = D_inf + c h^p, p = 1 or 2) the excess over
+    the free-space D is positive and falls with W, at exponents within [2.2, 3.5] (the W^-3 of a force-free
+    particle's wall correction); the study's box (4W) changes D by < 1e-4; and the finest grid's volume change at
+    the farthest walls is within 10% of the free-space operator's (the grid's own volume error vanishes, leaving the surface quadrature's)."""
+    import json
+    import re
+    from pathlib import Path
+
+    from benchmarks.bim_capsule_walls import JSON, box_table, table
+
+    data = json.loads(JSON.read_text())
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "bim.md").read_text()
+    for mark, body in (("bim-capsule-walls", table(data)), ("bim-capsule-box", box_table(data))):
+        m = re.search(rf"<!-- {mark} -->\n(.*?)\n<!-- /{mark} -->", doc, re.S)
+        assert m is not None and m.group(1).strip() == body.strip(), mark
+    # the study's box (4W) is converged beyond the wall effect it measures: 4e-5 against 0.019 at W = 3
+    box = sorted(data["box"], key=lambda r: r["box"])
+    assert abs(box[0]["D"] - box[-1]["D"]) < 1e-4
+    for nodes, a in data["analysis"].items():
+        for g in a["gaps"]:
+            d = g["differences"]
+            assert all(x > 0 for x in d) and all(abs(x) > abs(y) for x, y in zip(d, d[1:])), (nodes, g)
+        for p in ("1", "2"):
+            fits = [g["fits"][p] for g in a["gaps"]]
+            assert all(f["excess"] > 0 for f in fits), (nodes, p, fits)
+            assert all(f0["excess"] > f1["excess"] for f0, f1 in zip(fits, fits[1:])), (nodes, p, fits)
+            assert all(2.2 <= f["exponent"] <= 3.5 for f in fits[1:]), (nodes, p, fits)
+        runs = [r for r in data["runs"] if r["nodes"] == int(nodes) and r["half_gap"] is not None]
+        far = max(r["half_gap"] for r in runs)
+        fine = min((r for r in runs if r["half_gap"] == far), key=lambda r: r["alpha_dx"])
+        if int(nodes) == 162:
+            assert abs(fine["volume_change"] / a["free"]["volume_change"] - 1) < 0.1, (nodes, fine)

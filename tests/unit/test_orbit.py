@@ -185,3 +185,21 @@ def test_search_starts_from_a_plain_runs_state(tmp_path):
     assert r.exit_code == 2 and len(lines) == 1 and "start_from" in lines[0] and "another configuration" in lines[0]
     r = cli("orbit", "minimal", "--set", f"start_from={tmp_path / 'nothing'}")
     assert r.exit_code == 2 and "start_from" in r.output
+
+
+def test_ritz_multipliers_from_one_arnoldi_space_match_arpack():
+    """``multiplier_products = m``: the Ritz values of one Arnoldi space of m products (the start vector ARPACK's)
+    with their residual bounds. On the coarse capsule (above) 24 products give ARPACK's leading multipliers (the
+    three neutral material rotations and the next) to 1e-6, with bounds that say so; the JSON names the method."""
+    from softprop.models.particles.capsule import edge_for_radius
+
+    keys = {"subdivisions": 1, "r0": 1.0 / edge_for_radius(1.0, 1), "T1": 17.2, "start_periods": 1,
+            "multipliers": 4, "orbit_tol": 1e-9}
+    ref = find_orbit("capsule", keys)
+    o = find_orbit("capsule", {**keys, "multiplier_products": 24})
+    assert ref["multiplier_bounds"] is None and ref["tolerances"]["multiplier_products"] == 0
+    assert o["multiplier_maps"] == 24 + len(o["neutral"]) and len(o["multiplier_bounds"]) == 4
+    a = sorted(q["abs"] for q in ref["multipliers"])
+    b = sorted(q["abs"] for q in o["multipliers"])
+    assert np.allclose(a, b, atol=1e-6), (a, b)
+    assert max(o["multiplier_bounds"]) < 1e-4, o["multiplier_bounds"]

@@ -54,3 +54,34 @@ def test_bim_orbit_converges_in_a_few_maps():
     start = o["residual_history"][0]  # |P(X1) - X1 - dx| of the plain run's second period
     assert abs(plain["dx"][1] / plain["d0"] - o["dx_over_d0"]) <= start
     assert o["dx_over_d0"] > 0.0  # the asymmetric waveform (A = 4) moves the cell forward
+
+
+def test_translation_floor_table_is_generated_and_holds_its_claims():
+    """docs/orbit.md's translation-floor blocks are benchmarks/orbit_equivariance.py's tables of its JSON, and the
+    JSON holds what the page says: the immersed boundary's period map (slit, preset half, C1 = 0.03, 642 nodes)
+    moves by >= 1e-4 d0 under a sub-grid shift along x, a hundred times the boundary integral's; along z half a
+    spacing changes the slit's next step by > 20%, and the plain run from there stays > 20% below the unshifted
+    step over its last five periods (the settled step depends on the cell's z position)."""
+    import json
+    import re
+    from pathlib import Path
+
+    from benchmarks.orbit_equivariance import JSON, settle_table, table
+
+    data = json.loads(JSON.read_text())
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "orbit.md").read_text()
+    for mark, body in (("orbit-equivariance", table(data)), ("orbit-equivariance-settle", settle_table(data))):
+        m = re.search(rf"<!-- {mark} -->\n(.*?)\n<!-- /{mark} -->", doc, re.S)
+        assert m is not None and m.group(1).strip() == body.strip(), mark
+    rows = {r["engine"]: r for r in data["rows"]}
+    slit, bim = rows["slit"], rows["bim"]
+
+    def floor(r, axis):
+        return {q["shift_dx"]: q for q in r["shifts"] if q["axis"] == axis}
+
+    for s, q in floor(slit, "x").items():
+        assert q["floor_over_d0"] >= 1e-4 and q["floor_over_d0"] > 100 * floor(bim, "x")[s]["floor_over_d0"], s
+    z = floor(slit, "z")[0.5]
+    assert z["step_change_over_d0"] < -0.2 * slit["step_over_d0"]
+    late = slit["settle"]["steps_over_d0"][-5:]
+    assert len(slit["settle"]["steps_over_d0"]) >= 8 and max(late) < 0.8 * slit["step_over_d0"], late

@@ -81,3 +81,20 @@ def test_capsule_shear_meshes_against_the_table():
         assert abs(res[(Ca, 3)]["volume_change"]) < abs(res[(Ca, 2)]["volume_change"]) / 3, res
     assert res[(0.2, 4)]["D"] == pytest.approx(res[(0.2, 3)]["D"], rel=0.01), res
     assert abs(res[(0.2, 4)]["volume_change"]) < abs(res[(0.2, 3)]["volume_change"]) / 3, res
+
+
+def test_capsule_walls_study_reproduces_its_json(tmp_path):
+    """benchmarks/bim_capsule_walls.py --quick (162 nodes, W = 4 and 8 r0, the three coarser grids; ~1 min)
+    reproduces the committed JSON's D and volume change at the same points (the study is deterministic: 1e-10)."""
+    import json
+
+    from benchmarks.bim_capsule_walls import JSON, main
+
+    out = tmp_path / "q.json"
+    main(["--quick", "--json", str(out)])
+    new = json.loads(out.read_text())["runs"]
+    old = {(r["nodes"], r["half_gap"], round(r.get("alpha_dx", 0.0), 9)): r for r in json.loads(JSON.read_text())["runs"]}
+    for r in new:
+        ref = old[(r["nodes"], r["half_gap"], round(r.get("alpha_dx", 0.0), 9))]
+        assert r["D"] == pytest.approx(ref["D"], rel=1e-10, abs=0)
+        assert r["volume_change"] == pytest.approx(ref["volume_change"], rel=1e-8, abs=1e-14)

@@ -77,6 +77,10 @@ ORBIT_KEYS = {
                                         "and multipliers not counted"),
     "jvp_step": (1e-6, float, (1e-12, 1e-2), "finite-difference step of the products M v, in d0 (largest node)"),
     "multipliers": (8, int, (0, 50), "leading Floquet multipliers to compute (0: none)"),
+    "multiplier_products": (0, int, (0, 1000), "0: the multipliers by ARPACK (implicit restarts to 1e-6, at least "
+                                               "20 products); m > 0: the Ritz values of one Arnoldi space of m "
+                                               "products, with their residual bounds (cheap where the spectrum "
+                                               "decays within a period)"),
     "krylov_dim": (30, int, (1, 1000), "most GMRES products per Newton step (newton_picard: the subspace's most "
                                        "dimension)"),
     "neutral_tol": (1e-4, float, (0.0, 0.5), "multipliers this close to the unit circle are neutral (marginal)"),
@@ -988,6 +992,31 @@ def floquet(sh: Shooting, x: np.ndarray, y: np.ndarray, k: int):
     return m, sh.used - used0
 
 
+def ritz_multipliers(sh: Shooting, x: np.ndarray, y: np.ndarray, k: int, m: int):
+    """The ``k`` leading Ritz values of M at x from one Arnoldi space of ``m`` products (the start vector
+    :func:`floquet`'s), largest |m| first, with their residual bounds |M V s - theta V s| = h_{m+1,m} |e_m . s| (s
+    the unit Ritz vector in the space; zero on an invariant subspace), and the products they took. Where the
+    spectrum decays within a period (one slow mode, the rest fast) a handful of products converges the leading
+    multipliers, where ARPACK's restarts need >= 20."""
+    n = x.size
+    used0 = sh.used
+    sh.phase = "multipliers: "
+    count = [0]
+
+    def mv(v):
+        count[0] += 1
+        return sh.product(x, y, v, f"Ritz product {count[0]}/{m}")
+
+    v0 = np.random.default_rng(0).standard_normal(n)
+    _, H, _, kk = arnoldi(mv, v0, min(m, n), 0.0)
+    theta, S = np.linalg.eig(H[:kk, :kk])
+    S = S / np.linalg.norm(S, axis=0)
+    tail = float(H[kk, kk - 1]) if H.shape[0] > kk else 0.0
+    bounds = np.abs(tail * S[kk - 1, :])
+    order = np.argsort(-np.abs(theta), kind="stable")[:k]
+    return theta[order], bounds[order], sh.used - used0
+
+
 def neutral_check(sh: Shooting, x: np.ndarray, y: np.ndarray) -> list[dict]:
     """The translation multipliers (exactly 1 for an invariant flow; for the half-period map G = R_x Q+ the mirror
     reverses the x translation: -1): |DP e_a - m e_a| / |e_a| for a = x, z by one difference each (the slit's
@@ -1052,10 +1081,11 @@ KEY_DIMENSIONS = {
     "converged": None, "dx": "length", "dx_over_d0": "1", "dz_over_d0": "1", "residual_over_d0": "1",
     "residual_history": "1", "newton_steps": "1", "period_maps": "1", "start_periods": "1",
     "start_from": None, "start_run_periods": "1", "multiplier_maps": "1", "multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
-    "neutral": {"axis": None, "multiplier": "1", "deviation": "1"}, "max_abs_multiplier": "1", "stable": None, "marginal": "1",
+    "multiplier_bounds": "1", "neutral": {"axis": None, "multiplier": "1", "deviation": "1"}, "max_abs_multiplier": "1", "stable": None, "marginal": "1",
     "subspace_multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
     "half_period": None, "half_step_over_d0": "1",
-    "tolerances": {"orbit_tol": "1", "jvp_step": "1", "max_maps": "1", "krylov_dim": "1", "neutral_tol": "1"},
+    "tolerances": {"orbit_tol": "1", "jvp_step": "1", "max_maps": "1", "krylov_dim": "1", "neutral_tol": "1",
+                   "multiplier_products": "1"},
     "v_over_u": "1", "dy_over_d0": "1", "tilt_deg": "deg", "volume_change": "1", "plain_dx_over_d0": "1",
     "maps_computed": "1", "maps_replayed": "1", "continue": None, "wall_s": "s", "units": None, "provenance": None,
 }
@@ -1147,10 +1177,15 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
     maps = sh.used
     xs = xs.reshape(sh.shape)
     disp = y.mean(axis=1) - sh.c0
-    mults, mult_maps, neutral = [], 0, []
+    mults, mult_maps, neutral, bounds = [], 0, [], None
     sh.budget = None
     if converged and opts["multipliers"] > 0:
-        m, mult_maps = floquet(sh, xs.ravel(), y, opts["multipliers"])
+        if opts["multiplier_products"] > 0:
+            m, bounds, mult_maps = ritz_multipliers(sh, xs.ravel(), y, opts["multipliers"],
+                                                    opts["multiplier_products"])
+            bounds = [float(b) for b in bounds]
+        else:
+            m, mult_maps = floquet(sh, xs.ravel(), y, opts["multipliers"])
         neutral = neutral_check(sh, xs.ravel(), y)
         mult_maps += len(neutral)
         mults = [{"real": float(z.real), "imag": float(z.imag), "abs": float(abs(z)),
@@ -1177,12 +1212,14 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
         "dz_over_d0": float(disp[2] / d0), "residual_over_d0": hist[-1], "residual_history": hist,
         "newton_steps": steps, "period_maps": maps, "start_periods": opts["start_periods"],
         "start_from": opts["start_from"] or None, "start_run_periods": start_run,
-        "multiplier_maps": mult_maps, "multipliers": mults, "neutral": neutral, "max_abs_multiplier": max_abs,
+        "multiplier_maps": mult_maps, "multipliers": mults, "multiplier_bounds": bounds, "neutral": neutral,
+        "max_abs_multiplier": max_abs,
         "subspace_multipliers": None if sh.subspace is None else [
             {"real": float(z.real), "imag": float(z.imag), "abs": float(abs(z)), "phase": float(np.angle(z))}
             for z in sh.subspace],
         "stable": stable, "marginal": marginal if mults else None,
-        "tolerances": {k: opts[k] for k in ("orbit_tol", "jvp_step", "max_maps", "krylov_dim", "neutral_tol")},
+        "tolerances": {k: opts[k] for k in ("orbit_tol", "jvp_step", "max_maps", "krylov_dim", "neutral_tol",
+                                            "multiplier_products")},
         "v_over_u": summ["v_over_u"], "dy_over_d0": summ["dy_over_d0"], "tilt_deg": tilt_deg(xs),
         "volume_change": summ["volume_change"], "plain_dx_over_d0": summ["dx_over_d0"],
         "half_period": half, "half_step_over_d0": g_step if half else None,

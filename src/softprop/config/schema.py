@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import sys
 import warnings
-from typing import Any
+from typing import Any, ClassVar
 
 from pydantic import BaseModel, ConfigDict, Field, field_serializer, model_validator
 
@@ -509,6 +509,10 @@ class EngineSection(Validated):
     union could not hold an engine registered at run time).
     """
 
+    #: keys added after runs with this engine were committed: written into the run's parameters only where they
+    #: differ from their defaults, so that every earlier run's hash (and checkpoint) stays the same
+    omit_at_default: ClassVar[tuple[str, ...]] = ()
+
     def check_run(self, cfg: "RbcLbmConfig") -> None:
         """The rules that tie this section to the rest of the run ``cfg`` (raise ParameterError); none by default."""
 
@@ -661,6 +665,10 @@ class RbcLbmConfig(Validated):
         for k in FLOOR_KEYS:
             if d[k] == RbcLbmConfig.model_fields[k].default:
                 d.pop(k)  # the diagnostics' keys at their defaults: the parameters (and hashes) as before them
+        section = type(self.engine_config)
+        for k in section.omit_at_default:
+            if d[k] == section.model_fields[k].default:
+                d.pop(k)  # a later section key at its default: the parameters (and hashes) as before it
         if self.domain == DUCT_DOMAINS[0]:
             d.pop("domain")  # the slit's parameters (and hashes) as before the duct
             d.pop("aspect")

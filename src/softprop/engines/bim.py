@@ -11,13 +11,24 @@ from softprop.engines.protocol import Built, StepFailure
 from softprop.engines.slit import SlitEngine, SlitSection
 
 
+#: the finest smooth-part grid ``bim_grid`` allows (spacing 1/4 dx: 64 times the cells of the lattice grid)
+BIM_GRID_MAX = 4
+
+
 class BimSection(SlitSection):
     """The boundary-integral engine's own keys (``engine = bim``; a ``[bim]`` table): the slit engine's time scheme
-    and step, and the split parameter of the slit single layer."""
+    and step, the split parameter of the slit single layer and the refinement of its smooth part's grid."""
 
     bim_alpha: float = P(0.0, "1/dx", "engine=bim: the split parameter of the slit single layer (the Gaussian's "
                          "width is 1/bim_alpha; 0: 4 / (ny/2 - 1.3 r0), the shortest local part that fits between "
-                         "the wall and the cell; docs/bim.md)", lo=0, lo_open=False, hi=1, hi_open=False)
+                         "the wall and the cell; at most bim_grid, one per spacing of the smooth part's grid; "
+                         "docs/bim.md)", lo=0, lo_open=False, hi=BIM_GRID_MAX, hi_open=False)
+    bim_grid: int = P(1, "-", "engine=bim: the smooth part's grid spacing is 1/bim_grid lattice spacings (the same box, "
+                      "walls and split: the grid's own error alone changes; docs/bim.md \"The grid floor\")",
+                      lo=1, lo_open=False, hi=BIM_GRID_MAX, hi_open=False)
+
+    # bim_grid came after the bim rows were committed: at 1 it stays out of a run's parameters (and hash)
+    omit_at_default = ("bim_grid",)
 
 
 class BimEngine(SlitEngine):
@@ -66,22 +77,27 @@ class BimEngine(SlitEngine):
 def make(cfg) -> BimEngine:
     """The boundary-integral engine of ``cfg``: the same RBC, box, placement, waveform and time stepping as the
     slit engine, the membrane's flow the slit single layer of its force density
-    (:class:`softprop.hydro.bim_slit.SlitSingleLayer` on the lattice run's grid, dx = 1; split parameter
-    ``bim_alpha``, 0 for :func:`softprop.hydro.bim_slit.default_alpha`)."""
+    (:class:`softprop.hydro.bim_slit.SlitSingleLayer` on the lattice run's grid refined ``bim_grid`` times, dx =
+    1/bim_grid; split parameter ``bim_alpha``, 0 for :func:`softprop.hydro.bim_slit.default_alpha`)."""
     from softprop.engines.common import quasi_steady_engine
     from softprop.errors import ParameterError
     from softprop.hydro.bim_slit import SlitBimSystem, SlitSingleLayer, default_alpha
 
     particle = cfg.make_particle()
     wf = cfg.make_waveform()
-    alpha = cfg.engine_config.bim_alpha if cfg.engine_config.bim_alpha > 0 else default_alpha(0.5 * cfg.ny, cfg.r0)
-    if alpha > 1.0:
-        raise ParameterError("bim_alpha", f"must be <= 1 per grid spacing (the grid resolves the Gaussian): the "
-                                          f"channel's {cfg.ny} spacings leave too little room for r0 = {cfg.r0:g} "
-                                          f"(needs {alpha:.3g}); use a wider channel or a smaller r0")
+    sec = cfg.engine_config
+    alpha = sec.bim_alpha if sec.bim_alpha > 0 else default_alpha(0.5 * cfg.ny, cfg.r0)
+    if alpha > sec.bim_grid:
+        grid = "1 per grid spacing" if sec.bim_grid == 1 else f"bim_grid = {sec.bim_grid} per lattice spacing"
+        raise ParameterError("bim_alpha", f"must be <= {grid} (the grid resolves the Gaussian), got {alpha:.4g}"
+                                          + ("" if sec.bim_alpha > 0 else
+                                             f": the channel's {cfg.ny} spacings leave too little room for r0 = "
+                                             f"{cfg.r0:g}; use a wider channel, a smaller r0 or a larger bim_grid"))
     try:
-        op = SlitSingleLayer(particle.faces, half_gap=0.5 * cfg.ny, box=(cfg.Sx, cfg.Sz), dx=1.0, alpha=alpha,
-                             mu=cfg.eta)
+        # the smooth part's grid refines the lattice's by bim_grid: the same box and walls (lattice units), a
+        # spacing 1/bim_grid
+        op = SlitSingleLayer(particle.faces, half_gap=0.5 * cfg.ny, box=(cfg.Sx, cfg.Sz), dx=1.0 / sec.bim_grid,
+                             alpha=alpha, mu=cfg.eta)
         op.check_margin(particle.instance(cfg.start_origin(), cfg.start_rotation()))
     except ParameterError as e:
         if e.name != "alpha":
@@ -94,17 +110,18 @@ def make(cfg) -> BimEngine:
 
 def build(cfg) -> Built:
     """The boundary-integral run of ``cfg``; its summary's ``lattice`` block adds the split (``bim_alpha``,
-    ``bim_cutoff``), its ``engine_info`` the split and the local part's range (``alpha``, ``cutoff``,
-    ``local_range``) and the volume correction's metric (None: off)."""
+    ``bim_cutoff``) and the grid's refinement (``bim_grid``), its ``engine_info`` the split and the local part's
+    range (``alpha``, ``cutoff``, ``local_range``) and the volume correction's metric (None: off)."""
     from softprop.engines.common import quasi_steady_run
 
     engine = make(cfg)
     op = engine.system.op
-    return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff},
+    return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff,
+                                          "bim_grid": cfg.engine_config.bim_grid},
                             own={"alpha": op.alpha, "cutoff": op.cutoff, "local_range": op.rc,
                                  "volume_correction": engine.system.volume_correction},
                             own_dims={"alpha": "length-1", "cutoff": "1", "local_range": "length",
                                        "volume_correction": None})
 
 
-__all__ = ["BimEngine", "build", "make"]
+__all__ = ["BIM_GRID_MAX", "BimEngine", "BimSection", "build", "make"]

@@ -214,11 +214,13 @@ register(EngineSpec(
 register(EngineSpec(
     name="bim", builder="softprop.engines.bim:build", label="boundary integral", method_label="BIM",
     description="RBC between the slit walls by the boundary-integral method at the preset's T1", walls=True,
-    section="softprop.engines.bim:BimSection", numerics_keys=("integrator", "dt_over_tR", "bim_alpha"),
+    section="softprop.engines.bim:BimSection",
+    numerics_keys=("integrator", "dt_over_tR", "bim_alpha", "bim_grid"),
     figure_presets=("half", "paper"), markers={"0.375": ("darkgreen", "D"), "0.500": ("olive", "d")}, filled=True,
     domains=("slit",),
-    experimental="no walled-study rows yet (a period at 2562 nodes costs hours), and its mesh convergence is "
-                 "measured on the first forward section only (docs/bim.md 'Mesh convergence of v/u~ and Dy')"))
+    experimental="its walled-study rows are at 162 nodes (the 642-node rows in progress; a period at 2562 nodes "
+                 "costs hours), its mesh convergence is measured on the first forward section only, and its default "
+                 "grid carries ~3% of the disturbance velocity (docs/bim.md 'The grid floor')"))
 
 #: the walled runs' default engine (the paper's): its parameters leave out the others' keys and ``engine`` itself,
 #: so every hash made before a second walled engine existed stays the same

@@ -2,6 +2,8 @@
 
 * :func:`capsule_shear` — Neo-Hookean capsule in simple shear (Stokesian, RPY): steady Taylor deformation
   against Ca = eta gamma_dot r0 / kappa_S (Ramanujan & Pozrikidis 1998; small-Ca limit 25/4 Ca).
+* :func:`capsule_shear_bim` — the same capsule by the boundary-integral method, unbounded or between moving
+  slit walls (wall-bounded Couette flow through the bim engine's slit single layer).
 * :func:`rbc_stretch` — optical-tweezers stretching of an RBC in physical units (Mills et al. 2004).
 """
 from __future__ import annotations
@@ -64,6 +66,54 @@ def capsule_shear(Ca: float, subdivisions: int = 3, kB: float = 0.0, kV: float =
             "angle_deg": float(np.degrees(ang)), "n_nodes": p.n_beads, "steps": st.steps,
             "gamma_t": rate * t_end, "Ca_Gs": eta * rate * p.r0 / p.stiffness,
             "D_small_Ca_theory": 25.0 / 4.0 * eta * rate * p.r0 / (3.0 * p.stiffness)}
+
+
+def capsule_shear_bim(Ca: float = 0.2, subdivisions: int = 2, strain: float = 4.0, half_gap: float | None = None,
+                      box_over_gap: float = 2.0, margin_r0: float = 1.3, alpha_dx: float = 0.5) -> dict:
+    """A Neo-Hookean capsule (r0 = 1, kS = 1, no bending, no volume penalty; Ca = mu gamma r0 / E_s, E_s = 3 kS)
+    advected by ``u = gamma y e_x + SL[F]`` with Heun steps of 0.5 b mu / kS (b the mean edge) to ``strain``, from
+    the sphere, viscosity ratio 1.
+
+    ``half_gap`` None: the free-space single layer (:class:`softprop.hydro.bim.SingleLayer`). Otherwise the slit
+    single layer the bim engine steps (:class:`softprop.hydro.bim_slit.SlitSingleLayer`) between walls at
+    y = +-half_gap (units of r0) that move with the shear (plane Couette flow: the background is exact and the
+    disturbance vanishes on the walls), in a periodic box ``box_over_gap`` times the gap 2 half_gap along x and z;
+    the split and grid by :func:`softprop.hydro.bim_slit.choose_split` with a margin ``half_gap - margin_r0`` and
+    ``alpha_dx``.
+
+    Returns D (the Taylor deformation of the shear-plane section), its inclination (deg), the relative volume
+    change, the split and grid, the steps and the wall time (s).
+    """
+    import time
+
+    from softprop.errors import ParameterError
+    from softprop.hydro.bim import SingleLayer, heun, shear_rhs
+    from softprop.hydro.bim_slit import SlitSingleLayer, choose_split
+    from softprop.models.particles.capsule import edge_for_radius
+    from softprop.models.particles.mesh import volume
+
+    if not Ca > 0:
+        raise ParameterError("Ca", f"must be in (0, inf), got {Ca!r}")
+    b = edge_for_radius(1.0, subdivisions)
+    p = capsule(a=0.2 * b, b=b, kS=1.0, kB=0.0, kV=0.0, subdivisions=subdivisions)
+    rate = Ca * 3 * p.stiffness / p.r0
+    steps = int(np.ceil(strain / rate / (0.5 * b)))  # dt = 0.5 b mu / kS: Heun is stable to 1.6, not 3.2
+    out = {"Ca": Ca, "nodes": p.n_beads, "strain": strain, "steps": steps, "half_gap": half_gap}
+    if half_gap is None:
+        op = SingleLayer(p.faces)
+    else:
+        alpha, dx, ny = choose_split(half_gap, half_gap - margin_r0, alpha_dx=alpha_dx)
+        S = int(round(box_over_gap * 2 * half_gap / dx))
+        op = SlitSingleLayer(p.faces, half_gap, (S * dx, S * dx), dx, alpha)
+        out.update(alpha=alpha, dx=dx, alpha_dx=alpha * dx, grid=[S, ny, S], box=S * dx)
+    x0 = p.instance()
+    t = time.perf_counter()
+    x = heun(shear_rhs(op, p.forces, rate), x0, strain / rate / steps, steps)
+    D, _, _, ang = taylor_deformation(x, p.faces)
+    out.update(D=float(D), angle_deg=float(np.degrees(ang)), volume_change=float(volume(x, p.faces) /
+                                                                                volume(x0, p.faces) - 1.0),
+               max_abs_y=float(np.abs(x[1]).max()), wall_s=time.perf_counter() - t)
+    return out
 
 
 def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 um", shear_modulus="5 uN/m",

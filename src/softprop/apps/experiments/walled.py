@@ -56,7 +56,8 @@ SMALL_C1 = 0.03
 REF_C1, REF_CHI = 0.03, 0.375
 #: the lattice values a row keeps from its run
 LATTICE_KEYS = ("Sx", "ny", "Sz", "tau", "r0", "kS", "u1", "A", "T1", "kernel", "collision", "precision", "tilt",
-                "start", "y0", "subdivisions", "engine", "integrator", "dt_over_tR", "bim_alpha", "domain", "aspect")
+                "start", "y0", "subdivisions", "engine", "integrator", "dt_over_tR", "bim_alpha", "bim_grid",
+                "domain", "aspect")
 
 
 def table_row(row: dict) -> dict:
