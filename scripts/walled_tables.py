@@ -350,7 +350,7 @@ def bim_dt(rows: list[dict]) -> list[str]:
 def orbit_table(table: dict, by: dict) -> list[str]:
     """The orbit searches of the table (``orbits``: ``softprop orbit`` from a long run's state): the orbit's step
     and residual beside the plain run it started from (its last-8 mean), the search's cost and the leading Floquet
-    multipliers."""
+    multipliers (Ritz values with their residual bounds where the search computed them from one Krylov space)."""
     orbits = table.get("orbits") or {}
     out = ["| search | engine | r0 | nodes | C1 | started from (periods) | converged | step / d0 | residual / d0 | "
            "period maps | plain run, last 8 ± sem | max abs multiplier | leading multipliers, abs (phase) | stable |",
@@ -359,7 +359,10 @@ def orbit_table(table: dict, by: dict) -> list[str]:
         lat = o["lattice"]
         base = Path(o["start_from"]).name if o.get("start_from") else None
         plain = by.get(base)
-        mults = ", ".join(f"{m['abs']:.4f} ({m['phase']:+.2f})" for m in (o.get("multipliers") or [])[:4])
+        # Ritz values (multiplier_products > 0) carry their residual bounds; ARPACK's are converged to 1e-6
+        bounds = o.get("multiplier_bounds") or [None] * len(o.get("multipliers") or [])
+        mults = ", ".join(f"{m['abs']:.4f}" + (f" ± {b:.1e}" if b is not None else "") + f" ({m['phase']:+.2f})"
+                          for m, b in list(zip(o.get("multipliers") or [], bounds))[:4])
         mx = o.get("max_abs_multiplier")
         out.append(f"| `{name}` | {o['engine']} | {lat['r0']:g} | {walled.mesh_nodes(lat)} | "
                    f"{o['C1']:.3f} | `{base or 'start shape'}` ({o.get('start_run_periods') or 0}) | "
