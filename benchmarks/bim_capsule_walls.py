@@ -140,7 +140,6 @@ def main(argv=None):
         write_blocks_from_json(ROOT / "docs" / "bim.md", a.json,
                                {"bim-capsule-walls": table, "bim-capsule-box": box_table})
         return None
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     from softprop.apps.experiments.validation import capsule_shear_bim
 
     meshes = ((2, (4.0, 8.0), ALPHA_DX[:3]),) if a.quick else MESHES
@@ -164,4 +163,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    # one thread as a script (the figures of the docs); a caller's process (a test) keeps its own numba setting
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     main()

@@ -155,7 +155,6 @@ def main(argv=None):
         write_blocks_from_json(ROOT / "docs" / "orbit.md", a.json,
                                {"orbit-equivariance": table, "orbit-equivariance-settle": settle_table})
         return None
-    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     shifts = tuple(float(s) for s in a.shifts.split(","))
     path = Path(a.json)
     old = {r["case"]: r for r in json.loads(path.read_text())["rows"]} if path.exists() else {}
@@ -175,4 +174,6 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
+    # one thread as a script (the figures of the docs); a caller's process (a test) keeps its own numba setting
+    os.environ.setdefault("NUMBA_NUM_THREADS", "1")
     main()
