@@ -12,9 +12,9 @@ X and from X shifted by s lattice spacings along x and along z: the floor is
 
     E(s) = max_nodes |S(P(X + s e)) - S(P(X))| / d0,
 
-S centring the result on X's centroid in x and z (the orbit's residual norm, apps/orbit.py). An orbit search on
-that map cannot drive its residual below ~E(s) at the shift s the cell makes per period (its step, modulo the
-grid), whatever its solver. Each period map is stored under the case's folder (``maps/``; the orbit search's
+S centring the result on X's centroid in x and z (the orbit's residual norm, apps/orbit.py). E is the distance
+between the orbits at two sub-grid phases: it bounds how periodic a plain run can be that meets a new phase each
+period (the shift it makes, its step modulo the grid), not the search's fixed point at one phase. Each period map is stored under the case's folder (``maps/``; the orbit search's
 store, so maps it already made are replayed).
 """
 from __future__ import annotations
@@ -40,10 +40,9 @@ CASES = {
 SHIFTS = (0.125, 0.25, 0.5)
 
 
-def settle(case: str, shift: float, periods: int, axis: str = "z", log=print) -> dict:
-    """The plain run continued ``periods`` periods from the case's start state shifted by ``shift`` spacings along
-    ``axis`` (each period a stored map): does the step return to the unshifted run's (a transient of the shape
-    at the new sub-grid position) or settle elsewhere (a floor of the settled step)?"""
+def period_map_of(case: str, log=print):
+    """(the period map, the start state (3, N), its run's periods, the orbit.json) of the orbit search ``case``
+    (studies/orbits/CASE), its maps stored and replayed in the search's ``maps/``."""
     from softprop.apps.orbit import build, start_state
 
     folder = STUDIES / "orbits" / case
@@ -52,7 +51,15 @@ def settle(case: str, shift: float, periods: int, axis: str = "z", log=print) ->
     pm.cache_dir = folder / "maps"
     pm.cache_dir.mkdir(exist_ok=True)
     pm.log = log
-    x, _ = start_state(pm, str(ROOT / o["start_from"]))
+    x, run_periods = start_state(pm, str(ROOT / o["start_from"]))
+    return pm, x, run_periods, o
+
+
+def settle(case: str, shift: float, periods: int, axis: str = "z", log=print) -> dict:
+    """The plain run continued ``periods`` periods from the case's start state shifted by ``shift`` spacings along
+    ``axis`` (each period a stored map): does the step return to the unshifted run's (a transient of the shape
+    at the new sub-grid position) or settle elsewhere (a floor of the settled step)?"""
+    pm, x, _, _ = period_map_of(case, log)
     x = x.copy()
     x["xyz".index(axis)] += shift
     steps = []
@@ -67,24 +74,12 @@ def settle(case: str, shift: float, periods: int, axis: str = "z", log=print) ->
 def measure(case: str, shifts=SHIFTS, log=print) -> dict:
     """E(s) along x and z for the orbit search ``case`` (studies/orbits/CASE: its orbit.json's parameters and
     start state)."""
-    from softprop.apps.orbit import build, start_state
+    from softprop.apps.orbit import Shooting
 
-    folder = STUDIES / "orbits" / case
-    o = json.loads((folder / "orbit.json").read_text())
-    values = {k: v for k, v in o["params"].items() if v is not None}
-    pm = build(o["model"], values)
-    pm.cache_dir = folder / "maps"
-    pm.cache_dir.mkdir(exist_ok=True)
-    pm.log = log
-    x, run_periods = start_state(pm, str(ROOT / o["start_from"]))
+    pm, x, run_periods, o = period_map_of(case, log)
     c0 = x.mean(axis=1)
     d0 = pm.d0
-
-    def centred(y):
-        y = np.array(y, dtype=np.float64, copy=True)
-        for a in (0, 2):
-            y[a] -= y[a].mean() - c0[a]
-        return y
+    centred = Shooting(pm, x, 1e-6, None).shift  # the search's own centring (x and z on X's centroid)
 
     y0 = pm(x, "unshifted")
     ref = centred(y0)
