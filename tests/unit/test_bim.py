@@ -11,8 +11,8 @@ from math import factorial
 import numpy as np
 import pytest
 
-from softprop.hydro.bim import (SingleLayer, duffy_rule, heun, nodal_areas, nodal_normals, refined_rule,
-                                shear_rhs, single_layer_numpy, solve_density, sphere_mesh, triangle_rule,
+from softprop.hydro.bim import (SingleLayer, duffy_rule, nodal_areas, nodal_normals, refined_rule,
+                                single_layer_numpy, solve_density, sphere_mesh, triangle_rule,
                                 volume_gradient)
 
 STRAIN = np.array([[0.3, 0.5, 0.1], [0.5, -0.1, 0.2], [0.1, 0.2, -0.2]])  # symmetric, traceless
@@ -160,22 +160,13 @@ def test_capsule_in_shear_short():
     """Neo-Hookean capsule (162 nodes, bending and volume penalty off) in unbounded shear at Ca = 0.2 (E_s = 3 G_s
     convention of the table), viscosity ratio 1, Heun: D at strain 4 against Ramanujan & Pozrikidis' 0.50
     (measured 0.527, +5.4%; the 162-node Stokesian bead capsule gives 0.503); its own volume change 1.1%."""
-    from softprop.analysis.shape import taylor_deformation
-    from softprop.apps.experiments.validation import load_reference
-    from softprop.models.particles.capsule import capsule, edge_for_radius
-    from softprop.models.particles.mesh import volume
+    from softprop.apps.experiments.validation import capsule_shear_bim, load_reference
 
-    b = edge_for_radius(1.0, 2)
-    p = capsule(a=0.2 * b, b=b, kS=1.0, kB=0.0, kV=0.0, subdivisions=2)
     Ca = 0.2
-    rate = Ca * 3 * p.stiffness / p.r0
-    strain = 4.0
-    steps = int(np.ceil(strain / rate / (0.5 * b)))  # dt = 0.5 b mu / kS (stable to 1.6, not 3.2)
-    x0 = p.instance()
-    x = heun(shear_rhs(SingleLayer(p.faces), p.forces, rate), x0, strain / rate / steps, steps)
-    D, _, _, ang = taylor_deformation(x, p.faces)
+    r = capsule_shear_bim(Ca=Ca, subdivisions=2, strain=4.0)  # dt = 0.5 b mu / kS (stable to 1.6, not 3.2)
+    D, ang_deg = r["D"], r["angle_deg"]
     ref = load_reference("capsule_shear_taylor_deformation.csv")
     Dref = float(ref["D_approx"][np.isclose(ref["Ca"], Ca)][0])
     assert D == pytest.approx(Dref, rel=0.1)
-    assert 15 < np.degrees(ang) < 25
-    assert abs(volume(x, p.faces) / volume(x0, p.faces) - 1) < 0.02
+    assert 15 < ang_deg < 25
+    assert abs(r["volume_change"]) < 0.02
