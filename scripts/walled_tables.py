@@ -252,14 +252,53 @@ def _slit_at(b: dict, rows: list[dict]) -> list[dict]:
             and d["kernel"] == "peskin4"]
 
 
+#: the numerical floor of the boundary integral's step (benchmarks/floor.py's JSON: docs/bim.md "The numerical floor
+#: of the engine")
+FLOOR_JSON = ROOT / "benchmarks" / "data" / "floor.json"
+
+
+def bim_mesh_floor(path: Path = FLOOR_JSON) -> dict[int, dict]:
+    """The relative mesh floor of a bim row's step, per mesh, from the floor study at C1 = 0.03 (period 2, the
+    settled step): ``roll``, the spread of the step under a 90-degree roll of the mesh at that mesh; ``refine``,
+    the step's change to the next mesh (162 -> 642 nodes) relative to the coarser mesh's step, where both were
+    run; at the finest mesh, where no finer one was run, ``refine`` is the first-order estimate of its own error
+    from the change from the coarser mesh (|s_fine - s_coarse| / (2 - 1) / |s_fine|: the roll spread falls about
+    as the edge length, 20% -> 11%, so the order is assumed 1, not observed) and ``assumed`` says so. ``floor`` is
+    the larger of ``roll`` and ``refine``. The study is at one point; the rows of other C1 carry its relative size
+    (a scaling assumed, not measured)."""
+    import json
+
+    data = json.loads(path.read_text())
+    cases, floor = data["cases"], data["floor"]
+    out: dict[int, dict] = {}
+    groups = ((162, "inv_bim_base", "invariance_bim_spread_relative"),
+              (642, "inv_bim_base_m642", "invariance_bim_m642_spread_relative"))
+    prev = [None] + list(groups[:-1])
+    for (nodes, base, key), nxt, low in zip(groups, list(groups[1:]) + [None], prev):
+        if key not in floor or base not in cases:
+            continue
+        roll = float(floor[key][-1])
+        refine, assumed = None, False
+        here = cases[base]["dx_over_d0"][-1]
+        if nxt is not None and nxt[1] in cases:
+            refine = abs(cases[nxt[1]]["dx_over_d0"][-1] - here) / abs(here)
+        elif low is not None and low[1] in cases:
+            refine, assumed = abs(here - cases[low[1]]["dx_over_d0"][-1]) / abs(here), True
+        out[nodes] = {"roll": roll, "refine": refine, "floor": max(roll, refine or 0.0), "assumed": assumed}
+    return out
+
+
 def bim_beside_slit(rows: list[dict]) -> list[str]:
     """Each boundary-integral row beside the slit rows of the same point (C1, chi, A, T1/t_R, r0): the forward
     v/u~ of period 1 (the same start, before any slow mode: the hydrodynamics alone) and the step over the common
     window, the bim row the reference (issue 41: "the differences reported per row, with the bim row the
-    reference")."""
+    reference"). The bim step's error is its mesh floor (:func:`bim_mesh_floor`), not the periods' scatter (a
+    settled deterministic run's sem is its round-off); the ratio carries it: (slit/bim) x the floor."""
+    mesh_floor = bim_mesh_floor()
     out = ["| bim row | nodes | periods | slit row | nodes | forward v/u~, period 1 (bim; slit - bim) | common "
-           "periods | bim mean ± sem | slit mean ± sem | (slit - bim) / bim |",
-           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+           "periods | bim mean ± sem | bim mesh floor (relative) | slit mean ± sem | (slit - bim) / bim ± the bim "
+           "floor |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     # the time-step and grid variants are bim_dt's (their base row is the reference here)
     bims = [d for d in rows if d["engine"] == "bim" and not is_variant(d)]
     for b in bims:
@@ -277,10 +316,15 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
             vb = b["v_half"][0] if b["v_half"].size else math.nan
             vs = sl["v_half"][0] if sl["v_half"].size else math.nan
             rel = (ws[0] - wb[0]) / abs(wb[0]) if wb and ws and wb[0] else None
+            fl = mesh_floor.get(b["nodes"])
+            ftext = "" if fl is None else f"{fl['floor']:.2f}{' (order 1 assumed)' if fl['assumed'] else ''}"
+            rtext = _f(rel, "+.2f")
+            if fl is not None and rel is not None:
+                rtext += f" ± {abs(ws[0] / wb[0]) * fl['floor']:.2f}"
             out.append(f"| `{b['case']}` | {b['nodes']} | {b['periods']} | `{sl['case']}` | {sl['nodes']} | "
-                       f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {_pm(ws)} | {_f(rel, '+.2f')} |")
+                       f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {ftext} | {_pm(ws)} | {rtext} |")
     if not bims:
-        out.append("| (no finished bim row yet: see \"Runs in progress\") | | | | | | | | | |")
+        out.append("| (no finished bim row yet: see \"Runs in progress\") | | | | | | | | | | |")
     return out
 
 
@@ -388,7 +432,8 @@ def ib_against_bim(rows: list[dict]) -> list[str]:
            "row (nodes) | bim | extrapolated - bim | order that would meet bim | step P5-12: slit 4.5; 9; "
            "extrapolated | bim step P5-12 |",
            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    bims = [d for d in rows if d["engine"] == "bim" and d["A"] == 4 and d["v_half"].size]
+    # the time-step and grid variants are bim_dt's (their base row stands for them here)
+    bims = [d for d in rows if d["engine"] == "bim" and d["A"] == 4 and d["v_half"].size and not is_variant(d)]
     for b in sorted(bims, key=lambda d: (d["C1"], d["nodes"])):
         pair = []
         for r0, nodes in FIXED_EDGE:
@@ -740,7 +785,14 @@ def page(table: dict | None = None) -> str:
              "(the immersed boundary, peskin4). The forward v/u~ of period 1 compares the hydrodynamics of the same "
              "start; the step compares the whole method over the common periods. The slit rows of another mesh "
              "than the bim row's differ by the mesh too (its ratio on the slit engine: \"The mesh at a fixed grid\" "
-             "above).", "", *bim_beside_slit(rows), "",
+             "above). A settled bim row's sem is its round-off, not its error: the error of its step is the mesh "
+             "floor (`benchmarks/data/floor.json`, docs/bim.md \"The numerical floor of the engine\", at C1 = "
+             "0.03, period 2): the larger of the step's spread under a 90-degree roll of the mesh and its change to "
+             "the next mesh (162 -> 642 nodes), relative to the step; at the finest bim mesh (642 nodes) the "
+             "change from the coarser mesh gives its own error at an order assumed 1 (the roll spread falls as the "
+             "edge length). Rows at other C1 carry the same relative floor (assumed). The last "
+             "column's error is that floor times slit/bim; a ratio within it does not separate the engines.", "",
+             *bim_beside_slit(rows), "",
              "### The same mesh, scheme and step on both engines", "",
              "The bim rows beside slit rows run with the same mesh, time scheme, step, start and periods (the "
              "`slit_r45_C*_m162` cases): what differs is the hydrodynamics alone (the single layer of the "

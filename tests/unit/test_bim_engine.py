@@ -37,13 +37,54 @@ def test_bim_cell_lags_less_than_the_immersed_boundarys(pair):
     assert abs(bim["dy_over_d0"][0] - slit["dy_over_d0"][0]) < 0.02
 
 
-def test_bim_keeps_the_volume_without_the_penalty():
-    """Issue 41's check through the engine: with the volume penalty off (kV_over_kS = 1e-6) the volume changes
-    by <= 1e-4 in a period (the right-hand side's volume correction, hydro/bim_slit.volume_projection; without
-    it the raw collocation loses 1.7% here, tests/unit/test_bim_slit.py). Observed: 6.03e-5 (RKC2 at 0.25 t_R,
-    8 stages, 322 right-hand sides)."""
-    s = run("rbc", {**QUICK, "engine": "bim", "kV_over_kS": 1e-6}).summary
-    assert s["engine"] == "bim" and abs(s["volume_change"]) < 1e-4, s["volume_change"]
+def test_bim_engine_restores_the_volume_without_the_penalty(monkeypatch):
+    """Issue 41's volume check through the engine, with the volume penalty off (kV_over_kS = 1e-6). The raw
+    collocated single layer does not conserve the volume (4.1% per period at 162 nodes, docs/bim.md): the method's
+    own conservation is not met, and this test does not claim it. What the engine guarantees is its two
+    corrections (decision 54): the right-hand side's projection onto a zero discrete volume rate and
+    ``BimEngine.step``'s restoration of each step's start volume; together they keep the volume to round-off.
+    With the restoration disabled the same period keeps the time scheme's error on the volume (the projection
+    alone: below 1e-4, observed 6e-5, tests/unit/test_bim_slit.py), so the restoration is what reaches round-off."""
+    import softprop.hydro.bim_slit as bs
+
+    params = {**QUICK, "engine": "bim", "kV_over_kS": 1e-6}
+    s = run("rbc", params).summary
+    assert s["engine"] == "bim" and abs(s["volume_change"]) < 1e-12, s["volume_change"]
+    monkeypatch.setattr(bs, "restore_volume", lambda x, faces, target, metric: x)
+    projected = run("rbc", params).summary["volume_change"]
+    assert 1e-9 < abs(projected) < 1e-4, projected
+
+
+def test_done_when_the_cli_runs_the_bim_engine_and_reports_it():
+    """Issue 41's "Done when": ``softprop run rbc --set engine=bim --set preset=... --set periods=1 --json`` runs
+    and reports ``engine: bim`` (preset quick at T1 = 2 t_R here, the CI's budget; preset half is the same code
+    at a longer period)."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from softprop.cli import app
+
+    r = CliRunner().invoke(app, ["run", "rbc", "--set", "engine=bim", "--set", "preset=quick", "--set", "periods=1",
+                                 "--set", "T1_over_tR=2", "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["engine"] == "bim" and d["params"]["engine"] == "bim" and len(d["dx"]) == 1
+    assert np.isfinite(d["dx_over_d0"]) and abs(d["volume_change"]) < 1e-12
+
+
+def test_the_capsule_runs_on_the_bim_engine():
+    """The walled capsule (issue 41 item 1: "for the membrane models (rbc, capsule)") on engine=bim, at 162 nodes
+    and a short period (T1 1/40 of the capsule's default, ~0.9 t_R, to fit the default suite): the run keeps its
+    volume (the engine's projection and restoration), lags the centre-line flow on both strokes by the same few
+    percent (the capsule is a sphere at rest: nearly no shape asymmetry between the strokes in so short a period)
+    and its net step is a small fraction of the stroke."""
+    T1 = resolve("capsule", {}).flow.T1 / 40
+    s = run("capsule", {"engine": "bim", "periods": 1, "subdivisions": 2, "T1": T1}).summary
+    assert s["engine"] == "bim" and abs(s["volume_change"]) < 1e-12, s["volume_change"]
+    v = np.asarray(s["v_over_u"], float)
+    assert v.shape == (2,) and np.all((0.8 < v) & (v < 1.0)) and abs(v[0] - v[1]) < 0.01 * v[0], v
+    assert abs(s["dx_over_d0"]) < 0.01, s["dx_over_d0"]
 
 
 def test_bim_keys_belong_to_bim():

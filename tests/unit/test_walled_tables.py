@@ -119,3 +119,22 @@ def test_an_orbit_search_classes_a_point_without_a_twin():
     assert "unstable" in mod.orbit_class(orbit(m=1.05, bound=1e-3, stable=False), settled)
     # converged multipliers (ARPACK: no bounds) are read as they are
     assert "unstable (leading multiplier 1.0060)" in mod.orbit_class(orbit(m=1.006, stable=False), settled)
+
+
+def test_the_bim_rows_carry_their_mesh_floor():
+    """A settled bim row's sem is round-off; its step's error is the mesh floor of the floor study: at 162 nodes
+    the larger of the roll spread and the change to 642 nodes (both measured), at 642 the larger of its roll spread
+    and its first-order error estimate from the change (the order assumed). The roll spread falls with the mesh (a discretisation floor, not an orientation dependence of the
+    continuum cell), and the beside-table's ratio carries the floor as its error."""
+    wt = _script()
+    data = json.loads(wt.FLOOR_JSON.read_text())
+    fl = wt.bim_mesh_floor()
+    assert set(fl) == {162, 642}
+    a, b = (data["cases"][k]["dx_over_d0"][-1] for k in ("inv_bim_base", "inv_bim_base_m642"))
+    assert fl[162]["refine"] == abs(b - a) / abs(a) and not fl[162]["assumed"]
+    assert fl[642]["refine"] == abs(b - a) / abs(b) and fl[642]["assumed"]
+    for n in fl:
+        assert fl[n]["floor"] == max(fl[n]["roll"], fl[n]["refine"])
+    assert fl[642]["roll"] < fl[162]["roll"] < fl[162]["floor"]
+    rows = [r for r in wt.bim_beside_slit(list(wt.described(wt.walled.load()).values())) if r.startswith("| `bim_")]
+    assert rows and all(" ± " in r.rsplit("|", 2)[-2] for r in rows)

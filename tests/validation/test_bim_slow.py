@@ -16,8 +16,9 @@ def _order(errors):
 
 
 def test_sphere_orders_to_2562_nodes():
-    """Measured: translation 1.64e-2, 4.07e-3, 1.00e-3 (orders 2.01, 2.02); strain 3.55e-2, 8.82e-3, 2.19e-3;
-    GMRES drag 5.4e-3, 1.4e-3, 3.5e-4; volume rate 3.5e-4, 4.5e-5, 5.6e-6 (orders 2.95, 3.0)."""
+    """Measured (docs/bim.md "Measured errors and orders"): translation 1.64e-2, 4.07e-3, 1.00e-3 (orders 2.01,
+    2.02); strain 3.60e-2, 9.14e-3, 2.35e-3; GMRES drag 5.4e-3, 1.4e-3, 3.5e-4; volume rate 4.8e-4, 6.2e-5, 7.8e-6
+    (orders 2.95, 2.99)."""
     U = np.array([1.0, 0.3, -0.2])
     rng = np.random.default_rng(0)
     C = rng.normal(size=(3, 10))
