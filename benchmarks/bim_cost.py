@@ -17,8 +17,12 @@ warm-up:
   (the same by the cell-list sum, the previous method, for the ratio), ``spread``, ``solve``, ``interpolate``,
   ``global`` (the grid part: the three plus the mean mode), ``forces`` (particle.forces, the mechanics) and
   ``volume`` (the correction);
+* ``bim`` also splits ``local`` into ``local_far`` (the far rule's vectorised pass over every face, the O(N^2)
+  part) and ``local_singular_near`` (the singular and near faces' own rules: the singular part of the issue's
+  breakdown);
 * ``slit``: SlitSystem.velocity (forces, peskin4 spreading, SlitStokes on the kernel's planes and columns,
-  interpolation, Poiseuille), the slit engine's right-hand side on the same grid;
+  interpolation, Poiseuille), the slit engine's right-hand side on the same grid, with its ``forces`` (the same
+  mechanics) and ``disturbance`` (kernel support, spreading, solve, interpolation);
 * the time-stepping estimate of a period as the engine would take it (softprop.engines.common: rkc2 at
   min(0.25 t_R, the flow's wall-strain limit), the stage count from the membrane's largest rate at the start
   shape, steps not crossing the waveform's switch): steps, stages, evaluations and the estimated wall time
@@ -115,11 +119,14 @@ def measure(sub: int, repeat: int = 3) -> dict:
     total, parts = min(timings, key=lambda p: p[0])
     cells = SlitSingleLayer(op.faces, op.W, (op.Lx, op.Lz), op.dx, op.alpha, mu=op.mu, local_method="cells")
     v = bim.velocity(x, amp)
-    row["bim"] = {"total": total, **{k: parts[k] for k in ("local", "spread", "solve", "interpolate", "global")},
+    row["bim"] = {"total": total, **{k: parts[k] for k in ("local", "local_far", "local_singular_near", "spread",
+                                                           "solve", "interpolate", "global")},
                   "local_cells": _best(lambda: cells.local(x, f), repeat),
                   "forces": _best(lambda: bim.particle.forces(x, np.zeros_like(x)), repeat),
                   "volume": _best(lambda: volume_projection(x, op.faces, v), repeat)}
-    row["slit"] = {"total": _best(lambda: slit.velocity(x, amp), repeat)}
+    row["slit"] = {"total": _best(lambda: slit.velocity(x, amp), repeat),
+                   "forces": _best(lambda: slit.particle.forces(x, np.zeros_like(x)), repeat),
+                   "disturbance": _best(lambda: slit.disturbance(x, F), repeat)}
     row["ratio_bim_over_slit"] = total / row["slit"]["total"]
     row["ratio_cells_over_flat"] = row["bim"]["local_cells"] / row["bim"]["local"]
     row["period"] = period_estimate(cfg, bim, x0=np.ascontiguousarray(
@@ -136,14 +143,17 @@ def _duration(seconds: float) -> str:
 
 def table(data: dict) -> str:
     """docs/bim.md's cost table (markdown) from the JSON."""
-    lines = ["| nodes | bim | local (flat) | local (cells) | cells / flat | grid | forces | volume | slit | "
-             "bim / slit | stages | right-hand sides per period | period (estimate) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    lines = ["| nodes | bim | local (flat) | of it: far rule; singular + near | local (cells) | cells / flat | grid | "
+             "forces | volume | slit | of it: forces; disturbance | bim / slit | stages | "
+             "right-hand sides per period | period (estimate) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in data["rows"]:
-        b, p = r["bim"], r["period"]
-        lines.append(f"| {r['nodes']} | {b['total']:.4f} | {b['local']:.4f} | {b['local_cells']:.4f} | "
+        b, p, sl = r["bim"], r["period"], r["slit"]
+        split = (f"{b['local_far']:.4f}; {b['local_singular_near']:.4f}" if "local_far" in b else "")
+        slit_split = (f"{sl['forces']:.1e}; {sl['disturbance']:.4f}" if "disturbance" in sl else "")
+        lines.append(f"| {r['nodes']} | {b['total']:.4f} | {b['local']:.4f} | {split} | {b['local_cells']:.4f} | "
                      f"{r['ratio_cells_over_flat']:.2f} | {b['global']:.4f} | {b['forces']:.1e} | {b['volume']:.1e} | "
-                     f"{r['slit']['total']:.4f} | {r['ratio_bim_over_slit']:.0f} | {p['stages']} | "
+                     f"{sl['total']:.4f} | {slit_split} | {r['ratio_bim_over_slit']:.0f} | {p['stages']} | "
                      f"{p['evaluations']} | "
                      f"{_duration(p['estimated_s'])} (cells {_duration(p['estimated_s_cells'])}) |")
     return "\n".join(lines)

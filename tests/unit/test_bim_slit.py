@@ -297,26 +297,23 @@ def test_free_space_limit_as_the_walls_move_away():
 @pytest.mark.slow
 @pytest.mark.parametrize("lam", [0.25, 0.5])
 def test_sphere_between_walls_converges_in_the_mesh(lam):
-    """The rigid sphere on the mid-plane at subdivisions 2 / 3 / 4 (162 / 642 / 2562 nodes, alpha dx = 0.5):
-    the drag converges at second order in the mesh (the free-space geometric order); with the mesh and the grid
-    (alpha dx 0.5 -> 0.25 at 162 nodes) extrapolated, K against Faxen's series. See docs/bim.md for the
-    observed values: at lambda = 0.25 the extrapolated K is within 0.1% of the series; at lambda = 0.5 it is
-    2.9% below it, beyond the series' stated ~1% (its truncation at lambda^5; Ganatos et al. 1980's exact
-    values were not found to decide)."""
-    W = 1.0
-    a = lam * W
-    L = 6 * W
+    """The rigid sphere on the mid-plane at subdivisions 2 / 3 / 4 (162 / 642 / 2562 nodes, alpha dx = 0.5) and
+    the grid refined at 162 nodes, recomputed: the benchmark's JSON (benchmarks/bim_sphere_walls.py, the docs'
+    table) is the method's output to GMRES's tolerance, and the drag converges at second order in the mesh. The
+    claims against Faxen's series are tests/unit/test_bim_sphere_walls.py's, on the JSON (at lambda = 0.5 no
+    reference decides: Ganatos et al. 1980 were not found)."""
+    import json
+
+    import benchmarks.bim_sphere_walls as bench
+    from softprop.apps.experiments.validation import translating_sphere_bim
+
+    cases = json.loads(bench.JSON.read_text())["cases"]
     K = {}
-    for sub, adx in ((2, 0.5), (3, 0.5), (4, 0.5), (2, 0.25)):
-        alpha, dx, ny = choose_split(W, W - a, alpha_dx=adx)
-        v, x, faces = _sphere(sub, a, L)
-        K[sub, adx] = _drag_K(SlitSingleLayer(faces, W, (L, L), dx, alpha, mean_mode="isolated"), x, faces, a)
+    for sub, adx in bench.RESOLUTIONS:
+        K[sub, adx] = translating_sphere_bim(lam, sub, adx)["K"]
+        assert K[sub, adx] == pytest.approx(cases[bench.case_name(lam, sub, adx)]["K"], rel=1e-8)
     d1, d2 = K[2, 0.5] - K[3, 0.5], K[3, 0.5] - K[4, 0.5]
-    p = math.log2(d1 / d2)
-    assert 1.5 < p < 2.6, (K, p)
-    ext = K[4, 0.5] - d2 / (2**p - 1) + (K[2, 0.25] - K[2, 0.5]) * 4 / 3
-    err = ext / _faxen(lam) - 1
-    assert abs(err) < (3e-3 if lam <= 0.25 else 4e-2), (K, ext, err)
+    assert 1.5 < math.log2(d1 / d2) < 2.6, K
 
 
 # -- the volume correction and the right-hand side of engine=bim (SlitBimSystem) --------------------------------

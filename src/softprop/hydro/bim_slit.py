@@ -536,7 +536,9 @@ class SlitSingleLayer:
     Notes
     -----
     ``last_timing`` holds the split of the last evaluation: 'local', 'spread', 'solve', 'interpolate', 'global'
-    (the last three summed with the mean-mode step) and 'total', in seconds.
+    (the last three summed with the mean-mode step) and 'total', in seconds; with the flat local sum also
+    'local_far' (the far rule's pass over every face) and 'local_singular_near' (the singular and near faces'
+    own rules, minus their far-rule share).
     """
 
     def __init__(self, faces, half_gap: float, box, dx: float, alpha: float, mu: float = 1.0, cutoff: float = 4.0,
@@ -646,10 +648,15 @@ class SlitSingleLayer:
             if not np.abs(self._image_shifts(T, Y, near + diam.max())).sum() > 0:
                 smax, cq, cr = self._poly
                 out = np.empty_like(T)
+                t0 = time.perf_counter()
                 _local_flat(T, Y, Gw, shifts, self.alpha, smax, cq, cr, out)
+                t1 = time.perf_counter()
                 cells = face_cells(cen, near)
                 _local_fix(T, tid, x, self.faces, f, area, cen, diam2, self.op.near2, *cells, *self.op.far,
                            *self.op.near, *self.op.sing, self.alpha, self._table(self.alpha * (near + diam.max())), out)
+                # the far rule's pass over every face and the singular and near faces' own rules, timed apart (the
+                # issue's cost breakdown: the singular part against the rest)
+                self.last_timing.update(local_far=t1 - t0, local_singular_near=time.perf_counter() - t1)
                 out *= 1.0 / (8.0 * math.pi * self.mu)
                 return out
         reach = max(self.rc + diam.max(), math.sqrt(self.op.near2) * diam.max())

@@ -225,6 +225,68 @@ def sphere_in_poiseuille_bim(lam: float = 0.6, subdivisions: int = 2, box_over_W
             "converged": all(i["converged"] for i in infos), "wall_s": time.perf_counter() - t0}
 
 
+def translating_sphere_bim(lam: float = 0.375, subdivisions: int = 2, alpha_dx: float = 0.5,
+                           box_over_W: float = 6.0, rtol: float = 1e-9) -> dict:
+    """The drag of a rigid sphere of radius a = ``lam`` W translating along x on the mid-plane between walls at
+    y = +-W in fluid at rest, by the slit single layer (:class:`softprop.hydro.bim_slit.SlitSingleLayer`, the
+    isolated sphere's plane-mean mode): the first-kind density of the surface velocity U e_x by GMRES
+    (:func:`softprop.hydro.bim.solve_density`) and the correction factor K = 6 pi mu a U / F (1 in free space;
+    Faxen's two-wall series ``softprop/data/faxen_two_walls.csv``).
+
+    Parameters
+    ----------
+    lam : float in [0.05, 0.8]
+        a / W.
+    subdivisions : int
+        The icosphere's level (2, 3, 4: 162, 642, 2562 nodes).
+    alpha_dx : float in (0, 1]
+        The grid's resolution of the split's Gaussian (:func:`~softprop.hydro.bim_slit.choose_split`, margin
+        W - a).
+    box_over_W : float >= 4
+        The periodic box's side along x and z, in W (with the isolated plane-mean mode the images couple only
+        through the non-uniform modes, which the walls screen exponentially).
+    rtol : float
+        GMRES's relative tolerance.
+
+    Returns
+    -------
+    dict
+        ``K``, the mesh (``nodes``, ``edge_over_a``), the split and grid (``alpha_W``, ``alpha_dx``, ``grid``),
+        GMRES's iterations and the wall time (s).
+    """
+    import time
+
+    from softprop.errors import ParameterError
+    from softprop.hydro.bim import nodal_areas, solve_density, sphere_mesh
+    from softprop.hydro.bim_slit import SlitSingleLayer, choose_split
+    from softprop.models.particles.mesh import mean_edge_length
+
+    if not 0.05 <= lam <= 0.8:
+        raise ParameterError("lam", f"must be in [0.05, 0.8] (a / W; the split needs a gap to the walls), "
+                                    f"got {lam!r}")
+    if not box_over_W >= 4.0:
+        raise ParameterError("box_over_W", f"must be in [4, inf) (the periodic box in half gaps), got {box_over_W!r}")
+    if not 0.0 < alpha_dx <= 1.0:
+        raise ParameterError("alpha_dx", f"must be in (0, 1] (the grid resolves the split's Gaussian), got {alpha_dx!r}")
+    W = 1.0
+    a = lam * W
+    alpha, dx, ny = choose_split(W, W - a, alpha_dx=alpha_dx)
+    L = box_over_W * W
+    v, faces = sphere_mesh(subdivisions, a)
+    x = np.ascontiguousarray(v + np.array([[L / 2], [0.0], [L / 2]]))
+    op = SlitSingleLayer(faces, W, (L, L), dx, alpha, mean_mode="isolated")
+    u = np.zeros_like(x)
+    u[0] = 1.0
+    t0 = time.perf_counter()
+    f, info = solve_density(op, x, u, rtol=rtol)
+    F = float((f * nodal_areas(x, faces)).sum(1)[0])
+    return {"lam": lam, "subdivisions": subdivisions, "nodes": x.shape[1],
+            "edge_over_a": float(mean_edge_length(x, faces) / a), "alpha_W": alpha * W, "alpha_dx": alpha * dx,
+            "grid": [int(round(L / dx)), ny, int(round(L / dx))], "box_over_W": box_over_W,
+            "K": 6 * np.pi * a / F, "gmres_iterations": info["iterations"], "converged": bool(info["converged"]),
+            "wall_s": time.perf_counter() - t0}
+
+
 def rbc_stretch(forces_pN=(0.0, 16.0, 47.2, 87.8, 130.5, 192.7), diameter="7.8 um", shear_modulus="5 uN/m",
                 bending_modulus="2e-19 J", kS_over_mu: float = 3.0, kalpha_over_kS: float = 100.0,
                 fraction: float = 0.05, subdivisions: int = 3, ftol_pN: float = 1e-4) -> dict:
