@@ -118,6 +118,19 @@ def capsule_shear_bim(Ca: float = 0.2, subdivisions: int = 2, strain: float = 4.
     return out
 
 
+def _check_sphere_between_walls(lam: float, box_over_W: float, alpha_dx: float) -> None:
+    """The ranges shared by the rigid sphere between the slit walls (one-line errors naming the parameter)."""
+    from softprop.errors import ParameterError
+
+    if not 0.05 <= lam <= 0.8:
+        raise ParameterError("lam", f"must be in [0.05, 0.8] (a / W; the split needs a gap to the walls), "
+                                    f"got {lam!r}")
+    if not box_over_W >= 4.0:
+        raise ParameterError("box_over_W", f"must be in [4, inf) (the periodic box in half gaps), got {box_over_W!r}")
+    if not 0.0 < alpha_dx <= 1.0:
+        raise ParameterError("alpha_dx", f"must be in (0, 1] (the grid resolves the split's Gaussian), got {alpha_dx!r}")
+
+
 def sphere_in_poiseuille_bim(lam: float = 0.6, subdivisions: int = 2, box_over_W: float = 8.0,
                              alpha_dx: float = 0.5, mean_mode: str = "periodic", y0_over_W: float = 0.0,
                              rtol: float = 1e-10) -> dict:
@@ -166,13 +179,7 @@ def sphere_in_poiseuille_bim(lam: float = 0.6, subdivisions: int = 2, box_over_W
     from softprop.hydro.bim_slit import SlitSingleLayer, choose_split
     from softprop.models.particles.mesh import mean_edge_length
 
-    if not 0.05 <= lam <= 0.8:
-        raise ParameterError("lam", f"must be in [0.05, 0.8] (a / W; the split needs a gap to the walls), "
-                                    f"got {lam!r}")
-    if not box_over_W >= 4.0:
-        raise ParameterError("box_over_W", f"must be in [4, inf) (the periodic box in half gaps), got {box_over_W!r}")
-    if not 0.0 < alpha_dx <= 1.0:
-        raise ParameterError("alpha_dx", f"must be in (0, 1] (the grid resolves the split's Gaussian), got {alpha_dx!r}")
+    _check_sphere_between_walls(lam, box_over_W, alpha_dx)
     if not abs(y0_over_W) <= 0.9 * (1.0 - lam):
         raise ParameterError("y0_over_W", f"must be in [-{0.9 * (1 - lam):.3g}, {0.9 * (1 - lam):.3g}] (the sphere at "
                                           f"least 0.1 (W - a) from the wall), got {y0_over_W!r}")
@@ -261,13 +268,7 @@ def translating_sphere_bim(lam: float = 0.375, subdivisions: int = 2, alpha_dx: 
     from softprop.hydro.bim_slit import SlitSingleLayer, choose_split
     from softprop.models.particles.mesh import mean_edge_length
 
-    if not 0.05 <= lam <= 0.8:
-        raise ParameterError("lam", f"must be in [0.05, 0.8] (a / W; the split needs a gap to the walls), "
-                                    f"got {lam!r}")
-    if not box_over_W >= 4.0:
-        raise ParameterError("box_over_W", f"must be in [4, inf) (the periodic box in half gaps), got {box_over_W!r}")
-    if not 0.0 < alpha_dx <= 1.0:
-        raise ParameterError("alpha_dx", f"must be in (0, 1] (the grid resolves the split's Gaussian), got {alpha_dx!r}")
+    _check_sphere_between_walls(lam, box_over_W, alpha_dx)
     W = 1.0
     a = lam * W
     alpha, dx, ny = choose_split(W, W - a, alpha_dx=alpha_dx)
