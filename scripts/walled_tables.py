@@ -791,7 +791,10 @@ def page(table: dict | None = None) -> str:
              "the next mesh (162 -> 642 nodes), relative to the step; at the finest bim mesh (642 nodes) the "
              "change from the coarser mesh gives its own error at an order assumed 1 (the roll spread falls as the "
              "edge length). Rows at other C1 carry the same relative floor (assumed). The last "
-             "column's error is that floor times slit/bim; a ratio within it does not separate the engines.", "",
+             "column's error is that floor times slit/bim; a ratio within it does not separate the engines. The slit "
+             "step's own floor (a roll or a sub-grid shift of the immersed-boundary cell moves its step by 36-61% at "
+             "642 nodes, docs/slit.md \"The numerical floor\") is not in it: with both floors, no ratio of the "
+             "block separates the engines by more than about one combined floor.", "",
              *bim_beside_slit(rows), "",
              "### The same mesh, scheme and step on both engines", "",
              "The bim rows beside slit rows run with the same mesh, time scheme, step, start and periods (the "
