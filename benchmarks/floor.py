@@ -82,6 +82,10 @@ CASES = {
     # dependence on the cell's orientation would not
     "inv_bim_base_m642": ("run", {**INVARIANCE_BIM, "subdivisions": 3}),
     "inv_bim_roll90_m642": ("run", {**INVARIANCE_BIM, "subdivisions": 3, "roll": 90.0}),
+    # the mesh roll at the smallest bim step (C1 = 0.015, +3.4e-4 d0 at 162 nodes): is the floor a fraction of the
+    # step (as the walled tables assume when they carry the C1 = 0.03 floor to the other rows) or an absolute size?
+    "inv_bim_base_C015": ("run", {**INVARIANCE_BIM, "C1": 0.015}),
+    "inv_bim_roll90_C015": ("run", {**INVARIANCE_BIM, "C1": 0.015, "roll": 90.0}),
     "relax": ("relax", {"engine": "slit", "preset": "half", "r0": 3.0, "integrator": "rkc2", "dt_over_tR": 1.0}),
     "relax_reference": ("relax", {"engine": "slit", "preset": "half", "r0": 3.0, "integrator": "rkc2",
                                   "dt_over_tR": 1.0, "squeeze": 1.0}),
@@ -94,9 +98,11 @@ CASES = {
 INVARIANCE_CASES = ("inv_base", "inv_roll90", "inv_shift", "inv_shift_x", "inv_shift_z")
 INVARIANCE_BIM_CASES = tuple(k.replace("inv_", "inv_bim_") for k in INVARIANCE_CASES)
 INVARIANCE_BIM_M642_CASES = ("inv_bim_base_m642", "inv_bim_roll90_m642")
+INVARIANCE_BIM_C015_CASES = ("inv_bim_base_C015", "inv_bim_roll90_C015")
 #: each invariance group (its base first) and the key of its spread in ``derived``
 INVARIANCE_GROUPS = {"invariance": INVARIANCE_CASES, "invariance_bim": INVARIANCE_BIM_CASES,
-                     "invariance_bim_m642": INVARIANCE_BIM_M642_CASES}
+                     "invariance_bim_m642": INVARIANCE_BIM_M642_CASES,
+                     "invariance_bim_C015": INVARIANCE_BIM_C015_CASES}
 #: the squeeze of the relaxation's start shape across the channel (y) and along z
 SQUEEZE = 1.1
 
@@ -241,7 +247,9 @@ WHAT = {
             "inv_bim_base": "bim, 162 nodes, C1 = 0.03, T1 = 87 t_R (`bim_r45_C03_m162`'s protocol)",
             "inv_bim_roll90": "the same, mesh rolled 90 deg", "inv_bim_shift": "the same, x0 = z0 = 0.5 dx",
             "inv_bim_shift_x": "the same, x0 = 0.5 dx", "inv_bim_shift_z": "the same, z0 = 0.5 dx",
-            "inv_bim_base_m642": "`inv_bim_base` at 642 nodes", "inv_bim_roll90_m642": "the same, mesh rolled 90 deg"},
+            "inv_bim_base_m642": "`inv_bim_base` at 642 nodes", "inv_bim_roll90_m642": "the same, mesh rolled 90 deg",
+            "inv_bim_base_C015": "`inv_bim_base` at C1 = 0.015 (`bim_r45_C015_m162`'s protocol)",
+            "inv_bim_roll90_C015": "the same, mesh rolled 90 deg"},
 }
 #: where each engine's table lives
 DOCS_OF = {"slit": DOCS, "bim": ROOT / "docs" / "bim.md"}

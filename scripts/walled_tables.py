@@ -285,7 +285,21 @@ def bim_mesh_floor(path: Path = FLOOR_JSON) -> dict[int, dict]:
         elif low is not None and low[1] in cases:
             refine, assumed = abs(here - cases[low[1]]["dx_over_d0"][-1]) / abs(here), True
         out[nodes] = {"roll": roll, "refine": refine, "floor": max(roll, refine or 0.0), "assumed": assumed}
+    # the roll measured at another C1 (162 nodes): that row's floor uses its own roll beside the C1 = 0.03 change
+    # to the next mesh
+    key = "invariance_bim_C015_spread_relative"
+    if 162 in out and key in floor and "inv_bim_base_C015" in cases:
+        c1 = round(float(cases["inv_bim_base_C015"]["C1"]), 6)
+        out[162]["roll_at"] = {c1: float(floor[key][-1])}
     return out
+
+
+def row_floor(fl: dict, C1: float) -> float:
+    """The relative mesh floor of a bim row at ``C1`` from its mesh's entry of :func:`bim_mesh_floor`: the roll
+    measured at that C1 where there is one, else the C1 = 0.03 roll, and the larger of it and the change to the
+    next mesh."""
+    roll = fl.get("roll_at", {}).get(round(float(C1), 6), fl["roll"])
+    return max(roll, fl["refine"] or 0.0)
 
 
 def bim_beside_slit(rows: list[dict]) -> list[str]:
@@ -317,10 +331,11 @@ def bim_beside_slit(rows: list[dict]) -> list[str]:
             vs = sl["v_half"][0] if sl["v_half"].size else math.nan
             rel = (ws[0] - wb[0]) / abs(wb[0]) if wb and ws and wb[0] else None
             fl = mesh_floor.get(b["nodes"])
-            ftext = "" if fl is None else f"{fl['floor']:.2f}{' (order 1 assumed)' if fl['assumed'] else ''}"
+            f_row = None if fl is None else row_floor(fl, b["C1"])
+            ftext = "" if fl is None else f"{f_row:.2f}{' (order 1 assumed)' if fl['assumed'] else ''}"
             rtext = _f(rel, "+.2f")
             if fl is not None and rel is not None:
-                rtext += f" ± {abs(ws[0] / wb[0]) * fl['floor']:.2f}"
+                rtext += f" ± {abs(ws[0] / wb[0]) * f_row:.2f}"
             out.append(f"| `{b['case']}` | {b['nodes']} | {b['periods']} | `{sl['case']}` | {sl['nodes']} | "
                        f"{vb:.6f}; {vs - vb:+.2e} | {lo}-{n} | {_pm(wb)} | {ftext} | {_pm(ws)} | {rtext} |")
     if not bims:
@@ -404,9 +419,9 @@ def orbit_table(table: dict, by: dict) -> list[str]:
         base = Path(o["start_from"]).name if o.get("start_from") else None
         plain = by.get(base)
         # Ritz values (multiplier_products > 0) carry their residual bounds; ARPACK's are converged to 1e-6
-        bounds = o.get("multiplier_bounds") or [None] * len(o.get("multipliers") or [])
-        mults = ", ".join(f"{m['abs']:.4f}" + (f" ± {b:.1e}" if b is not None else "") + f" ({m['phase']:+.2f})"
-                          for m, b in list(zip(o.get("multipliers") or [], bounds))[:4])
+        # each value's error: its Ritz residual bound or the Jacobian products' accuracy, the larger
+        mults = ", ".join(f"{m['abs']:.4f} ± {multiplier_error(o, k):.1e} ({m['phase']:+.2f})"
+                          for k, m in list(enumerate(o.get("multipliers") or []))[:4])
         mx = o.get("max_abs_multiplier")
         out.append(f"| `{name}` | {o['engine']} | {lat['r0']:g} | {walled.mesh_nodes(lat)} | "
                    f"{o['C1']:.3f} | `{base or 'start shape'}` ({o.get('start_run_periods') or 0}) | "
@@ -698,10 +713,22 @@ def classes(by: dict, table: dict, runs_dir: Path | None = None) -> list[str]:
     return out
 
 
+def multiplier_error(o: dict, k: int = 0) -> float:
+    """The error of an orbit search's ``k``-th multiplier: the larger of its Ritz residual bound (0 for ARPACK's
+    converged values) and the accuracy of the finite-difference Jacobian products themselves, measured by the
+    search's translation checks (the exact neutral multipliers 1 along x and z, reported as ``neutral``'s
+    deviations): a Krylov space that closes (residual bounds ~1e-50) is exact for the products, not for the map."""
+    bounds = o.get("multiplier_bounds")
+    b = float(bounds[k]) if bounds else 0.0
+    jvp = max((float(n["deviation"]) for n in o.get("neutral") or []), default=0.0)
+    return max(b, jvp)
+
+
 def orbit_class(o: dict, row: dict) -> str:
     """The class of a point from its orbit search (no twin): whether the search converged next to a settled run, and
-    what its multipliers say about stability. Ritz values (``multiplier_bounds``) decide only where the leading
-    value's distance from the unit circle exceeds three of its residual bounds; ARPACK's are converged (1e-6)."""
+    what its multipliers say about stability. The leading multiplier decides only where its distance from the unit
+    circle exceeds three of its errors (:func:`multiplier_error`: the Ritz residual bound or the Jacobian products'
+    accuracy, the larger)."""
     if not o.get("converged"):
         return "undecided (no orbit found to the tolerance near the run's state)"
     on = "the settled run lies on it" if row["last"]["settled"] else "the run has not settled"
@@ -709,10 +736,9 @@ def orbit_class(o: dict, row: dict) -> str:
     if not mults:
         return f"periodic orbit ({on}); stability not computed"
     m = mults[0]["abs"]
-    bounds = o.get("multiplier_bounds")
-    b = bounds[0] if bounds else 0.0
+    b = multiplier_error(o)
     if abs(m - 1.0) <= 3.0 * b:
-        verdict = f"stability unresolved (leading Ritz multiplier {m:.4f} ± {b:.1e})"
+        verdict = f"stability unresolved (leading multiplier {m:.4f} ± {b:.1e})"
     elif o.get("stable"):
         verdict = f"stable (leading multiplier {m:.4f})"
     else:
@@ -790,7 +816,9 @@ def page(table: dict | None = None) -> str:
              "0.03, period 2): the larger of the step's spread under a 90-degree roll of the mesh and its change to "
              "the next mesh (162 -> 642 nodes), relative to the step; at the finest bim mesh (642 nodes) the "
              "change from the coarser mesh gives its own error at an order assumed 1 (the roll spread falls as the "
-             "edge length). Rows at other C1 carry the same relative floor (assumed). The last "
+             "edge length). Rows at other C1 carry the C1 = 0.03 change to the next mesh relative to their step, and their "
+             "own roll where it was run (C1 = 0.015: 20% of the step in period 2, as at 0.03, so the floor scales "
+             "with the step rather than being an absolute size). The last "
              "column's error is that floor times slit/bim; a ratio within it does not separate the engines. The slit "
              "step's own floor (a roll or a sub-grid shift of the immersed-boundary cell moves its step by 36-61% at "
              "642 nodes, docs/slit.md \"The numerical floor\") is not in it: with both floors, no ratio of the "
@@ -825,8 +853,9 @@ def page(table: dict | None = None) -> str:
              "perturbation growing exponentially over decades rules out a stable periodic state near the run. "
              "A point with an orbit search but no twin (the bim rows) is classed by the search: an orbit converged "
              "next to a settled run, stable where every multiplier lies inside the unit circle by more than three "
-             "of its Ritz residual bounds (ARPACK's values are converged to 1e-6), unresolved where the leading "
-             "one is within three bounds of the circle.", "",
+             "of its errors (the larger of its Ritz residual bound and the Jacobian products' accuracy, measured by "
+             "the search's exact neutral translations), unstable where the leading one lies outside by as much, "
+             "unresolved where it is within three errors of the circle.", "",
              *classes({d["case"]: d for d in rows}, table), "",
              "## The paper's protocol at the stiff end: a negative start transient", "",
              "Slit rows at C1 <= 0.03 whose 3-period mean from rest is negative (the paper's negative branch), beside"

@@ -119,6 +119,14 @@ def test_an_orbit_search_classes_a_point_without_a_twin():
     assert "unstable" in mod.orbit_class(orbit(m=1.05, bound=1e-3, stable=False), settled)
     # converged multipliers (ARPACK: no bounds) are read as they are
     assert "unstable (leading multiplier 1.0060)" in mod.orbit_class(orbit(m=1.006, stable=False), settled)
+    # a closed Krylov space (bounds ~1e-50) is exact for the products, not for the map: the translation checks'
+    # deviation from their exact multiplier 1 is the products' accuracy, and it decides the class when larger
+    closed = {**orbit(m=1.0008, bound=1e-50, stable=False),
+              "neutral": [{"axis": "x", "deviation": 1.1e-4}, {"axis": "z", "deviation": 3.9e-4}]}
+    assert mod.multiplier_error(closed) == 3.9e-4
+    assert "unresolved" in mod.orbit_class(closed, settled)
+    closed["multipliers"][0]["abs"] = 1.006
+    assert "unstable (leading multiplier 1.0060 ± 3.9e-04)" in mod.orbit_class(closed, settled)
 
 
 def test_the_bim_rows_carry_their_mesh_floor():
@@ -136,5 +144,13 @@ def test_the_bim_rows_carry_their_mesh_floor():
     for n in fl:
         assert fl[n]["floor"] == max(fl[n]["roll"], fl[n]["refine"])
     assert fl[642]["roll"] < fl[162]["roll"] < fl[162]["floor"]
+    # the roll at C1 = 0.015 scales with the step (its relative spread as at 0.03, its absolute one far smaller)
+    if "inv_bim_base_C015" in data["cases"]:
+        roll015 = fl[162]["roll_at"][0.015]
+        assert roll015 == data["floor"]["invariance_bim_C015_spread_relative"][-1]
+        assert 0.5 < roll015 / fl[162]["roll"] < 2.0
+        assert data["floor"]["invariance_bim_C015_spread_over_d0"][-1] < 0.5 * data["floor"][
+            "invariance_bim_spread_over_d0"][-1]
+        assert wt.row_floor(fl[162], 0.015) == max(roll015, fl[162]["refine"])
     rows = [r for r in wt.bim_beside_slit(list(wt.described(wt.walled.load()).values())) if r.startswith("| `bim_")]
     assert rows and all(" ± " in r.rsplit("|", 2)[-2] for r in rows)
