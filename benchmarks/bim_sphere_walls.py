@@ -72,7 +72,13 @@ def analyse(cases: dict) -> list[dict]:
     return out
 
 
+def _f(v, fmt: str) -> str:
+    return "" if v is None else format(v, fmt)
+
+
 def table(data: dict) -> str:
+    """docs/bim.md's block from the JSON (a lambda whose mesh differences change sign gets no order and no
+    extrapolation)."""
     rows = analyse(data["cases"])
     lines = ["| λ = a/W | K, 162 / 642 / 2562 nodes | mesh order | K at alpha dx = 0.25 (162) | grid correction, "
              "162; 642 nodes | extrapolated | Faxén series | difference | growth of the difference (exponent in λ, "
@@ -84,7 +90,8 @@ def table(data: dict) -> str:
                      f"{'' if r['mesh_order'] is None else format(r['mesh_order'], '.2f')} | {r['K_grid_025']:.5f} | "
                      f"{r['grid_correction']:+.2e}; "
                      f"{'' if r['grid_correction_642'] is None else format(r['grid_correction_642'], '+.2e')} | "
-                     f"{r['K_extrapolated']:.5f} | {r['faxen']:.5f} | {100 * r['difference']:+.2f}% | "
+                     f"{_f(r['K_extrapolated'], '.5f')} | {r['faxen']:.5f} | "
+                     f"{'' if r['difference'] is None else format(100 * r['difference'], '+.2f') + '%'} | "
                      f"{'' if g is None else format(g, '.1f')} |")
     lines.append("")
     lines.append(f"Generated from `benchmarks/data/bim_sphere_walls.json` ({data.get('machine', '')}).")
