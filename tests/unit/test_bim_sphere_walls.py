@@ -11,26 +11,20 @@ from pathlib import Path
 
 import pytest
 
-import benchmarks.bim_sphere_walls as bench
+import benchmarks.bim_sphere_walls as b
 from softprop.apps.experiments.validation import translating_sphere_bim
 from softprop.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _bench():
-    return bench
-
-
 def _data():
-    b = _bench()
     if not b.JSON.exists():
         pytest.skip("benchmarks/data/bim_sphere_walls.json not written yet")
     return json.loads(b.JSON.read_text())
 
 
 def test_the_docs_block_is_the_benchmarks_json():
-    b = _bench()
     text = (ROOT / "docs" / "bim.md").read_text()
     i, j = text.index(f"<!-- {b.MARK} -->"), text.index(f"<!-- /{b.MARK} -->")
     assert text[i + len(f"<!-- {b.MARK} -->"):j].strip() == b.table(_data()).strip()
@@ -38,7 +32,6 @@ def test_the_docs_block_is_the_benchmarks_json():
 
 def test_the_json_is_the_methods_output_at_the_coarse_mesh():
     """The coarsest case of each lambda recomputed (2 s each): the JSON's K to GMRES's tolerance."""
-    b = _bench()
     cases = _data()["cases"]
     for lam in b.LAMBDAS:
         name = b.case_name(lam, 2, 0.5)
@@ -53,7 +46,6 @@ def test_the_drag_converges_in_the_mesh_and_departs_from_faxen_as_its_truncation
     truncation of a series exact to lambda^5 does and as no error in a reflection it keeps (lambda to lambda^3)
     would. Lambda = 0.5 is thus not validated against a reference: the exact values (Ganatos et al. 1980) were
     not found."""
-    b = _bench()
     rows = b.analyse(_data()["cases"])
     assert [r["lam"] for r in rows] == list(b.LAMBDAS)
     for r in rows:
