@@ -3,7 +3,8 @@
 "Cost of the engine").
 
     python -m benchmarks.bim_cost [--subdivisions 3,4,5] [--repeat 3] [--json PATH]
-    python -m benchmarks.bim_cost --docs      # docs/bim.md's table from the JSON
+    python -m benchmarks.bim_cost --ewald     # the flat against the ewald local sum (bim_ewald.json)
+    python -m benchmarks.bim_cost --docs      # docs/bim.md's tables from the JSONs
 
 The case is preset half's walled RBC (r0 = 4.5, 64 x 24 x 64, dx = 1, chi 0.375, T1 = 87 t_R; the default split
 alpha = 4 / (ny/2 - 1.3 r0) = 0.65, local range 6.15 dx) at ``--subdivisions`` (642 / 2562 nodes), at a
@@ -29,6 +30,14 @@ warm-up:
   (evaluations x the measured bim time; the stability rechecks and any rejected steps not counted).
 
 Writes JSON (default benchmarks/data/bim_cost.json) and prints the ratios.
+
+``--ewald`` measures instead, in one process per mesh, the local part by the flat sum and by
+``local_method="ewald"`` (bim_local = ewald: the far-rule pass split at alpha2 = max(2 alpha, 0.55 / the rest
+mesh's mean edge) into a short cell-list pass and the gridded band, hydro/ewald_band.py): the right-hand side
+with each sum, alternated ``--repeat`` times (medians, the local parts from the operators' own timing, and the
+median of the pairs' local ratios), the ewald sum's ``short``, ``band`` and
+``singular_near`` parts, its largest deviation from the flat sum (relative to the largest
+velocity), the right-hand side and the period estimate with each (JSON benchmarks/data/bim_ewald.json).
 """
 from __future__ import annotations
 
@@ -44,6 +53,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 JSON = ROOT / "benchmarks" / "data" / "bim_cost.json"
+EWALD_JSON = ROOT / "benchmarks" / "data" / "bim_ewald.json"
 
 
 def _best(fn, repeat: int) -> float:
@@ -137,8 +147,72 @@ def measure(sub: int, repeat: int = 3) -> dict:
     return row
 
 
+def measure_ewald(sub: int, repeat: int = 3) -> dict:
+    """The local part by the flat and the ewald sums (module docstring, ``--ewald``) in one process, with the
+    right-hand side and the period estimate of each."""
+    from softprop.engines.bim import EWALD_ALPHA_EDGE
+    from softprop.hydro.bim import nodal_areas
+    from softprop.hydro.bim_slit import SlitSingleLayer
+    from softprop.models.particles.mesh import mean_edge_length
+
+    cfg, bim, _, x = systems(sub)
+    op = bim.op
+    f = np.ascontiguousarray(bim.particle.forces(x, np.zeros_like(x)) / nodal_areas(x, op.faces))
+    a2 = max(2.0 * op.alpha, EWALD_ALPHA_EDGE / mean_edge_length(bim.particle.instance(), op.faces))
+    ew = SlitSingleLayer(op.faces, op.W, (op.Lx, op.Lz), op.dx, op.alpha, mu=op.mu, local_method="ewald",
+                         ewald_alpha=a2)
+    ref = op.local(x, f)
+    dev = float(np.abs(ew.local(x, f) - ref).max() / np.abs(ref).max())
+
+    from softprop.hydro.bim_slit import SlitBimSystem
+
+    bim_e = SlitBimSystem(bim.particle, ew, bim.waveform)
+    # the two right-hand sides alternated, so that a change of the machine's load falls on both alike: each time
+    # is the median of its runs (the local part's from the operator's own timing), the ratio the median of the
+    # pairs' ratios
+    bim.velocity(x, cfg.u1)
+    bim_e.velocity(x, cfg.u1)
+    runs = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        bim.velocity(x, cfg.u1)
+        t1 = time.perf_counter()
+        lf = op.last_timing["local"]
+        bim_e.velocity(x, cfg.u1)
+        t2 = time.perf_counter()
+        runs.append({"total_flat": t1 - t, "total_ewald": t2 - t1, "flat": lf, "local": ew.last_timing["local"],
+                     "ratio": lf / ew.last_timing["local"],
+                     **{k: ew.last_timing[k] for k in ("local_short", "local_band", "local_singular_near")}})
+    med = {k: float(np.median([r[k] for r in runs])) for k in runs[0]}
+    total, total_e, flat, local, ratio = (med[k] for k in ("total_flat", "total_ewald", "flat", "local", "ratio"))
+    parts = med
+    period = period_estimate(cfg, bim, x0=np.ascontiguousarray(
+        bim.particle.instance(cfg.start_origin(), cfg.start_rotation())))
+    return {"subdivisions": sub, "nodes": int(x.shape[1]), "alpha": op.alpha, "alpha2": a2, "bim_total": total,
+            "bim_total_ewald": total_e, "local_flat": flat, "local": local, "short": parts["local_short"],
+            "band": parts["local_band"], "singular_near": parts["local_singular_near"],
+            "band_grid": list(ew.band.last_grid), "deviation_from_flat": dev, "ratio_flat_over_ewald": ratio,
+            "pairs": repeat, "evaluations": period["evaluations"], "period_s_flat": period["evaluations"] * total,
+            "period_s_ewald": period["evaluations"] * total_e}
+
+
 def _duration(seconds: float) -> str:
     return f"{seconds / 60:.0f} min" if seconds < 7200 else f"{seconds / 3600:.1f} h"
+
+
+def ewald_table(data: dict) -> str:
+    """docs/bim.md's table of the ewald local sum (markdown) from its JSON (``--ewald``)."""
+    lines = ["| nodes | alpha2 | local (flat) | local (ewald) | of it: short; band; singular + near | band grid | "
+             "flat / ewald | deviation from flat | bim (flat) | bim (ewald) | period (flat) | period (ewald) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in data["rows"]:
+        lines.append(f"| {r['nodes']} | {r['alpha2']:.3f} | {r['local_flat']:.4f} | {r['local']:.4f} | "
+                     f"{r['short']:.4f}; {r['band']:.4f}; {r['singular_near']:.4f} | "
+                     f"{' x '.join(str(n) for n in r['band_grid'])} | {r['ratio_flat_over_ewald']:.2f} | "
+                     f"{r['deviation_from_flat']:.1e} | {r['bim_total']:.4f} | "
+                     f"{r['bim_total_ewald']:.4f} | {_duration(r['period_s_flat'])} | "
+                     f"{_duration(r['period_s_ewald'])} |")
+    return "\n".join(lines)
 
 
 def table(data: dict) -> str:
@@ -164,13 +238,28 @@ def main(argv=None):
     ap.add_argument("--subdivisions", default="3,4,5")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--json", default=str(JSON))
-    ap.add_argument("--docs", action="store_true", help="write docs/bim.md's cost table from the JSON and stop")
+    ap.add_argument("--docs", action="store_true", help="write docs/bim.md's cost tables from the JSON and stop")
+    ap.add_argument("--ewald", action="store_true", help="measure the flat against the ewald local sum alone "
+                    f"(JSON {EWALD_JSON.relative_to(ROOT)})")
     a = ap.parse_args(argv)
     if a.docs:
         from benchmarks.common import write_marked_block
 
         write_marked_block(ROOT / "docs" / "bim.md", "bim-cost", table(json.loads(Path(a.json).read_text())))
+        write_marked_block(ROOT / "docs" / "bim.md", "bim-ewald", ewald_table(json.loads(EWALD_JSON.read_text())))
         return None
+    if a.ewald:
+        rows = []
+        for sub in (int(s) for s in a.subdivisions.split(",")):
+            r = measure_ewald(sub, a.repeat)
+            rows.append(r)
+            print(f"{r['nodes']} nodes: local flat {r['local_flat']:.4f} s, ewald {r['local']:.4f} s (alpha2 "
+                  f"{r['alpha2']:.3f}; short {r['short']:.4f}, band {r['band']:.4f} on {r['band_grid']}): flat/ewald "
+                  f"x{r['ratio_flat_over_ewald']:.2f}, deviation {r['deviation_from_flat']:.1e}", flush=True)
+        data = {"date": datetime.date.today().isoformat(), "threads": os.environ.get("NUMBA_NUM_THREADS"),
+                "load_average": os.getloadavg()[0], "rows": rows}
+        EWALD_JSON.write_text(json.dumps(data, indent=1))
+        return data
     rows = []
     for sub in (int(s) for s in a.subdivisions.split(",")):
         r = measure(sub, a.repeat)

@@ -457,7 +457,7 @@ ORBITS = "orbits"
 ORBIT_ROW_KEYS = ("model", "engine", "solver", "d0", "C1", "chi", "T1_over_tR", "converged", "dx_over_d0",
                   "dz_over_d0", "residual_over_d0", "residual_history", "newton_steps", "period_maps",
                   "start_from", "start_run_periods", "start_periods", "multipliers", "multiplier_bounds",
-                  "max_abs_multiplier", "neutral",
+                  "max_abs_multiplier", "neutral", "modes",
                   "stable", "marginal", "v_over_u", "dy_over_d0", "tilt_deg", "volume_change", "plain_dx_over_d0",
                   "tolerances")
 

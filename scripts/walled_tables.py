@@ -724,6 +724,32 @@ def multiplier_error(o: dict, k: int = 0) -> float:
     return max(b, jvp)
 
 
+def orbit_modes(table: dict) -> list[str]:
+    """The modes of the orbit searches' multipliers (``modes``: the Ritz vectors' content, apps/orbit.mode_content):
+    per multiplier its share of rigid rotation about each axis, of translation across the gap (y), of deformation,
+    and the share antisymmetric under each mirror (y -> -y across the gap, z -> -z along the walls)."""
+    out = ["| search | multiplier ± error | rotation about x; y; z | translation y | deformation | "
+           "along grad V | antisymmetric in y | antisymmetric in z |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    any_modes = False
+    for name, o in (table.get("orbits") or {}).items():
+        modes = o.get("modes")
+        if not modes:
+            continue
+        any_modes = True
+        for k, (m, q) in enumerate(zip(o["multipliers"], modes)):
+            z = complex(m["real"], m["imag"])
+            val = f"{z.real:.4f}" + (f"{z.imag:+.4f}i" if z.imag else "")
+            par = ["" if q[a] is None else f"{q[a]:.3f}" for a in ("antisymmetric_y", "antisymmetric_z")]
+            out.append(f"| `{name}` | {val} ± {multiplier_error(o, k):.1e} | "
+                       f"{'; '.join(f'{r:.3f}' for r in q['rotation'])} | {q['translation'][1]:.3f} | "
+                       f"{q['deformation']:.3f} | {'' if q.get('volume') is None else format(q['volume'], '.1e')} | "
+                       f"{par[0]} | {par[1]} |")
+    if not any_modes:
+        out.append("| (no search with its modes yet) | | | | | | | |")
+    return out
+
+
 def orbit_class(o: dict, row: dict) -> str:
     """The class of a point from its orbit search (no twin): whether the search converged next to a settled run, and
     what its multipliers say about stability. The leading multiplier decides only where its distance from the unit
@@ -857,6 +883,16 @@ def page(table: dict | None = None) -> str:
              "the search's exact neutral translations), unstable where the leading one lies outside by as much, "
              "unresolved where it is within three errors of the circle.", "",
              *classes({d["case"]: d for d in rows}, table), "",
+             "### The modes of the multipliers", "",
+             "What each multiplier's mode is (the search's Ritz vectors, `multiplier_products` > 0; `modes.npz` "
+             "beside its `orbit.json`), as shares of the mode's squared norm at the orbit state: a rigid rotation "
+             "about z is a tilt of the cell in the flow's x-y plane, about x or y a turn out of it; a translation "
+             "in y an offset across the gap (x and z are factored out of the products); the rest is deformation; "
+             "'along grad V' is the mode's cosine with the enclosed volume's gradient (the bim engine keeps the "
+             "volume exactly, so only a multiplier 1 can carry a volume change). "
+             "A mode antisymmetric under a mirror of the state lies outside that mirror's class: a search in the "
+             "symmetric class (`symmetry`), and a plain run from a symmetric start, never excite it.", "",
+             *orbit_modes(table), "",
              "## The paper's protocol at the stiff end: a negative start transient", "",
              "Slit rows at C1 <= 0.03 whose 3-period mean from rest is negative (the paper's negative branch), beside"
              " their later periods:", "", *start_transient(rows), "",

@@ -100,6 +100,20 @@ def test_local_quadrature_against_a_finer_rule():
         assert abs(err["flat", d] - err["cells", d]) < 1e-7, err
 
 
+def deformed_rbc(sub: int):
+    """(config, particle, positions (3, N), membrane force density (3, N)) of preset half's RBC at ``sub``
+    subdivisions, smoothly deformed (the rest shape plus 0.2 sin of the rotated coordinates / 3): the local sums'
+    common test geometry (r0 = 4.5, alpha = 0.65)."""
+    from softprop.config import resolve_rbc_lbm
+
+    cfg = resolve_rbc_lbm({"preset": "half", "engine": "bim", "subdivisions": sub})
+    particle = cfg.make_particle()
+    x = particle.instance(cfg.start_origin(), cfg.start_rotation())
+    x = np.ascontiguousarray(x + 0.2 * np.sin(x[[1, 2, 0]] / 3))
+    f = np.ascontiguousarray(particle.forces(x, np.zeros_like(x)) / nodal_areas(x, particle.faces))
+    return cfg, particle, x, f
+
+
 def test_flat_local_sum_equals_the_cell_list_sum():
     """The two local sums (the flat vectorised sum over every far point with polynomial radial factors, then the
     near and singular faces' own rules; the cell list with tabulated factors and faces in range) agree to the
@@ -108,7 +122,6 @@ def test_flat_local_sum_equals_the_cell_list_sum():
     5.6e-8 / 5.3e-8 of the maximum at 162 / 642 nodes. With the membrane's images in range (box 1.25, sphere
     a = 0.4, alpha = 7: the gap 0.45 to the next image is within the range 0.57), the same. The radial
     polynomials fit Q and R to 1.4e-11 of the Stokeslet at cutoff 4."""
-    from softprop.config import resolve_rbc_lbm
     from softprop.hydro.bim_slit import default_alpha, radial_factors, radial_polynomials, radial_series
 
     cq, cr, fit = radial_polynomials(4.0)
@@ -117,11 +130,7 @@ def test_flat_local_sum_equals_the_cell_list_sum():
     assert np.allclose(radial_series(s), radial_factors(s + 1e-12), rtol=1e-9)  # the series meets the closed form
     errs = []
     for sub in (2, 3):
-        cfg = resolve_rbc_lbm({"preset": "half", "engine": "bim", "subdivisions": sub})
-        particle = cfg.make_particle()
-        x = particle.instance(cfg.start_origin(), cfg.start_rotation())
-        x = np.ascontiguousarray(x + 0.2 * np.sin(x[[1, 2, 0]] / 3))
-        f = np.ascontiguousarray(particle.forces(x, np.zeros_like(x)) / nodal_areas(x, particle.faces))
+        cfg, particle, x, f = deformed_rbc(sub)
         u = [SlitSingleLayer(particle.faces, 0.5 * cfg.ny, (cfg.Sx, cfg.Sz), 1.0, default_alpha(0.5 * cfg.ny, cfg.r0),
                              local_method=m).local(x, f) for m in ("flat", "cells")]
         errs.append(np.abs(u[0] - u[1]).max() / np.abs(u[1]).max())
@@ -466,12 +475,13 @@ def test_docs_tables_are_generated_from_the_benchmark_json():
     """docs/bim.md's volume and cost tables are benchmarks/bim_slit.py's and benchmarks/bim_cost.py's tables of
     their JSON (regenerate with ``python -m benchmarks.bim_slit --docs`` and ``python -m benchmarks.bim_cost
     --docs``), and the JSON holds what the docs claim: the penalty-off check passes at 162 and 642 nodes with the
-    correction and fails without it, and the flat local sum is the faster."""
+    correction and fails without it, the flat local sum is faster than the cell list, and the ewald sum equals the
+    flat one and is the faster from 2562 nodes."""
     import json
     import re
     from pathlib import Path
 
-    from benchmarks.bim_cost import JSON as COST, table
+    from benchmarks.bim_cost import EWALD_JSON, JSON as COST, ewald_table, table
     from benchmarks.bim_slit import JSON_VOLUME, volume_tables
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "bim.md").read_text()
@@ -485,11 +495,15 @@ def test_docs_tables_are_generated_from_the_benchmark_json():
     static, runs = volume_tables(vol, fine)
     cost = json.loads(COST.read_text())
     assert block("bim-volume-static") == static.strip() and block("bim-volume-runs") == runs.strip()
-    assert block("bim-cost") == table(cost).strip()
+    ewald = json.loads(EWALD_JSON.read_text())
+    assert block("bim-cost") == table(cost).strip() and block("bim-ewald") == ewald_table(ewald).strip()
     for r in vol["rows"]:
         if r["sections"] == 2:
             assert (abs(r["volume_change"]) <= 1e-4) == (r["correction"] is not None), r
     assert all(r["ratio_cells_over_flat"] > 1 for r in cost["rows"])
+    # the ewald sum is the flat one's to 1e-6, and the faster from 2562 nodes
+    assert all(r["deviation_from_flat"] < 1e-6 for r in ewald["rows"])
+    assert all(r["ratio_flat_over_ewald"] > 1 for r in ewald["rows"] if r["nodes"] >= 2562)
 
 
 def test_capsule_between_far_walls_tends_to_the_free_space_capsule():

@@ -104,6 +104,9 @@ ORBIT_KEYS = {
 #: name of the result file and the folder of stored period maps in ``--out``
 RESULT = "orbit.json"
 MAPS = "maps"
+#: the Ritz vectors of the multipliers (multiplier_products > 0): x (3, N), vectors (k, 3, N) complex,
+#: multipliers (k,)
+MODES = "modes.npz"
 
 
 def split_keys(values: dict) -> tuple[dict, dict]:
@@ -1008,13 +1011,66 @@ def ritz_multipliers(sh: Shooting, x: np.ndarray, y: np.ndarray, k: int, m: int)
         return sh.product(x, y, v, f"Ritz product {count[0]}/{m}")
 
     v0 = np.random.default_rng(0).standard_normal(n)
-    _, H, _, kk = arnoldi(mv, v0, min(m, n), 0.0)
+    V, H, _, kk = arnoldi(mv, v0, min(m, n), 0.0)
     theta, S = np.linalg.eig(H[:kk, :kk])
     S = S / np.linalg.norm(S, axis=0)
     tail = float(H[kk, kk - 1]) if H.shape[0] > kk else 0.0
     bounds = np.abs(tail * S[kk - 1, :])
     order = np.argsort(-np.abs(theta), kind="stable")[:k]
-    return theta[order], bounds[order], sh.used - used0
+    # the Ritz vectors (unit, in the space's orthonormal basis): the modes the multipliers belong to
+    vectors = V[:, :kk] @ S[:, order]
+    return theta[order], bounds[order], sh.used - used0, vectors
+
+
+def mode_content(x: np.ndarray, v: np.ndarray, d0: float, faces: np.ndarray | None = None) -> dict:
+    """What a mode v (3, N; real, or the real and imaginary parts of a complex one taken together) of the state
+    x (3, N) is made of, as fractions of its squared norm: the rigid translations (per axis; x and z are
+    projected out of the products, so ~0 there), the rigid rotations about x's centroid (per axis, the
+    least-squares fit v ~ t + w x (x - c)), the rest (``deformation``); and its part antisymmetric under each
+    mirror of x (``antisymmetric_y``, ``antisymmetric_z``: the node permutation of y -> -y or z -> -z through
+    the centroid; None where x is not mirror-symmetric). A tilt of the disc out of the mirror plane is a
+    rotation, a lateral offset a translation, a shape change the rest. With the mesh's ``faces`` (F, 3) also
+    ``volume``: |grad V . v| / (|grad V| |v|), the mode's share along the enclosed volume's gradient (a map that
+    keeps the volume exactly gives it only to a multiplier 1)."""
+    parts = [np.real(v), np.imag(v)] if np.iscomplexobj(v) else [np.asarray(v, float)]
+    parts = [p.reshape(x.shape) for p in parts if np.abs(p).max() > 0]
+    total = sum(float((p * p).sum()) for p in parts)
+    r = x - x.mean(axis=1, keepdims=True)
+    n = x.shape[1]
+    # the six rigid fields, orthonormalised (translations e_a; rotations e_a x r), in order tx ty tz rx ry rz
+    fields = []
+    for a in range(3):
+        e = np.zeros((3, n))
+        e[a] = 1.0
+        fields.append(e)
+    for a in range(3):
+        w = np.zeros(3)
+        w[a] = 1.0
+        fields.append(np.cross(w, r.T).T)
+    B = np.stack([f.ravel() for f in fields], axis=1)
+    Q, _ = np.linalg.qr(B)
+    coef = [Q.T @ p.ravel() for p in parts]
+    frac = [sum(float(c[i] ** 2) for c in coef) / total for i in range(6)]
+    rigid = sum(frac)
+    out = {"translation": frac[:3], "rotation": frac[3:], "deformation": max(0.0, 1.0 - rigid), "volume": None}
+    if faces is not None:
+        from softprop.hydro.bim import volume_gradient
+
+        g = volume_gradient(np.ascontiguousarray(x, dtype=np.float64), faces).ravel()
+        out["volume"] = math.sqrt(sum(float(g @ p.ravel()) ** 2 for p in parts) / total) / float(np.linalg.norm(g))
+    mirrors = dict(mirror_symmetries(x, x, d0))
+    for a, name in ((1, "antisymmetric_y"), (2, "antisymmetric_z")):
+        perm = mirrors.get(a)
+        if perm is None:
+            out[name] = None
+            continue
+        anti = 0.0
+        for p in parts:
+            m = p[:, perm].copy()
+            m[a] = -m[a]
+            anti += float((0.25 * (p - m) ** 2).sum())
+        out[name] = anti / total
+    return out
 
 
 def neutral_check(sh: Shooting, x: np.ndarray, y: np.ndarray) -> list[dict]:
@@ -1083,6 +1139,8 @@ KEY_DIMENSIONS = {
     "start_from": None, "start_run_periods": "1", "multiplier_maps": "1", "multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
     "multiplier_bounds": "1", "neutral": {"axis": None, "multiplier": "1", "deviation": "1"}, "max_abs_multiplier": "1", "stable": None, "marginal": "1",
     "subspace_multipliers": {"real": "1", "imag": "1", "abs": "1", "phase": "rad"},
+    "modes": {"translation": "1", "rotation": "1", "deformation": "1", "volume": "1", "antisymmetric_y": "1",
+              "antisymmetric_z": "1"},
     "half_period": None, "half_step_over_d0": "1",
     "tolerances": {"orbit_tol": "1", "jvp_step": "1", "max_maps": "1", "krylov_dim": "1", "neutral_tol": "1",
                    "multiplier_products": "1"},
@@ -1177,13 +1235,15 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
     maps = sh.used
     xs = xs.reshape(sh.shape)
     disp = y.mean(axis=1) - sh.c0
-    mults, mult_maps, neutral, bounds = [], 0, [], None
+    mults, mult_maps, neutral, bounds, modes, vectors = [], 0, [], None, None, None
     sh.budget = None
     if converged and opts["multipliers"] > 0:
         if opts["multiplier_products"] > 0:
-            m, bounds, mult_maps = ritz_multipliers(sh, xs.ravel(), y, opts["multipliers"],
-                                                    opts["multiplier_products"])
+            m, bounds, mult_maps, vectors = ritz_multipliers(sh, xs.ravel(), y, opts["multipliers"],
+                                                             opts["multiplier_products"])
             bounds = [float(b) for b in bounds]
+            faces = getattr(pm.engine.particle, "faces", None)
+            modes = [mode_content(xs, vectors[:, i], d0, faces) for i in range(vectors.shape[1])]
         else:
             m, mult_maps = floquet(sh, xs.ravel(), y, opts["multipliers"])
         neutral = neutral_check(sh, xs.ravel(), y)
@@ -1213,7 +1273,7 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
         "newton_steps": steps, "period_maps": maps, "start_periods": opts["start_periods"],
         "start_from": opts["start_from"] or None, "start_run_periods": start_run,
         "multiplier_maps": mult_maps, "multipliers": mults, "multiplier_bounds": bounds, "neutral": neutral,
-        "max_abs_multiplier": max_abs,
+        "modes": modes, "max_abs_multiplier": max_abs,
         "subspace_multipliers": None if sh.subspace is None else [
             {"real": float(z.real), "imag": float(z.imag), "abs": float(abs(z)), "phase": float(np.angle(z))}
             for z in sh.subspace],
@@ -1228,6 +1288,15 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
     }
     if out is not None:
         res["continue"] = write_outputs(pm, xs, res, out)
+        if vectors is not None:
+            from softprop.io.atomic import atomic_file
+
+            # the Ritz vectors beside the result (the maps keep the products, these the modes they span)
+            buf = io.BytesIO()
+            np.savez(buf, x=xs, vectors=vectors.T.reshape(-1, *xs.shape),
+                     multipliers=np.array([complex(q["real"], q["imag"]) for q in mults]))
+            with atomic_file(out / MODES, "wb") as fh:
+                fh.write(buf.getvalue())
     res["units"] = units_of(pm.walled)
     res["provenance"] = provenance()
     if out is not None:

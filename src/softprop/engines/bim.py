@@ -13,6 +13,13 @@ from softprop.engines.slit import SlitEngine, SlitSection
 
 #: the finest smooth-part grid ``bim_grid`` allows (spacing 1/4 dx: 64 times the cells of the lattice grid)
 BIM_GRID_MAX = 4
+#: ``bim_local``: the local part's far-rule sums a run may take (hydro/bim_slit.LOCAL_METHODS less the cell list,
+#: which is the flat sum's slower equal)
+BIM_LOCAL_METHODS = ("flat", "ewald")
+#: ``bim_local = ewald``: the second split parameter times the rest mesh's mean edge (the broad optimum measured
+#: at 2562 and 10242 nodes, alpha2 ~ 2.0 and 3.6: docs/bim.md "The local part split once more"), and at least twice
+#: bim_alpha
+EWALD_ALPHA_EDGE = 0.55
 
 
 class BimSection(SlitSection):
@@ -27,8 +34,14 @@ class BimSection(SlitSection):
                       "walls and split: the grid's own error alone changes; docs/bim.md \"The grid floor\")",
                       lo=1, lo_open=False, hi=BIM_GRID_MAX, hi_open=False)
 
-    # bim_grid came after the bim rows were committed: at 1 it stays out of a run's parameters (and hash)
-    omit_at_default = ("bim_grid",)
+    bim_local: str = P("flat", "-", "engine=bim: the local part's far-rule sum: flat (every pair, O(N^2)) or ewald "
+                       "(split once more at a larger alpha: the short part by cells, the smooth band on a Gaussian-"
+                       "gridded box; the same sum to 2e-7, the faster from 2562 nodes, benchmarks/bim_cost.py; "
+                       "docs/bim.md \"The local part split once more\")", choices=BIM_LOCAL_METHODS)
+
+    # bim_grid and bim_local came after the bim rows were committed: at their defaults they stay out of a run's
+    # parameters (and hash)
+    omit_at_default = ("bim_grid", "bim_local")
 
 
 class BimEngine(SlitEngine):
@@ -96,8 +109,15 @@ def make(cfg) -> BimEngine:
     try:
         # the smooth part's grid refines the lattice's by bim_grid: the same box and walls (lattice units), a
         # spacing 1/bim_grid
+        local = {}
+        if sec.bim_local == "ewald":
+            from softprop.models.particles.mesh import mean_edge_length
+
+            # from the rest mesh, not a state: a resumed run takes the same split as the uninterrupted one
+            edge = mean_edge_length(particle.instance(), particle.faces)
+            local = {"local_method": "ewald", "ewald_alpha": max(2.0 * alpha, EWALD_ALPHA_EDGE / edge)}
         op = SlitSingleLayer(particle.faces, half_gap=0.5 * cfg.ny, box=(cfg.Sx, cfg.Sz), dx=1.0 / sec.bim_grid,
-                             alpha=alpha, mu=cfg.eta)
+                             alpha=alpha, mu=cfg.eta, **local)
         op.check_margin(particle.instance(cfg.start_origin(), cfg.start_rotation()))
     except ParameterError as e:
         if e.name != "alpha":
@@ -111,7 +131,8 @@ def make(cfg) -> BimEngine:
 def build(cfg) -> Built:
     """The boundary-integral run of ``cfg``; its summary's ``lattice`` block adds the split (``bim_alpha``,
     ``bim_cutoff``) and the grid's refinement (``bim_grid``), its ``engine_info`` the split and the local part's
-    range (``alpha``, ``cutoff``, ``local_range``) and the volume correction's metric (None: off)."""
+    range (``alpha``, ``cutoff``, ``local_range``), the volume correction's metric (None: off) and the local sum
+    (``local_method``; ``ewald_alpha``, its second split parameter, None for the flat sum)."""
     from softprop.engines.common import quasi_steady_run
 
     engine = make(cfg)
@@ -119,9 +140,12 @@ def build(cfg) -> Built:
     return quasi_steady_run(cfg, engine, {"bim_alpha": op.alpha, "bim_cutoff": op.cutoff,
                                           "bim_grid": cfg.engine_config.bim_grid},
                             own={"alpha": op.alpha, "cutoff": op.cutoff, "local_range": op.rc,
-                                 "volume_correction": engine.system.volume_correction},
+                                 "volume_correction": engine.system.volume_correction,
+                                 "local_method": op.local_method, "ewald_alpha": op.ewald_alpha},
                             own_dims={"alpha": "length-1", "cutoff": "1", "local_range": "length",
-                                       "volume_correction": None})
+                                       "volume_correction": None, "local_method": None, "ewald_alpha": "length-1"})
 
 
-__all__ = ["BIM_GRID_MAX", "BimEngine", "BimSection", "build", "make"]
+__all__ = [
+    "BIM_GRID_MAX", "BIM_LOCAL_METHODS", "EWALD_ALPHA_EDGE", "BimEngine", "BimSection", "build", "make",
+]

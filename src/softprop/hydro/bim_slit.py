@@ -187,11 +187,16 @@ def _local_kernel(T, tid, x, faces, f, area, cen, diam, near2, rc, lo, side, dim
 #: degree of the polynomials of the flat local sum's radial factors (:func:`radial_polynomials`): 1.4e-11 of the
 #: Stokeslet at cutoff 4, 2.1e-8 at 5; beyond ~4.8 the cell-list sum (``local_method = "cells"``) is used
 RADIAL_DEGREE = 22
+#: local_method "ewald": the second split parameter as a multiple of alpha (ewald_alpha = 0)
+EWALD_ALPHA_RATIO = 2.5
 #: the largest fit error (relative to the Stokeslet) at which the flat local sum is used
 RADIAL_FIT_TOL = 1e-8
 #: the local sums: "flat" (every far point of the membrane with polynomial radial factors, vectorised, then the
-#: singular and near faces' own rules), "cells" (per target the faces in range from a cell list, tabulated factors)
-LOCAL_METHODS = ("flat", "cells")
+#: singular and near faces' own rules), "cells" (per target the faces in range from a cell list, tabulated factors),
+#: "ewald" (the flat sum's far-rule pass split at a second, larger alpha: the short part by cells, the smooth band
+#: gridded, :class:`softprop.hydro.ewald_band.EwaldBand`; with alpha2 ~ 1 / edge the short part is O(N) and the
+#: band's volume grid O(N^1.5 log N), where the others are O(N^2))
+LOCAL_METHODS = ("flat", "cells", "ewald")
 
 
 def radial_series(s: np.ndarray, terms: int = 40):
@@ -279,6 +284,45 @@ def _local_flat(T, Y, Gw, shifts, alpha, smax, cq, cr, out):
                 a0 += t0
                 a1 += t1
                 a2 += t2
+        out[0, t] = a0
+        out[1, t] = a1
+        out[2, t] = a2
+
+
+#: cells per range of the short local part's cell list (local_method "ewald"): a target reads 2 NEAR_CELLS + 1
+#: cells per axis, of side range / NEAR_CELLS (more cells, fewer points outside the range)
+NEAR_CELLS = 2
+
+
+@numba.njit(**_JITP, fastmath=True)
+def _local_near(T, Y, Gw, shifts, lo, side, dims, start, nc, alpha, smax, cq, cr, out):
+    """out[:, t] = sum of G_local(alpha) . Gw over the points Y (3, M) within sqrt(smax)/alpha of T[:, t] or of
+    its images T - shifts[k]: Y and Gw sorted by cell (cells of side >= that range / nc, the points of cell c at
+    start[c] .. start[c + 1]), the (2 nc + 1)^3 cells around each target, the radial polynomials as
+    :func:`_local_flat`."""
+    for t in numba.prange(T.shape[1]):
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        for k in range(shifts.shape[0]):
+            p0 = T[0, t] - shifts[k, 0]
+            p1 = T[1, t] - shifts[k, 1]
+            p2 = T[2, t] - shifts[k, 2]
+            k0 = int(math.floor((p0 - lo[0]) / side))
+            k1 = int(math.floor((p1 - lo[1]) / side))
+            k2 = int(math.floor((p2 - lo[2]) / side))
+            z0 = min(max(k2 - nc, 0), dims[2])
+            z1 = max(min(k2 + nc + 1, dims[2]), z0)
+            for j0 in range(max(k0 - nc, 0), min(k0 + nc + 1, dims[0])):
+                for j1 in range(max(k1 - nc, 0), min(k1 + nc + 1, dims[1])):
+                    c = (j0 * dims[1] + j1) * dims[2]
+                    # the cells along z are contiguous in the sorted points: one loop over them
+                    for m in range(start[c + z0], start[c + z1]):
+                        t0, t1, t2 = _gpoly(p0 - Y[0, m], p1 - Y[1, m], p2 - Y[2, m], Gw[0, m], Gw[1, m], Gw[2, m],
+                                            alpha, smax, cq, cr)
+                        a0 += t0
+                        a1 += t1
+                        a2 += t2
         out[0, t] = a0
         out[1, t] = a1
         out[2, t] = a2
@@ -527,6 +571,12 @@ class SlitSingleLayer:
         the 7-point rule at 642 nodes, 4e-7 at 2562; 1 point: 1.6e-3, second order).
     mean_mode : 'periodic' | 'isolated'
         The plane-mean mode of the grid problem (see :data:`MEAN_MODES`). Irrelevant for force-free membranes.
+    local_method : 'flat' | 'cells' | 'ewald'
+        The local part's sum (:data:`LOCAL_METHODS`): equal to ~1e-7 of the Stokeslet; 'flat' and 'ewald' fall
+        back to 'cells' at a cutoff beyond the radial polynomials' range (> ~4.8).
+    ewald_alpha : float
+        'ewald': the second split parameter alpha2 > alpha (1/length; 0: :data:`EWALD_ALPHA_RATIO` alpha). Its
+        short part has the range cutoff / alpha2; a speed parameter only (the sum is the same).
     unstagger : bool
         Undo, to O(dx^4), the two-point averages by which the slit solver moves each force component to its
         staggered position and each velocity component back (multiplier cos(k dx/2) each way): the force of
@@ -538,13 +588,14 @@ class SlitSingleLayer:
     ``last_timing`` holds the split of the last evaluation: 'local', 'spread', 'solve', 'interpolate', 'global'
     (the last three summed with the mean-mode step) and 'total', in seconds; with the flat local sum also
     'local_far' (the far rule's pass over every face) and 'local_singular_near' (the singular and near faces'
-    own rules, minus their far-rule share).
+    own rules, minus their far-rule share); with the ewald sum 'local_far' splits into 'local_short' (the cells'
+    pass at alpha2) and 'local_band' (the gridded band).
     """
 
     def __init__(self, faces, half_gap: float, box, dx: float, alpha: float, mu: float = 1.0, cutoff: float = 4.0,
                  far_points: int = 7, near_levels: int = 1, near_factor: float = 2.0,
                  duffy: tuple[int, int] = (4, 8), global_points: int = 3, mean_mode: str = "periodic",
-                 unstagger: bool = True, local_method: str = "flat"):
+                 unstagger: bool = True, local_method: str = "flat", ewald_alpha: float = 0.0):
         if not (math.isfinite(half_gap) and half_gap > 0):
             raise ParameterError("half_gap", f"must be a finite number in (0, inf), got {half_gap!r}")
         if not (math.isfinite(dx) and dx > 0):
@@ -585,12 +636,25 @@ class SlitSingleLayer:
         self._tab = None
         self.local_method = local_method
         self._poly = None
-        if local_method == "flat":
+        #: the gridded band of the "ewald" local sum (:class:`softprop.hydro.ewald_band.EwaldBand`; None for the
+        #: others)
+        self.band = None
+        if local_method in ("flat", "ewald"):
             cq, cr, err = radial_polynomials(self.cutoff)
             if err <= RADIAL_FIT_TOL:
                 self._poly = (self.cutoff**2, cq, cr)
             else:  # cutoff > ~5: the degree does not reach the tolerance
                 self.local_method = "cells"
+        if self.local_method == "ewald":
+            from softprop.hydro.ewald_band import EwaldBand
+
+            a2 = float(ewald_alpha) if ewald_alpha else EWALD_ALPHA_RATIO * self.alpha
+            if not (math.isfinite(a2) and a2 > self.alpha):
+                raise ParameterError("ewald_alpha", f"must be a finite number in (alpha = {self.alpha:g}, inf), "
+                                                    f"got {ewald_alpha!r}")
+            self.band = EwaldBand(self.alpha, a2, self.cutoff, periods=(Lx, None, Lz))
+        #: the second split parameter of the "ewald" local sum (None for the others)
+        self.ewald_alpha = None if self.band is None else self.band.alpha2
 
     # -- the two parts -------------------------------------------------------------------------------------
     def _table(self, umax: float) -> np.ndarray:
@@ -649,7 +713,21 @@ class SlitSingleLayer:
                 smax, cq, cr = self._poly
                 out = np.empty_like(T)
                 t0 = time.perf_counter()
-                _local_flat(T, Y, Gw, shifts, self.alpha, smax, cq, cr, out)
+                if self.band is None:
+                    _local_flat(T, Y, Gw, shifts, self.alpha, smax, cq, cr, out)
+                else:
+                    # the same far-rule sum split once more: G_local(alpha) = G_local(alpha2) (short, by cells)
+                    # + the smooth band (gridded); both over the same points, so the sum is the flat one's
+                    a2 = self.band.alpha2
+                    lo, side, dims, start, order = face_cells(Y, self.cutoff / a2 / NEAR_CELLS)
+                    Ys = np.ascontiguousarray(Y[:, order])
+                    Gs = np.ascontiguousarray(Gw[:, order])
+                    nc = int(math.ceil(self.cutoff / a2 / side - 1e-12))
+                    _local_near(T, Ys, Gs, self._image_shifts(T, Y, self.cutoff / a2), lo, side, dims, start, nc,
+                                a2, smax, cq, cr, out)
+                    tn = time.perf_counter()
+                    out += self.band(Y, Gw, T)
+                    self.last_timing.update(local_short=tn - t0, local_band=time.perf_counter() - tn)
                 t1 = time.perf_counter()
                 cells = face_cells(cen, near)
                 _local_fix(T, tid, x, self.faces, f, area, cen, diam2, self.op.near2, *cells, *self.op.far,
