@@ -1,12 +1,13 @@
 """The band between two Ewald splits by Gaussian gridding (hydro/ewald_band.py) and the local sum built on it
 (``local_method="ewald"`` of hydro/bim_slit.SlitSingleLayer, ``bim_local=ewald`` of the engine; docs/bim.md "The
-local part in O(N log N)").
+local part split once more").
 
-Measured (2026-12-25): against the direct real-space sum of K = G_local(alpha) - G_local(alpha2) over 400 random
-sources (alpha = 0.65, alpha2 = 1.6), 3.5e-4 / 2.1e-7 / 2.3e-11 of the maximum at cutoff 3 / 4 / 5 (the bound
-exp(-cutoff^2) up to the kernel's scale: 1.2e-4, 1.1e-7, 1.4e-11); with a short period along x, 3.0e-7. The
-ewald local sum equals the flat one to 1.6e-7 .. 2.2e-7 of the maximum on preset half's RBC at 642, 2562 and
-10242 nodes for alpha2 from 1.5 to 8 alpha.
+Measured (2026-12-25): against the direct real-space sum of K = G_local(alpha) - G_local(alpha2) over 200 random
+sources at 150 targets (alpha = 0.65, alpha2 = 1.6), 2.3e-4 / 2.0e-7 / 2.3e-11 of the maximum at cutoff 3 / 4 / 5
+(the estimate exp(-cutoff^2) up to the kernel's scale: 1.2e-4, 1.1e-7, 1.4e-11); with a short period along x,
+1.9e-7. The ewald local sum equals the flat one to within 3e-7 of the maximum on preset half's RBC at 162 and 642
+nodes for alpha2 = 1.5 and 4 alpha (and to 1.3e-7 .. 1.8e-7 at 642-10242 nodes at the engine's alpha2:
+benchmarks/data/bim_ewald.json).
 """
 import math
 
@@ -38,7 +39,7 @@ def cloud():
 
 def test_the_band_equals_its_direct_sum_to_the_cutoffs_accuracy(cloud):
     """The gridded band against the direct sum of the same kernel: the error follows exp(-cutoff^2), the one
-    exponent that sets the grid, the window and the box (3.5e-4, 2.1e-7, 2.3e-11 at cutoff 3, 4, 5)."""
+    exponent that sets the grid, the window and the box (2.3e-4, 2.0e-7, 2.3e-11 at cutoff 3, 4, 5)."""
     Y, Q, T = cloud
     ref = _direct(T, Y, Q, 0.65, 1.6)
     scale = np.abs(ref).max()
@@ -50,15 +51,16 @@ def test_the_band_equals_its_direct_sum_to_the_cutoffs_accuracy(cloud):
 
 def test_a_short_period_is_summed_over_its_images(cloud):
     """Along an axis whose period is shorter than the extent plus the range, the band is the periodic sum (every
-    image within range of a target)."""
+    image within range of a target), to the free box's accuracy (1.9e-7: the window keeps its reach at the
+    periodic axis's finer spacing)."""
     Y, Q, T = cloud
     L = 9.0
     band = EwaldBand(0.65, 1.6, periods=(L, None, None))
     ref = _direct(T, Y, Q, 0.65, 1.6, [(k * L, 0.0, 0.0) for k in range(-3, 4)])
     u = band(Y, Q, T)
     lo, h, n = band.box(Y, T)
-    assert n[0] * h[0] == pytest.approx(L) and n[1] * h[1] > 9.0
-    assert np.abs(u - ref).max() < 1e-6 * np.abs(ref).max()
+    assert n[0] * h[0] == pytest.approx(L) and n[1] * h[1] > 9.0 and h[0] < h[1]
+    assert np.abs(u - ref).max() < 5e-7 * np.abs(ref).max()
 
 
 def test_the_multiplier_is_regular_at_zero_and_matches_its_series():
@@ -85,7 +87,7 @@ def test_the_ewald_local_sum_equals_the_flat_sum():
     """The same far-rule sum split at a second alpha2 (short part by cells, band gridded) against the flat sum:
     on preset half's RBC (r0 = 4.5, alpha = 0.65, a deformed shape, its membrane forces) at 162 and 642 nodes,
     for alpha2 = 1.5 and 4 alpha, within 3e-7 of the maximum; with the membrane's images in range (box 1.25,
-    sphere a = 0.4, alpha = 7, alpha2 = 17.5), 4.1e-7."""
+    sphere a = 0.4, alpha = 7) of the band (alpha2 = 17.5: 4.1e-7) and of the short part too (alpha2 = 8.4)."""
     from softprop.hydro.bim import sphere_mesh
     from softprop.hydro.bim_slit import SlitSingleLayer, default_alpha
 
@@ -106,9 +108,13 @@ def test_the_ewald_local_sum_equals_the_flat_sum():
     x = np.ascontiguousarray(v + np.array([[0.6], [0.0], [0.6]]))
     f = np.ascontiguousarray(v + 0.3 * np.sin(3 * v / 0.4))
     ops = [SlitSingleLayer(faces, 1.0, (1.25, 1.25), 1 / 16, 7.0, local_method=m) for m in ("flat", "ewald")]
-    assert ops[1]._image_shifts(x, x, ops[1].rc).shape[0] > 1  # images in range
+    assert ops[1]._image_shifts(x, x, ops[1].rc).shape[0] > 1  # images in range of the band
     u = [op.local(x, f) for op in ops]
     assert np.abs(u[0] - u[1]).max() < 1e-6 * np.abs(u[0]).max()  # 4.1e-7 measured
+    # alpha2 close to alpha: the short part's own range reaches the images too (its shifted targets)
+    near = SlitSingleLayer(faces, 1.0, (1.25, 1.25), 1 / 16, 7.0, local_method="ewald", ewald_alpha=8.4)
+    assert near._image_shifts(x, x, near.cutoff / near.ewald_alpha).shape[0] > 1
+    assert np.abs(near.local(x, f) - u[0]).max() < 1e-6 * np.abs(u[0]).max()
     with pytest.raises(ParameterError, match="^ewald_alpha: must be"):
         SlitSingleLayer(faces, 1.0, (1.25, 1.25), 1 / 16, 7.0, local_method="ewald", ewald_alpha=5.0)
 

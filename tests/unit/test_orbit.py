@@ -187,16 +187,26 @@ def test_search_starts_from_a_plain_runs_state(tmp_path):
     assert r.exit_code == 2 and "start_from" in r.output
 
 
-def test_ritz_multipliers_from_one_arnoldi_space_match_arpack():
+def test_ritz_multipliers_from_one_arnoldi_space_match_arpack(tmp_path):
     """``multiplier_products = m``: the Ritz values of one Arnoldi space of m products (the start vector ARPACK's)
     with their residual bounds. On the coarse capsule (above) 24 products give ARPACK's leading multipliers (the
-    three neutral material rotations and the next) to 1e-6, with bounds that say so; the JSON names the method."""
+    three neutral material rotations and the next) to 1e-6, with bounds that say so; the JSON names the method.
+    The search writes the Ritz vectors (modes.npz) and their content: the three neutral modes are rigid rotations
+    of the spherical capsule; a later search without Ritz vectors in the same folder removes the file."""
+    from softprop.apps.orbit import MODES
     from softprop.models.particles.capsule import edge_for_radius
 
     keys = {"subdivisions": 1, "r0": 1.0 / edge_for_radius(1.0, 1), "T1": 17.2, "start_periods": 1,
             "multipliers": 4, "orbit_tol": 1e-9}
     ref = find_orbit("capsule", keys)
-    o = find_orbit("capsule", {**keys, "multiplier_products": 24})
+    o = find_orbit("capsule", {**keys, "multiplier_products": 24}, out=tmp_path)
+    with np.load(tmp_path / MODES) as d:
+        assert d["vectors"].shape == (4, *d["x"].shape)
+        assert np.allclose(d["multipliers"], [complex(q["real"], q["imag"]) for q in o["multipliers"]])
+    neutral = [q for m, q in zip(o["multipliers"], o["modes"]) if abs(m["abs"] - 1.0) < 1e-4]
+    assert len(neutral) == 3 and all(sum(q["rotation"]) > 0.99 for q in neutral), o["modes"]
+    again = find_orbit("capsule", keys, out=tmp_path)
+    assert again["modes"] is None and not (tmp_path / MODES).exists()
     assert ref["multiplier_bounds"] is None and ref["tolerances"]["multiplier_products"] == 0
     assert o["multiplier_maps"] == 24 + len(o["neutral"]) and len(o["multiplier_bounds"]) == 4
     a = sorted(q["abs"] for q in ref["multipliers"])

@@ -1031,7 +1031,12 @@ def mode_content(x: np.ndarray, v: np.ndarray, d0: float, faces: np.ndarray | No
     the centroid; None where x is not mirror-symmetric). A tilt of the disc out of the mirror plane is a
     rotation, a lateral offset a translation, a shape change the rest. With the mesh's ``faces`` (F, 3) also
     ``volume``: |grad V . v| / (|grad V| |v|), the mode's share along the enclosed volume's gradient (a map that
-    keeps the volume exactly gives it only to a multiplier 1)."""
+    keeps the volume exactly gives it only to a multiplier 1).
+
+    The rigid fields are orthonormalised in the order tx, ty, tz, rx, ry, rz: the per-axis rotation shares are the
+    least-squares split only where the state's inertia tensor about its centroid is diagonal in x, y, z (a state
+    mirror-symmetric in y and z: the orbits of the walled study); elsewhere their sum is still the rigid share, and
+    their split follows that order."""
     parts = [np.real(v), np.imag(v)] if np.iscomplexobj(v) else [np.asarray(v, float)]
     parts = [p.reshape(x.shape) for p in parts if np.abs(p).max() > 0]
     total = sum(float((p * p).sum()) for p in parts)
@@ -1288,15 +1293,7 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
     }
     if out is not None:
         res["continue"] = write_outputs(pm, xs, res, out)
-        if vectors is not None:
-            from softprop.io.atomic import atomic_file
-
-            # the Ritz vectors beside the result (the maps keep the products, these the modes they span)
-            buf = io.BytesIO()
-            np.savez(buf, x=xs, vectors=vectors.T.reshape(-1, *xs.shape),
-                     multipliers=np.array([complex(q["real"], q["imag"]) for q in mults]))
-            with atomic_file(out / MODES, "wb") as fh:
-                fh.write(buf.getvalue())
+        write_modes(out, xs, vectors, mults)
     res["units"] = units_of(pm.walled)
     res["provenance"] = provenance()
     if out is not None:
@@ -1305,6 +1302,22 @@ def _search(pm: PeriodMap, opts: dict, out, t_wall: float, provenance) -> dict:
 
         write_text(out / RESULT, to_json(res))
     return res
+
+
+def write_modes(out: Path, x: np.ndarray, vectors: np.ndarray | None, mults: list[dict]) -> None:
+    """The Ritz vectors beside the result (:data:`MODES`: the maps keep the products, this the modes they span), or
+    none: a search without them removes an earlier search's file, so that the folder's modes are its result's."""
+    path = out / MODES
+    if vectors is None:
+        path.unlink(missing_ok=True)
+        return
+    from softprop.io.atomic import atomic_file
+
+    buf = io.BytesIO()
+    np.savez(buf, x=x, vectors=vectors.T.reshape(-1, *x.shape),
+             multipliers=np.array([complex(q["real"], q["imag"]) for q in mults]))
+    with atomic_file(path, "wb") as fh:
+        fh.write(buf.getvalue())
 
 
 def write_outputs(pm: PeriodMap, x: np.ndarray, res: dict, out: Path) -> str | None:

@@ -16,9 +16,9 @@ BIM_GRID_MAX = 4
 #: ``bim_local``: the local part's far-rule sums a run may take (hydro/bim_slit.LOCAL_METHODS less the cell list,
 #: which is the flat sum's slower equal)
 BIM_LOCAL_METHODS = ("flat", "ewald")
-#: ``bim_local = ewald``: the second split parameter times the rest mesh's mean edge (the broad optimum measured
-#: at 2562 and 10242 nodes, alpha2 ~ 2.0 and 3.6: docs/bim.md "The local part split once more"), and at least twice
-#: bim_alpha
+#: ``bim_local = ewald``: the second split parameter times the rest mesh's mean edge (inside the broad optimum of
+#: scans at 2562 and 10242 nodes, alpha2 1.6-2.3 and 3.3-3.9; the rule gives 1.89 and 3.77: docs/bim.md "The local
+#: part split once more"), and at least twice bim_alpha
 EWALD_ALPHA_EDGE = 0.55
 
 

@@ -24,10 +24,13 @@ Parameters from one exponent E = cutoff^2 (e^{-E}: 1.1e-7 at cutoff 4, the local
 window takes the share tau of the kernel's decay, s^2 = tau / (4 alpha2^2), and the grid keeps the modes up to
 pi / h = 2 alpha2 kappa. An alias of the window at k - 2 pi / h, deconvolved and gathered at mode k = x pi / h,
 errs by ~ exp(-kappa^2 [2 tau (1 - x) + x^2]) times the kernel's scale; its largest, at x = tau, is
-exp(-kappa^2 tau (2 - tau)) (measured: tau = 0.4 with kappa^2 (1 - tau/2) = E, which ignored the middle of the
-band, erred by 7e-6 at cutoff 4 where this bound gives 3e-6). So kappa^2 = E / (tau (2 - tau)), and the window
-is cut at e^{-E}: 2 ceil(s sqrt(2E) / h) points per axis. tau = 1/2 is the cheapest at cutoff 4 (h = 0.340 /
-alpha2, 12 points; tau 0.4: h = 0.314 / alpha2, 12 points; tau 0.6: 0.360, 14).
+exp(-kappa^2 tau (2 - tau)). This is a leading-order estimate, not a bound: several aliases and the kernel's
+prefactor add an O(1) factor (measured: 1.5 to 3 times exp(-E) at cutoff 3-5; tau = 0.4 with
+kappa^2 (1 - tau/2) = E, which ignored the middle of the band, erred by 7e-6 at cutoff 4 where the estimate gives
+3e-6). So kappa^2 = E / (tau (2 - tau)), and the window is cut at e^{-E}: 2 ceil(s sqrt(2E) / h) points per axis,
+h the finest spacing of the call's box (a periodic axis may take a finer one). Of tau = 0.4, 0.5, 0.6 (at cutoff
+4: h = 0.314, 0.340, 0.360 / alpha2 with 12, 12, 14 points) 0.5 is the cheapest; 12 points hold up to tau ~ 0.56
+(h = 0.351 / alpha2, 9% fewer grid nodes: not measured).
 """
 from __future__ import annotations
 
@@ -42,7 +45,7 @@ from softprop.errors import ParameterError
 _JIT = dict(cache=True, error_model="numpy", fastmath=True)
 
 #: the window's share tau of the kernel's spectral decay (module docstring: the grid's spacing and the window's
-#: points per axis for one accuracy exponent; 1/2 needs the fewest of both at cutoff 4)
+#: points per axis for one accuracy exponent; of 0.4, 0.5 and 0.6 the cheapest at cutoff 4)
 WINDOW_SHARE = 0.5
 
 
@@ -94,7 +97,8 @@ def _spread(Y, Q, lo, h, n, s, P, H):
 
 
 def _fold(H: np.ndarray, n, P: int) -> np.ndarray:
-    """The extended grid (3, n + P) folded onto the periodic grid (3, n): node e lands on (e - P/2) mod n."""
+    """The extended grid (3, n + P) folded onto the periodic grid (3, n): node e lands on (e - P/2) mod n
+    (n >= P per axis: :meth:`EwaldBand.box` makes it so)."""
     half = P // 2
     for axis, m in zip((1, 2, 3), n):
         m = int(m)
@@ -173,7 +177,8 @@ def band_multiplier(k2: np.ndarray, alpha: float, alpha2: float) -> np.ndarray:
     k2 = np.asarray(k2, dtype=np.float64)
     a, b = k2 / (4 * alpha2 * alpha2), k2 / (4 * alpha * alpha)
     with np.errstate(divide="ignore", invalid="ignore"):
-        # (1 + a) e^-a - (1 + b) e^-b without the cancellation at small k: expm1 for the leading terms
+        # (1 + a) e^-a - (1 + b) e^-b with expm1 for the leading terms: the O(k^2) parts cancel exactly, the
+        # rest loses ~eps / b relative (7e-8 at k^2 = 1e-8, nothing at a grid's wavenumbers)
         d = -np.expm1(-b) * (1 + b) + np.expm1(-a) * (1 + a) + (a - b)
         out = 8 * math.pi * d / k2
     return np.where(k2 > 0, out, 0.0)
@@ -207,10 +212,14 @@ class EwaldBand:
         kappa = math.sqrt(E / (WINDOW_SHARE * (2 - WINDOW_SHARE)))
         self.h = math.pi / (2 * self.alpha2 * kappa)
         self.s = math.sqrt(WINDOW_SHARE) / (2 * self.alpha2)
-        self.P = 2 * int(math.ceil(self.s * math.sqrt(2 * E) / self.h))
+        self.P = self.points(self.h)
         self.range = self.cutoff / self.alpha
         self._plans: dict = {}
         self.last_grid: tuple = ()
+
+    def points(self, h: float) -> int:
+        """The window's points per axis at the finest spacing ``h``: its tails beyond them below e^{-E}."""
+        return 2 * int(math.ceil(self.s * math.sqrt(2 * self.cutoff**2) / h - 1e-12))
 
     def _plan(self, n, h):
         key = (n, h)
@@ -235,11 +244,12 @@ class EwaldBand:
             b = max(float(Y[c].max()), float(T[c].max()))
             need = (b - a) + self.range
             period = self.periods[c]
+            # at least two windows per axis (the fold of the extended grid needs n >= P)
             if period is not None and period <= need:
-                m = scipy.fft.next_fast_len(int(math.ceil(period / self.h)))
+                m = scipy.fft.next_fast_len(max(int(math.ceil(period / self.h)), 2 * self.P))
                 lo[c], h[c], n[c] = 0.0, period / m, m
             else:
-                m = scipy.fft.next_fast_len(int(math.ceil(need / self.h)))
+                m = scipy.fft.next_fast_len(max(int(math.ceil(need / self.h)), 2 * self.P))
                 lo[c], h[c], n[c] = a - 0.5 * (m * self.h - (b - a)), self.h, m
         return lo, h, n
 
@@ -251,13 +261,15 @@ class EwaldBand:
         lo, h, n = self.box(Y, T)
         k0, k1, k2, mult = self._plan(tuple(int(v) for v in n), tuple(float(v) for v in h))
         shape = tuple(int(v) for v in n)
-        H = np.zeros((3, *(m + self.P for m in shape)))
-        _spread(Y, Q, lo, h, n, self.s, self.P, H)
-        F = scipy.fft.rfftn(_fold(H, shape, self.P), axes=(1, 2, 3), workers=1)
+        # a periodic axis's spacing may be finer than the free one's: the window keeps its reach in length
+        P = self.points(float(h.min()))
+        H = np.zeros((3, *(m + P for m in shape)))
+        _spread(Y, Q, lo, h, n, self.s, P, H)
+        F = scipy.fft.rfftn(_fold(H, shape, P), axes=(1, 2, 3), workers=1)
         _apply(F, k0, k1, k2, mult)
         U = scipy.fft.irfftn(F, s=shape, axes=(1, 2, 3), workers=1)
         out = np.empty_like(T)
-        _gather(_extend(U, self.P), T, lo, h, n, self.s, self.P, out)
+        _gather(_extend(U, P), T, lo, h, n, self.s, P, out)
         self.last_grid = tuple(int(v) for v in n)
         return out
 
