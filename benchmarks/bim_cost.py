@@ -150,15 +150,14 @@ def measure(sub: int, repeat: int = 3) -> dict:
 def measure_ewald(sub: int, repeat: int = 3) -> dict:
     """The local part by the flat and the ewald sums (module docstring, ``--ewald``) in one process, with the
     right-hand side and the period estimate of each."""
-    from softprop.engines.bim import EWALD_ALPHA_EDGE
+    from softprop.engines.bim import ewald_alpha
     from softprop.hydro.bim import nodal_areas
     from softprop.hydro.bim_slit import SlitSingleLayer
-    from softprop.models.particles.mesh import mean_edge_length
 
     cfg, bim, _, x = systems(sub)
     op = bim.op
     f = np.ascontiguousarray(bim.particle.forces(x, np.zeros_like(x)) / nodal_areas(x, op.faces))
-    a2 = max(2.0 * op.alpha, EWALD_ALPHA_EDGE / mean_edge_length(bim.particle.instance(), op.faces))
+    a2 = ewald_alpha(op.alpha, bim.particle)
     ew = SlitSingleLayer(op.faces, op.W, (op.Lx, op.Lz), op.dx, op.alpha, mu=op.mu, local_method="ewald",
                          ewald_alpha=a2)
     ref = op.local(x, f)

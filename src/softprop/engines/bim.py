@@ -87,6 +87,15 @@ class BimEngine(SlitEngine):
         return s
 
 
+def ewald_alpha(alpha: float, particle) -> float:
+    """``bim_local = ewald``'s second split parameter (1/length): max(2 alpha, :data:`EWALD_ALPHA_EDGE` / the mean
+    edge of ``particle``'s rest mesh). From the rest mesh, not a state: a resumed run takes the same split as the
+    uninterrupted one."""
+    from softprop.models.particles.mesh import mean_edge_length
+
+    return max(2.0 * alpha, EWALD_ALPHA_EDGE / mean_edge_length(particle.instance(), particle.faces))
+
+
 def make(cfg) -> BimEngine:
     """The boundary-integral engine of ``cfg``: the same RBC, box, placement, waveform and time stepping as the
     slit engine, the membrane's flow the slit single layer of its force density
@@ -111,11 +120,7 @@ def make(cfg) -> BimEngine:
         # spacing 1/bim_grid
         local = {}
         if sec.bim_local == "ewald":
-            from softprop.models.particles.mesh import mean_edge_length
-
-            # from the rest mesh, not a state: a resumed run takes the same split as the uninterrupted one
-            edge = mean_edge_length(particle.instance(), particle.faces)
-            local = {"local_method": "ewald", "ewald_alpha": max(2.0 * alpha, EWALD_ALPHA_EDGE / edge)}
+            local = {"local_method": "ewald", "ewald_alpha": ewald_alpha(alpha, particle)}
         op = SlitSingleLayer(particle.faces, half_gap=0.5 * cfg.ny, box=(cfg.Sx, cfg.Sz), dx=1.0 / sec.bim_grid,
                              alpha=alpha, mu=cfg.eta, **local)
         op.check_margin(particle.instance(cfg.start_origin(), cfg.start_rotation()))
@@ -147,5 +152,6 @@ def build(cfg) -> Built:
 
 
 __all__ = [
-    "BIM_GRID_MAX", "BIM_LOCAL_METHODS", "EWALD_ALPHA_EDGE", "BimEngine", "BimSection", "build", "make",
+    "BIM_GRID_MAX", "BIM_LOCAL_METHODS", "EWALD_ALPHA_EDGE", "BimEngine", "BimSection", "build", "ewald_alpha",
+    "make",
 ]
