@@ -3,7 +3,6 @@ mesh"): the roll angle read from a mirror-antisymmetric part, its central-differ
 generated from the committed JSON against the orbit search's own multiplier."""
 from __future__ import annotations
 
-import json
 import math
 import re
 
@@ -85,4 +84,81 @@ def test_the_docs_block_is_the_json_and_the_162_node_value_is_the_searchs():
         assert r["mirror_spread"] < 1e-8
         checked += 1
     assert checked >= 1
-    assert json.loads(rm.JSON.read_text())["rows"]
+
+
+class _LinearMap:
+    """A stand-in period map, linear about the symmetric state x in the roll's class: the roll field r and one
+    deformation q of the class (a twist growing along x, antisymmetric under both mirrors, orthogonalised to r),
+    coupled non-normally, J r = mu0 r + c q, J q = gamma r + lam q; plus a shift along x per period."""
+
+    def __init__(self, x, mu0, c, gamma, lam, shift):
+        from types import SimpleNamespace
+
+        self.x, self.shift = x, shift
+        self.M = np.array([[mu0, gamma], [c, lam]])
+        r = rm.roll_field(x)
+        q = r * (x[0] - x[0].mean())
+        q -= (q * r).sum() / (r * r).sum() * r
+        self.r, self.q = r / np.linalg.norm(r), q / np.linalg.norm(q)
+        self.engine = SimpleNamespace(particle=SimpleNamespace(n_beads=x.shape[1]))
+        self.d0, self.computed, self.replayed, self.cache_dir, self.log = 9.0, 0, 0, None, None
+
+    def __call__(self, z, what=""):
+        d = z - self.x
+        a, b = self.M @ np.array([(d * self.r).sum(), (d * self.q).sum()])
+        self.computed += 1
+        out = self.x + a * self.r + b * self.q
+        out[0] += self.shift * self.computed
+        return out
+
+
+def test_measure_reads_the_rayleigh_quotient_then_the_ratios(disc, tmp_path, monkeypatch):
+    """measure()'s bookkeeping on a linear, non-normal map with a known spectrum: theta_1 / eps is the Rayleigh
+    quotient mu0 (not the eigenvalue), each later ratio is the power iteration's, and they converge to the
+    eigenvalue; the state residual is zero (the map's fixed point, its shift removed)."""
+    from softprop.apps import orbit
+
+    mu0, c, gamma, lam = 1.004, 0.03, 0.05, 0.01
+    fake = _LinearMap(disc, mu0, c, gamma, lam, shift=0.37)
+    monkeypatch.setattr(orbit, "build", lambda model, values: fake)
+    np.savez(tmp_path / "checkpoint.npz", x=disc, period=3)
+    row = rm.measure("bim_r45_C03_m162", tmp_path, eps=1e-4, periods=4, log=lambda m: None, store=tmp_path)
+    assert row["mirrors"]["y"]["theta_over_eps"][0] == pytest.approx(mu0, rel=1e-7)
+    v = np.array([math.sin(1e-4) * np.linalg.norm(rm.roll_field(disc)), 0.0])
+    thetas = [1e-4]
+    for _ in range(4):
+        v = fake.M @ v
+        thetas.append(math.atan(v[0] / np.linalg.norm(rm.roll_field(disc))))
+    ratios = [thetas[i + 1] / thetas[i] for i in range(4)]
+    for m in ("y", "z"):
+        assert np.allclose(row["mirrors"][m]["ratios"], ratios, rtol=1e-7, atol=0)
+    top = max(np.linalg.eigvals(fake.M).real)
+    assert abs(ratios[-1] - top) < 1e-3 * abs(ratios[0] - top)
+    assert row["multiplier"] == pytest.approx(ratios[-1], rel=1e-7)
+    assert row["state_residual_over_d0"] < 1e-12 and max(row["mirror_difference"]) < 1e-9
+    assert row["state_period"] == 3 and row["maps_computed"] == 4
+
+
+def test_measure_refuses_a_state_without_both_mirrors_and_a_bad_case(disc, tmp_path):
+    np.savez(tmp_path / "checkpoint.npz", x=disc + 0.01 * np.random.default_rng(1).standard_normal(disc.shape),
+             period=1)
+    with pytest.raises(SystemExit, match="--state: .*mirror"):
+        rm.measure("bim_r45_C03_m162", tmp_path, store=tmp_path)
+    with pytest.raises(SystemExit, match="--case: "):
+        rm.measure("no_such_case", tmp_path, store=tmp_path)
+    with pytest.raises(SystemExit, match="--state: must be a folder"):
+        rm.measure("bim_r45_C03_m162", tmp_path / "empty", store=tmp_path)
+
+
+def test_write_row_keeps_the_computing_runs_walls_for_replayed_periods(tmp_path):
+    path = tmp_path / "roll.json"
+    base = {"case": "c", "state": "s", "eps": 1e-4, "periods": 2, "nodes": 162}
+    rm.write_row({**base, "period_wall_s": [100.0, 200.0], "period_replayed": [False, False]}, path)
+    row = rm.write_row({**base, "period_wall_s": [0.01, 0.02], "period_replayed": [True, True]}, path)
+    assert row["period_wall_s"] == [100.0, 200.0] and row["wall_s"] == 300.0
+    # a rerun that replays the first map and computes the second keeps the first's wall only
+    row = rm.write_row({**base, "period_wall_s": [0.01, 250.0], "period_replayed": [True, False]}, path)
+    assert row["period_wall_s"] == [100.0, 250.0]
+    # another number of periods is another row
+    rm.write_row({**base, "periods": 1, "period_wall_s": [90.0], "period_replayed": [False]}, path)
+    assert sorted(r["periods"] for r in rm.read(path)) == [1, 2]
